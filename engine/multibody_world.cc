@@ -9,6 +9,7 @@
 #include <ode/ode.h>
 #include <ode/threading_impl.h>
 
+#include "engine/implicit_force_solver.h"
 #include "engine/ode_world.h"
 
 namespace tessera {
@@ -34,6 +35,28 @@ constexpr double kFrictionSlack = 1e-9;
 // (sticking) and explicit (sliding) before falling back to ODE's bounded
 // LCP rows.
 constexpr int kMaxFrictionSolves = 6;
+// Active-set iterations of the banded step (contact normal on/off, contact
+// friction stick/slide, vise friction stick/slide) before the step keeps the
+// last iterate.
+constexpr int kMaxActiveSetSolves = 10;
+// Relative change of a sliding friction force's magnitude between two
+// iterations below which the active set counts as converged.
+constexpr double kSlideMagnitudeTolerance = 1e-3;
+
+Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+// Rows of the velocity of the point p (offset r from the COM) of a body:
+// v_P = [I, -[r]x] u.
+Eigen::Matrix<double, 3, 6> PointJacobian(const Eigen::Vector3d& r) {
+  Eigen::Matrix<double, 3, 6> j;
+  j.leftCols<3>().setIdentity();
+  j.rightCols<3>() = -Skew(r);
+  return j;
+}
 
 Eigen::Vector3d ToEigen(const dReal* v) { return {v[0], v[1], v[2]}; }
 
@@ -75,6 +98,19 @@ struct ContactPlan {
   double f_el = 0.0, impedance = 0.0;
   double mu = 0.0;       // friction coefficient at the slip speed now
   double viscous = 0.0;  // c = mu_s F_n / v_s (N per m/s)
+  // Banded step's active set: normal row on/off; friction sticking (the
+  // viscous law, two rows of slope `viscous`) or sliding. Sliding is the
+  // Coulomb force -mu F_n v/|v| linearised about the last iterate's slip
+  // velocity v*: a constant force `slide_force` along slide_dir_W = -v*/|v*|
+  // and a viscous row of slope slide_force/|v*| across it (semi-smooth
+  // Newton on the friction disk).
+  bool active = true;
+  bool sliding = false;
+  Eigen::Vector3d slide_dir_W = Eigen::Vector3d::Zero();
+  double slide_force = 0.0;
+  double slip_speed = 0.0;  // |v*| (m/s)
+  Eigen::Vector3d t1_W = Eigen::Vector3d::Zero(), t2_W = Eigen::Vector3d::Zero();
+  int coupling = -1;  // index into the soft couplings, -1 when inactive
 };
 
 struct BodySnapshot {
@@ -83,6 +119,7 @@ struct BodySnapshot {
 };
 
 struct Prismatic {
+  int body = -1;
   dJointID joint = nullptr;
   dJointFeedback feedback{};
 };
@@ -109,6 +146,21 @@ struct MultibodyWorld::Impl {
   std::vector<ContactPlan> contact_plans;
   std::vector<BodySnapshot> snapshot;
   double time = 0.0;
+  StepMethod method = StepMethod::kBandedImplicit;
+  StepStatistics statistics;
+  // Banded step work storage.
+  ImplicitForceSolver solver;
+  std::vector<SolverBody> solver_bodies;
+  std::vector<SoftCoupling> couplings;  // elements first, then contacts
+  std::vector<HardRow> hard_rows;
+  std::vector<SolverVector6> base_wrench;  // applied force + gyroscopic torque
+  // Hard rows from first_friction_row on are vise friction, of these joints.
+  int first_friction_row = 0;
+  std::vector<int> friction_joint;
+  std::vector<Eigen::Vector3d> contact_force_on_a;
+  // Last step's contact states, the first guess of this step's active set
+  // for the contact with the same bodies and tag.
+  std::vector<std::pair<ContactIncident, ContactPlan>> previous_plans;
 
   dBodyID body(int i) const {
     if (i < 0 || i >= static_cast<int>(bodies.size()))
@@ -125,6 +177,15 @@ struct MultibodyWorld::Impl {
   bool UpdateFrictionStates();
   void TakeSnapshot();
   void RestoreSnapshot();
+  // Banded step (StepMethod::kBandedImplicit).
+  StepStatus StepBanded(double h);
+  StepStatus StepOdeRows(double h);
+  void CollectBodies();
+  SoftCoupling ElementCoupling(const Element& e, double h) const;
+  void AddContactCouplings();
+  void CollectHardRows(double h);
+  bool UpdateContactStates(const ImplicitStepSolution& sol);
+  void EnableElementJoints(bool enable);
 
   FieldElementState ElementState(const Element& e) const;
 };
@@ -145,6 +206,7 @@ MultibodyWorld::MultibodyWorld() : impl_(std::make_unique<Impl>()) {
 }
 
 MultibodyWorld::~MultibodyWorld() {
+  const ScopedOdeAssertionsIgnored quiet;
   dJointGroupDestroy(impl_->contact_group);
   dWorldSetStepThreadingImplementation(impl_->world, nullptr, nullptr);
   dWorldDestroy(impl_->world);  // destroys bodies and joints
@@ -260,6 +322,10 @@ int MultibodyWorld::AddFieldElement(int bi, int bj, const Eigen::Vector3d& p_WoE
   dJointAttach(e.rotation, b_i, b_j);
   dJointSetAMotorMode(e.rotation, dAMotorUser);
   dJointSetAMotorNumAxes(e.rotation, 3);
+  if (impl_->method != StepMethod::kOdeRows) {  // the banded solve carries them
+    for (dJointID j : e.translation) dJointDisable(j);
+    dJointDisable(e.rotation);
+  }
   impl_->elements.push_back(e);
   return static_cast<int>(impl_->elements.size()) - 1;
 }
@@ -467,6 +533,7 @@ Eigen::Vector3d MultibodyWorld::BallJointAnchorOnA(int joint) const {
 
 int MultibodyWorld::AddPrismaticJoint(int body, const Eigen::Vector3d& axis) {
   Prismatic p;
+  p.body = body;
   p.joint = dJointCreateSlider(impl_->world, nullptr);
   dJointAttach(p.joint, impl_->body(body), nullptr);
   const Eigen::Vector3d a = axis.normalized();
@@ -612,65 +679,452 @@ bool MultibodyWorld::Impl::UpdateFrictionStates() {
   return changed;
 }
 
-StepStatus MultibodyWorld::Step(double h) {
+StepStatus MultibodyWorld::Impl::StepOdeRows(double h) {
   StepStatus status;
-  if (!(h > 0.0)) throw std::invalid_argument("MultibodyWorld::Step: h must be > 0");
-  Impl& m = *impl_;
-  try {
-    for (Element& e : m.elements) m.UpdateElementRows(e, h);
-    for (BallJoint& b : m.balls) {
-      dJointSetFeedback(b.joint, &b.feedback);
-      if (b.friction) dJointSetFeedback(b.friction, &b.friction_feedback);
-      m.UpdateBallRows(b, h);
+  for (Element& e : elements) UpdateElementRows(e, h);
+  for (BallJoint& b : balls) {
+    dJointSetFeedback(b.joint, &b.feedback);
+    if (b.friction) dJointSetFeedback(b.friction, &b.friction_feedback);
+    UpdateBallRows(b, h);
+  }
+  for (Prismatic& p : prismatics) dJointSetFeedback(p.joint, &p.feedback);
+  PlanContacts(h);
+  TakeSnapshot();
+  // Vise friction: solve with the sticking axes unbounded and the sliding
+  // ones explicit, switch the axes whose state the solution contradicts
+  // and solve again; after kMaxFrictionSolves, ODE's bounded rows. Contact
+  // friction stays in ODE's bounded rows: dContactApprox1 bounds it by the
+  // normal force of the frictionless sub-problem, which an unbounded or
+  // explicit formulation cannot reproduce without a second solve.
+  for (int attempt = 0; attempt <= kMaxFrictionSolves; ++attempt) {
+    const bool bounded = attempt == kMaxFrictionSolves;
+    if (attempt > 0) RestoreSnapshot();
+    for (BallJoint& b : balls) {
+      if (!b.friction) continue;
+      SetBallFrictionRows(b, bounded);
+      // A motor left without rows writes no feedback.
+      b.friction_feedback = dJointFeedback{};
+      const Eigen::Vector3d& t = b.explicit_torque;
+      if (t.squaredNorm() > 0.0) {
+        dBodyAddTorque(bodies[b.body_a], t.x(), t.y(), t.z());
+        if (b.body_b >= 0) dBodyAddTorque(bodies[b.body_b], -t.x(), -t.y(), -t.z());
+      }
     }
-    for (Prismatic& p : m.prismatics) dJointSetFeedback(p.joint, &p.feedback);
-    m.PlanContacts(h);
-    m.TakeSnapshot();
-    // Vise friction: solve with the sticking axes unbounded and the sliding
-    // ones explicit, switch the axes whose state the solution contradicts
-    // and solve again; after kMaxFrictionSolves, ODE's bounded rows. Contact
-    // friction stays in ODE's bounded rows: dContactApprox1 bounds it by the
-    // normal force of the frictionless sub-problem, which an unbounded or
-    // explicit formulation cannot reproduce without a second solve.
-    for (int attempt = 0; attempt <= kMaxFrictionSolves; ++attempt) {
-      const bool bounded = attempt == kMaxFrictionSolves;
-      if (attempt > 0) m.RestoreSnapshot();
-      for (BallJoint& b : m.balls) {
-        if (!b.friction) continue;
-        m.SetBallFrictionRows(b, bounded);
-        // A motor left without rows writes no feedback.
-        b.friction_feedback = dJointFeedback{};
-        const Eigen::Vector3d& t = b.explicit_torque;
-        if (t.squaredNorm() > 0.0) {
-          dBodyAddTorque(m.bodies[b.body_a], t.x(), t.y(), t.z());
-          if (b.body_b >= 0) dBodyAddTorque(m.bodies[b.body_b], -t.x(), -t.y(), -t.z());
+    CreateContactJoints();
+    for (size_t i = 0; i < bodies.size(); ++i) {
+      const Eigen::Vector3d& f = applied_force[i];
+      if (f.squaredNorm() > 0.0) dBodyAddForce(bodies[i], f.x(), f.y(), f.z());
+    }
+    ++statistics.solves;
+    if (!dWorldStep(world, h)) {
+      status.ok = false;
+      status.message = "dWorldStep failed (out of memory)";
+      return status;
+    }
+    if (bounded || !UpdateFrictionStates()) break;
+  }
+  contact_force_on_a.assign(pending_contacts.size(), Eigen::Vector3d::Zero());
+  for (size_t k = 0; k < pending_contacts.size(); ++k)
+    if (pending_contacts[k].depth > 0.0) contact_force_on_a[k] = ToEigen(contact_feedback[k].f1);
+  return status;
+}
+
+void MultibodyWorld::Impl::EnableElementJoints(bool enable) {
+  for (Element& e : elements) {
+    for (dJointID j : e.translation) enable ? dJointEnable(j) : dJointDisable(j);
+    enable ? dJointEnable(e.rotation) : dJointDisable(e.rotation);
+  }
+  if (!enable) dJointGroupEmpty(contact_group);
+}
+
+void MultibodyWorld::Impl::CollectBodies() {
+  const size_t n = bodies.size();
+  solver_bodies.resize(n);
+  base_wrench.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const dBodyID b = bodies[i];
+    SolverBody& sb = solver_bodies[i];
+    sb.kinematic = dBodyIsKinematic(b) != 0;
+    sb.u0.head<3>() = ToEigen(dBodyGetLinearVel(b));
+    sb.u0.tail<3>() = ToEigen(dBodyGetAngularVel(b));
+    base_wrench[i].setZero();
+    if (sb.kinematic) continue;
+    dMass m;
+    dBodyGetMass(b, &m);
+    Eigen::Matrix3d I_B;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) I_B(r, c) = m.I[4 * r + c];
+    const Eigen::Matrix3d R = RotationOf(b);
+    sb.mass = m.mass;
+    sb.inertia_W = R * I_B * R.transpose();
+    const Eigen::Vector3d w = sb.u0.tail<3>();
+    base_wrench[i].head<3>() = applied_force[i];
+    // ODE's dWorldStep adds the gyroscopic torque explicitly; the same here.
+    if (dBodyGetGyroscopicMode(b)) base_wrench[i].tail<3>() = -w.cross(sb.inertia_W * w);
+  }
+}
+
+SoftCoupling MultibodyWorld::Impl::ElementCoupling(const Element& e, double h) const {
+  const dBodyID b_i = bodies[e.body_i], b_j = bodies[e.body_j];
+  const Eigen::Matrix3d R_WBi = RotationOf(b_i), R_WBj = RotationOf(b_j);
+  const Eigen::Vector3d p_WoBi_W = ToEigen(dBodyGetPosition(b_i));
+  const Eigen::Vector3d p_WoBj_W = ToEigen(dBodyGetPosition(b_j));
+  const Eigen::Vector3d p_WoEio_W = p_WoBi_W + R_WBi * e.p_BiEo_Bi;
+  const Eigen::Vector3d p_WoEjo_W = p_WoBj_W + R_WBj * e.p_BjEo_Bj;
+  const Eigen::Matrix3d R_WEi = R_WBi * e.R_BiE, R_WEj = R_WBj * e.R_BjE;
+  Vector6d q;
+  q.head<3>() = R_WEj.transpose() * (p_WoEio_W - p_WoEjo_W);
+  const Eigen::AngleAxisd aa(R_WEj.transpose() * R_WEi);
+  q.tail<3>() = aa.angle() * aa.axis();
+  const FieldElementEvaluation ev = EvaluateFieldElement(e.parameters, q, Vector6d::Zero());
+  // Row impedance h K_t + C in Ej; kept positive semi-definite (a negative
+  // tangent would make the step matrix indefinite).
+  Matrix6d A_E = h * ev.tangent_stiffness + ev.damping;
+  A_E = 0.5 * (A_E + A_E.transpose()).eval();
+  if (Eigen::LLT<Matrix6d>(A_E).info() != Eigen::Success) {
+    Eigen::SelfAdjointEigenSolver<Matrix6d> eig(A_E);
+    const Vector6d mu = eig.eigenvalues().cwiseMax(kMinRowImpedance);
+    A_E = eig.eigenvectors() * mu.asDiagonal() * eig.eigenvectors().transpose();
+  }
+  Matrix6d T = Matrix6d::Zero();
+  T.topLeftCorner<3, 3>() = R_WEj;
+  T.bottomRightCorner<3, 3>() = R_WEj;
+  // Rows act at the markers' midpoint (action and reaction collinear).
+  const Eigen::Vector3d p_WoM_W = 0.5 * (p_WoEio_W + p_WoEjo_W);
+  SoftCoupling c;
+  c.body_a = e.body_i;
+  c.body_b = e.body_j;
+  c.J_a = RowJacobian::Zero(6, 6);
+  c.J_a.topRows<3>() = PointJacobian(p_WoM_W - p_WoBi_W);
+  c.J_a.bottomRightCorner<3, 3>().setIdentity();
+  c.J_b = RowJacobian::Zero(6, 6);
+  c.J_b.topRows<3>() = -PointJacobian(p_WoM_W - p_WoBj_W);
+  c.J_b.bottomRightCorner<3, 3>() = -Eigen::Matrix3d::Identity();
+  c.A = T * A_E * T.transpose();
+  c.f0 = T * (-ev.elastic);
+  return c;
+}
+
+void MultibodyWorld::Impl::AddContactCouplings() {
+  for (size_t k = 0; k < pending_contacts.size(); ++k) {
+    const ContactIncident& ci = pending_contacts[k];
+    ContactPlan& plan = contact_plans[k];
+    plan.coupling = -1;
+    if (!(ci.depth > 0.0) || !plan.active) continue;
+    const bool friction = plan.mu > 0.0 && law.mu_static > 0.0;
+    const int rows = friction ? 3 : 1;
+    Eigen::Matrix<double, Eigen::Dynamic, 3, 0, 3, 3> D(rows, 3);
+    D.row(0) = ci.normal_W.transpose();
+    SoftCoupling c;
+    c.body_a = ci.body_a;
+    c.body_b = ci.body_b;
+    c.A = RowMatrix::Zero(rows, rows);
+    c.f0 = RowVector::Zero(rows);
+    c.A(0, 0) = plan.impedance;
+    c.f0(0) = plan.f_el;
+    if (friction && plan.sliding) {
+      D.row(1) = plan.slide_dir_W.transpose();
+      D.row(2) = ci.normal_W.cross(plan.slide_dir_W).transpose();
+      c.f0(1) = plan.slide_force;  // A(1, 1) = 0: a constant force
+      c.A(2, 2) = plan.slide_force / plan.slip_speed;
+    } else if (friction) {
+      D.row(1) = plan.t1_W.transpose();
+      D.row(2) = plan.t2_W.transpose();
+      c.A(1, 1) = c.A(2, 2) = plan.viscous;
+    }
+    const Eigen::Vector3d p_a = ToEigen(dBodyGetPosition(bodies[ci.body_a]));
+    c.J_a = D * PointJacobian(ci.p_WoC_W - p_a);
+    if (ci.body_b >= 0) {
+      const Eigen::Vector3d p_b = ToEigen(dBodyGetPosition(bodies[ci.body_b]));
+      c.J_b = -(D * PointJacobian(ci.p_WoC_W - p_b));
+    }
+    plan.coupling = static_cast<int>(couplings.size());
+    couplings.push_back(std::move(c));
+  }
+}
+
+void MultibodyWorld::Impl::CollectHardRows(double h) {
+  hard_rows.clear();
+  for (const BallJoint& b : balls) {
+    dVector3 a1, a2;
+    dJointGetBallAnchor(b.joint, a1);
+    dJointGetBallAnchor2(b.joint, a2);
+    const double erp = dJointGetBallParam(b.joint, dParamERP);
+    const double cfm = dJointGetBallParam(b.joint, dParamCFM);
+    const Eigen::Vector3d p1 = ToEigen(a1), p2 = ToEigen(a2);
+    const Eigen::Matrix<double, 3, 6> Ja =
+        PointJacobian(p1 - ToEigen(dBodyGetPosition(bodies[b.body_a])));
+    Eigen::Matrix<double, 3, 6> Jb = Eigen::Matrix<double, 3, 6>::Zero();
+    if (b.body_b >= 0) Jb = -PointJacobian(p2 - ToEigen(dBodyGetPosition(bodies[b.body_b])));
+    for (int r = 0; r < 3; ++r) {
+      HardRow row;
+      row.body_a = b.body_a;
+      row.body_b = b.body_b;
+      row.J_a = Ja.row(r).transpose();
+      row.J_b = Jb.row(r).transpose();
+      row.rhs = erp / h * (p2(r) - p1(r));
+      row.cfm = cfm;
+      hard_rows.push_back(row);
+    }
+  }
+  for (const Prismatic& p : prismatics) {
+    dVector3 ax;
+    dJointGetSliderAxis(p.joint, ax);
+    const Eigen::Vector3d axis = ToEigen(ax);
+    Eigen::Vector3d e1 = axis.unitOrthogonal();
+    const Eigen::Vector3d perp[2] = {e1, axis.cross(e1)};
+    for (int r = 0; r < 5; ++r) {
+      HardRow row;
+      row.body_a = p.body;
+      if (r < 3) {
+        row.J_a(3 + r) = 1.0;
+      } else {
+        row.J_a.head<3>() = perp[r - 3];
+      }
+      row.cfm = kRigidCfm;
+      hard_rows.push_back(row);
+    }
+  }
+  // Vise friction: per world axis a rigid row bounded by the friction
+  // torque (the bounded LCP of the joint's friction).
+  first_friction_row = static_cast<int>(hard_rows.size());
+  friction_joint.clear();
+  for (size_t k = 0; k < balls.size(); ++k) {
+    const BallJoint& b = balls[k];
+    if (!b.friction || !(b.fmax > kMinFrictionBound)) continue;
+    for (int r = 0; r < 3; ++r) {
+      HardRow row;
+      row.body_a = b.body_a;
+      row.body_b = b.body_b;
+      row.J_a(3 + r) = 1.0;
+      row.J_b(3 + r) = -1.0;
+      row.cfm = dJointGetAMotorParam(b.friction, dParamCFM);
+      row.lo = -b.fmax;
+      row.hi = b.fmax;
+      hard_rows.push_back(row);
+      friction_joint.push_back(static_cast<int>(k));
+    }
+  }
+}
+
+bool MultibodyWorld::Impl::UpdateContactStates(const ImplicitStepSolution& sol) {
+  bool changed = false;
+  for (size_t k = 0; k < pending_contacts.size(); ++k) {
+    const ContactIncident& ci = pending_contacts[k];
+    ContactPlan& plan = contact_plans[k];
+    if (!(ci.depth > 0.0)) continue;
+    // Relative velocity of the contact point at the end of the step.
+    const Eigen::Vector3d p_a = ToEigen(dBodyGetPosition(bodies[ci.body_a]));
+    Eigen::Vector3d v_rel = PointJacobian(ci.p_WoC_W - p_a) * sol.u[ci.body_a];
+    if (ci.body_b >= 0) {
+      const Eigen::Vector3d p_b = ToEigen(dBodyGetPosition(bodies[ci.body_b]));
+      v_rel -= PointJacobian(ci.p_WoC_W - p_b) * sol.u[ci.body_b];
+    }
+    const double y_n = ci.normal_W.dot(v_rel);
+    if (!plan.active) {
+      if (plan.f_el - plan.impedance * y_n > 0.0) {
+        plan.active = true;
+        plan.sliding = false;
+        changed = true;
+      }
+      continue;
+    }
+    const RowVector& lambda = sol.lambda[plan.coupling];
+    const double f_n = lambda(0);
+    if (f_n < 0.0) {
+      plan.active = false;
+      changed = true;
+      continue;
+    }
+    if (!(plan.mu > 0.0 && law.mu_static > 0.0)) continue;
+    const double bound = plan.mu * f_n;
+    const Eigen::Vector3d v_t = v_rel - y_n * ci.normal_W;
+    // The regularised law: F_t = -c v_t while c |v_t| <= mu F_n (sticking),
+    // -mu F_n v_t/|v_t| beyond (sliding).
+    const double vt = v_t.norm();
+    const double viscous_force = plan.viscous * vt;
+    if (!plan.sliding) {
+      if (viscous_force > bound * (1.0 + kFrictionSlack) && bound > kMinFrictionBound) {
+        plan.sliding = true;
+        plan.slide_dir_W = -v_t / vt;
+        plan.slide_force = bound;
+        plan.slip_speed = vt;
+        changed = true;
+      }
+      continue;
+    }
+    if (viscous_force < bound * (1.0 - kFrictionSlack) || !(bound > kMinFrictionBound)) {
+      plan.sliding = false;
+      changed = true;
+      continue;
+    }
+    const Eigen::Vector3d dir = -v_t / vt;
+    // (The slip speed only sets the slope across the slide direction, which
+    // vanishes at the solution: it does not count as a change.)
+    if (dir.dot(plan.slide_dir_W) < 1.0 - kSlideMagnitudeTolerance ||
+        std::abs(bound - plan.slide_force) > kSlideMagnitudeTolerance * bound)
+      changed = true;
+    plan.slide_dir_W = dir;
+    plan.slide_force = bound;
+    plan.slip_speed = vt;
+  }
+  return changed;
+}
+
+StepStatus MultibodyWorld::Impl::StepBanded(double h) {
+  StepStatus status;
+  for (BallJoint& b : balls) {
+    dJointSetFeedback(b.joint, &b.feedback);
+    if (b.friction) dJointSetFeedback(b.friction, &b.friction_feedback);
+    UpdateBallRows(b, h);
+  }
+  for (Prismatic& p : prismatics) dJointSetFeedback(p.joint, &p.feedback);
+  PlanContacts(h);
+  for (size_t k = 0; k < pending_contacts.size(); ++k) {
+    ContactPlan& plan = contact_plans[k];
+    const ContactIncident& c = pending_contacts[k];
+    plan.t1_W = c.normal_W.unitOrthogonal();
+    plan.t2_W = c.normal_W.cross(plan.t1_W);
+    for (const auto& [old_contact, old_plan] : previous_plans) {
+      if (old_contact.body_a != c.body_a || old_contact.body_b != c.body_b ||
+          old_contact.tag != c.tag)
+        continue;
+      plan.active = old_plan.active;
+      plan.sliding = old_plan.sliding && old_plan.slip_speed > 0.0;
+      if (plan.sliding) {
+        // Slide direction projected on this step's tangent plane.
+        const Eigen::Vector3d d =
+            old_plan.slide_dir_W - old_plan.slide_dir_W.dot(c.normal_W) * c.normal_W;
+        if (d.norm() > 0.5) {
+          plan.slide_dir_W = d.normalized();
+          plan.slip_speed = old_plan.slip_speed;
+          plan.slide_force = plan.mu * plan.f_el;
+        } else {
+          plan.sliding = false;
         }
       }
-      m.CreateContactJoints();
-      for (size_t i = 0; i < m.bodies.size(); ++i) {
-        const Eigen::Vector3d& f = m.applied_force[i];
-        if (f.squaredNorm() > 0.0) dBodyAddForce(m.bodies[i], f.x(), f.y(), f.z());
-      }
-      if (!dWorldStep(m.world, h)) {
-        status.ok = false;
-        status.message = "dWorldStep failed (out of memory)";
-        return status;
-      }
-      if (bounded || !m.UpdateFrictionStates()) break;
+      break;
     }
+  }
+  CollectBodies();
+  for (size_t i = 0; i < bodies.size(); ++i) solver_bodies[i].wrench = base_wrench[i];
+  couplings.clear();
+  for (const Element& e : elements) couplings.push_back(ElementCoupling(e, h));
+  const size_t n_elements = couplings.size();
+  // Vise friction: bounded rows of the banded solve, whose torques are then
+  // applied to ODE's bodies like the soft forces. (ODE's own bounded rows see
+  // the horn segment's bare inertia, about 1e-12 kg*m^2, and its LCP pivots
+  // fail on that scaling: dxLDLTRemove.) The motor keeps no rows.
+  static constexpr int kFMax[3] = {dParamFMax, dParamFMax2, dParamFMax3};
+  for (BallJoint& b : balls) {
+    if (!b.friction) continue;
+    b.explicit_torque.setZero();
+    b.friction_feedback = dJointFeedback{};
+    for (int r = 0; r < 3; ++r) dJointSetAMotorParam(b.friction, kFMax[r], 0.0);
+  }
+  CollectHardRows(h);
+  ImplicitStepSolution sol;
+  bool converged = false;
+  for (int iteration = 0; iteration < kMaxActiveSetSolves; ++iteration) {
+    couplings.resize(n_elements);
+    AddContactCouplings();
+    sol = solver.Solve(h, solver_bodies, couplings, hard_rows);
+    ++statistics.solves;
+    if (!sol.ok) {
+      status.ok = false;
+      status.message = "banded implicit step: " + sol.message;
+      return status;
+    }
+    // Contact forces of this solution, before its states are updated.
+    contact_force_on_a.assign(pending_contacts.size(), Eigen::Vector3d::Zero());
+    for (size_t k = 0; k < pending_contacts.size(); ++k) {
+      const ContactPlan& plan = contact_plans[k];
+      if (plan.coupling < 0) continue;
+      const RowVector& l = sol.lambda[plan.coupling];
+      Eigen::Vector3d f = l(0) * pending_contacts[k].normal_W;
+      if (l.size() == 3 && plan.sliding)
+        f += l(1) * plan.slide_dir_W + l(2) * pending_contacts[k].normal_W.cross(plan.slide_dir_W);
+      else if (l.size() == 3)
+        f += l(1) * plan.t1_W + l(2) * plan.t2_W;
+      contact_force_on_a[k] = f;
+    }
+    if (!UpdateContactStates(sol)) {
+      converged = true;
+      break;
+    }
+  }
+  previous_plans.clear();
+  for (size_t k = 0; k < pending_contacts.size(); ++k)
+    if (pending_contacts[k].depth > 0.0)
+      previous_plans.emplace_back(pending_contacts[k], contact_plans[k]);
+  // Not converged: the last solution is kept (the contact states it was
+  // solved with differ from the ones its forces imply by one switch).
+  if (!converged) ++statistics.unconverged_active_sets;
+
+  std::vector<SolverVector6> wrench =
+      ImplicitForceSolver::SoftWrenches(solver_bodies, couplings, sol);
+  for (size_t k = first_friction_row; k < hard_rows.size(); ++k) {
+    const HardRow& row = hard_rows[k];
+    const double torque = sol.lambda_hard[k];
+    BallJoint& b = balls[friction_joint[k - first_friction_row]];
+    b.explicit_torque += row.J_a.tail<3>() * torque;
+    wrench[row.body_a] += row.J_a * torque;
+    if (row.body_b >= 0) wrench[row.body_b] += row.J_b * torque;
+  }
+  for (size_t i = 0; i < bodies.size(); ++i) {
+    if (solver_bodies[i].kinematic) continue;
+    Eigen::Vector3d f = wrench[i].head<3>() + applied_force[i];
+    Eigen::Vector3d t = wrench[i].tail<3>();
+    dBodyAddForce(bodies[i], f.x(), f.y(), f.z());
+    dBodyAddTorque(bodies[i], t.x(), t.y(), t.z());
+  }
+  if (!dWorldStep(world, h)) {
+    status.ok = false;
+    status.message = "dWorldStep failed (out of memory)";
+    return status;
+  }
+  for (size_t i = 0; i < bodies.size(); ++i) {
+    if (solver_bodies[i].kinematic) continue;
+    SolverVector6 u;
+    u.head<3>() = ToEigen(dBodyGetLinearVel(bodies[i]));
+    u.tail<3>() = ToEigen(dBodyGetAngularVel(bodies[i]));
+    statistics.max_velocity_mismatch =
+        std::max(statistics.max_velocity_mismatch, (u - sol.u[i]).head<3>().norm());
+    statistics.max_angular_velocity_mismatch =
+        std::max(statistics.max_angular_velocity_mismatch, (u - sol.u[i]).tail<3>().norm());
+  }
+  return status;
+}
+
+void MultibodyWorld::SetStepMethod(StepMethod method) {
+  impl_->method = method;
+  impl_->EnableElementJoints(method == StepMethod::kOdeRows);
+}
+
+StepMethod MultibodyWorld::step_method() const { return impl_->method; }
+
+const StepStatistics& MultibodyWorld::statistics() const { return impl_->statistics; }
+
+StepStatus MultibodyWorld::Step(double h) {
+  if (!(h > 0.0)) throw std::invalid_argument("MultibodyWorld::Step: h must be > 0");
+  Impl& m = *impl_;
+  StepStatus status;
+  try {
+    status = m.method == StepMethod::kOdeRows ? m.StepOdeRows(h) : m.StepBanded(h);
   } catch (const OdeError& error) {
     status.ok = false;
     status.message = error.what();
-    return status;
   }
+  if (!status.ok) return status;
   m.time += h;
+  ++m.statistics.steps;
   m.contact_results.clear();
   for (size_t k = 0; k < m.pending_contacts.size(); ++k) {
     const ContactIncident& c = m.pending_contacts[k];
     if (!(c.depth > 0.0)) continue;
     ContactResult r;
     r.incident = c;
-    r.f_on_a_W = ToEigen(m.contact_feedback[k].f1);
+    r.f_on_a_W = m.contact_force_on_a[k];
     r.normal_force = r.f_on_a_W.dot(c.normal_W);
     m.contact_results.push_back(r);
   }

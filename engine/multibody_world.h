@@ -11,6 +11,14 @@
 //     lambda_{n+1} = f(x_n) - (h K_t + C) J v_{n+1},
 // with K_t the tangent stiffness and C the damping along the row.
 //
+// Two ways to solve the same rows (StepMethod): by default the soft rows
+// (field elements, penalty contacts) are solved by Tessera's banded
+// ImplicitForceSolver and applied to the ODE bodies as forces, and ODE's
+// dWorldStep integrates with the rigid joints only; or every row goes to
+// dWorldStep (kOdeRows). The rows below are described as ODE rows; the banded
+// path uses the same laws (with the full 6x6 h K_t + C instead of its
+// eigenvectors, and an isotropic friction disk).
+//
 // Rows used:
 //  - Field element translations: three double-ball (DBall) rows along the
 //    eigenvectors e_i of h K_t + C (3x3, recomputed each step), all through
@@ -91,6 +99,31 @@ struct StepStatus {
   std::string message;
 };
 
+// How a step is solved. Both integrate the same linearly implicit law.
+enum class StepMethod {
+  // Tessera's banded solve of the soft rows (ImplicitForceSolver), whose
+  // forces are then applied to the ODE bodies; dWorldStep integrates them
+  // with the rigid joints (vises, slider, sticking vise friction), whose
+  // reactions come from ODE's joint feedback. Contact friction is the
+  // isotropic Coulomb disk bounded by the implicit normal force. Default.
+  kBandedImplicit,
+  // Every row inside ODE's dense dWorldStep (the first implementation;
+  // kept as a reference). Contact friction is ODE's friction pyramid.
+  kOdeRows,
+};
+
+// Counters since the world was built.
+struct StepStatistics {
+  long steps = 0;
+  long solves = 0;  // linear solves (active-set iterations) of kBandedImplicit
+  long unconverged_active_sets = 0;  // steps that kept the last iterate
+  // Largest |v_ODE - v_predicted| (m/s) and |w_ODE - w_predicted| (rad/s)
+  // of a body after dWorldStep: how far ODE's integration of the banded
+  // step's forces strays from the banded solve's own velocities (round-off).
+  double max_velocity_mismatch = 0.0;
+  double max_angular_velocity_mismatch = 0.0;
+};
+
 class MultibodyWorld {
  public:
   MultibodyWorld();
@@ -154,6 +187,10 @@ class MultibodyWorld {
   void SetContacts(std::vector<ContactIncident> contacts);
   // Results of the last step's contacts.
   const std::vector<ContactResult>& contact_results() const;
+
+  void SetStepMethod(StepMethod method);
+  StepMethod step_method() const;
+  const StepStatistics& statistics() const;
 
   // One linearly implicit step of h seconds. A non-finite state or an ODE
   // error is reported in the status (the world is then unusable).

@@ -17,7 +17,10 @@ std::string Format(int num, const char* msg, va_list ap) {
   return "ODE (" + std::to_string(num) + "): " + buffer;
 }
 
+thread_local int g_quiet_depth = 0;
+
 void ThrowingHandler(int num, const char* msg, va_list ap) {
+  if (g_quiet_depth > 0) return;  // tearing down after a failed step
   throw OdeError(Format(num, msg, ap));
 }
 
@@ -47,5 +50,8 @@ void EnsureOdeThreadData() {
 }
 
 void SetOdeMessagesFatalForTesting(bool fatal) { g_messages_fatal = fatal; }
+
+ScopedOdeAssertionsIgnored::ScopedOdeAssertionsIgnored() { ++g_quiet_depth; }
+ScopedOdeAssertionsIgnored::~ScopedOdeAssertionsIgnored() { --g_quiet_depth; }
 
 }  // namespace tessera

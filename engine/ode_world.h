@@ -20,4 +20,16 @@ void EnsureOdeThreadData();
 
 void SetOdeMessagesFatalForTesting(bool fatal);
 
+// While one exists, ODE's error and debug handlers return instead of
+// throwing on this thread: for destroying a world whose step threw (ODE
+// asserts then that its threading job list is empty, and a destructor must
+// not throw).
+class ScopedOdeAssertionsIgnored {
+ public:
+  ScopedOdeAssertionsIgnored();
+  ~ScopedOdeAssertionsIgnored();
+  ScopedOdeAssertionsIgnored(const ScopedOdeAssertionsIgnored&) = delete;
+  ScopedOdeAssertionsIgnored& operator=(const ScopedOdeAssertionsIgnored&) = delete;
+};
+
 }  // namespace tessera

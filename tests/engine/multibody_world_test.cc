@@ -487,5 +487,185 @@ TEST(MultibodyWorldTest, ContactPenetrationIsEq4Inverse) {
   EXPECT_NEAR(world.contact_results()[0].normal_force, F, kForceTolerance);
 }
 
+// ---------------------------------------------------------------------------
+// The two step methods, and the banded method's Coulomb friction disk.
+
+// A body resting on the plane z = 0 (contact normal +z), pushed down by F_n
+// and along the plane by F_t; the contact is re-detected every step as
+// ContactPenetrationIsEq4Inverse does. Returns the world after n steps.
+struct PlaneSlide {
+  MultibodyWorld world;
+  int body = -1;
+  PlaneSlide(StepMethod method, const Eigen::Vector3d& f_tangential, double f_normal, int n,
+             double h) {
+    world.SetStepMethod(method);
+    world.SetContactLaw(PenaltyContactLaw{});
+    const double d0 = std::pow(f_normal / PenaltyContactLaw{}.stiffness, 1.0 / 2.25);
+    body = world.AddBody(SmallBody(Eigen::Vector3d(0, 0, -d0)));
+    world.SetAppliedForce(body, f_tangential - f_normal * Eigen::Vector3d::UnitZ());
+    for (int step = 0; step < n; ++step) {
+      ContactIncident c;
+      c.body_a = body;
+      c.p_WoC_W = world.GetBodyState(body).p_WoBo_W;
+      c.normal_W = Eigen::Vector3d::UnitZ();
+      c.depth = -c.p_WoC_W.z();
+      world.SetContacts({c});
+      const StepStatus st = world.Step(h);
+      EXPECT_TRUE(st.ok) << st.message;
+      if (!st.ok) return;
+    }
+  }
+};
+
+TEST(MultibodyWorldFrictionTest, StickingIsTheViscousRegularisation) {
+  // Below the bound the friction row is the viscous law F_t = -c v_t with
+  // c = mu_s F_n / v_s, so a push F_t < mu_s F_n creeps at the steady speed
+  // v = F_t / c = v_s F_t / (mu_s F_n): here F_t = mu_s F_n / 2 gives
+  // v = v_s / 2 = 5e-5 m/s, along the push.
+  const PenaltyContactLaw law;
+  const double f_n = 0.2;  // N
+  const Eigen::Vector3d dir = Eigen::Vector3d(1, 1, 0).normalized();
+  const PlaneSlide s(StepMethod::kBandedImplicit, 0.5 * law.mu_static * f_n * dir, f_n, 200,
+                     1e-3);
+  const Eigen::Vector3d v = s.world.GetBodyState(s.body).v_WBo_W;
+  // The body's m/h = 1e-2 N*s/m against c = 600 N*s/m: steady after a few
+  // steps; c uses the elastic force at the start of each step, which
+  // differs from F_n by the damping of a settled contact (round-off).
+  constexpr double kSpeedTolerance = 1e-9;  // m/s (2e-5 relative)
+  EXPECT_NEAR(v.dot(dir), 0.5 * law.stiction_velocity, kSpeedTolerance);
+  EXPECT_NEAR((v - v.dot(dir) * dir).norm(), 0.0, kSpeedTolerance);
+}
+
+TEST(MultibodyWorldFrictionTest, SlidingFrictionIsTheCoulombDiskNotAPyramid) {
+  // A push of 2 mu_s F_n at 45 degrees to the tangent axes: the body slides
+  // and speeds up past v_d, where mu = mu_d. The friction force is then
+  // mu_d F_n exactly, opposite to the slip: an isotropic disk. (A friction
+  // pyramid bounds each tangent axis by mu F_n and would give sqrt(2) mu_d
+  // F_n at 45 degrees.)
+  const PenaltyContactLaw law;
+  const double f_n = 0.2;  // N
+  const Eigen::Vector3d dir = Eigen::Vector3d(1, 2, 0).normalized();
+  const PlaneSlide s(StepMethod::kBandedImplicit, 2.0 * law.mu_static * f_n * dir, f_n, 20,
+                     1e-3);
+  ASSERT_EQ(s.world.contact_results().size(), 1u);
+  const ContactResult& c = s.world.contact_results()[0];
+  const Eigen::Vector3d v = s.world.GetBodyState(s.body).v_WBo_W;
+  ASSERT_GT(v.norm(), law.friction_velocity);  // past v_d: mu = mu_d
+  const Eigen::Vector3d f_t = c.f_on_a_W - c.normal_force * Eigen::Vector3d::UnitZ();
+  // The active set ends when the slide force and direction change by less
+  // than 1e-3 relative between iterations (kSlideMagnitudeTolerance).
+  constexpr double kRelativeTolerance = 2e-3;
+  EXPECT_NEAR(f_t.norm(), law.mu_dynamic * c.normal_force,
+              kRelativeTolerance * law.mu_dynamic * c.normal_force);
+  EXPECT_GT(-f_t.normalized().dot(v.normalized()), 1.0 - kRelativeTolerance);
+  EXPECT_NEAR(c.normal_force, f_n, 1e-6 * f_n);
+}
+
+// A chain of 6 segments along x, its end segments on rigid ball joints,
+// pressed onto the plane z = 0 (one contact per inner segment) and pushed
+// sideways by loads on two inner segments: the same linearly implicit rows
+// solved both ways.
+std::vector<Eigen::Vector3d> RunPressedChain(StepMethod method, double mu,
+                                             StepStatistics* statistics,
+                                             double* max_speed = nullptr) {
+  MultibodyWorld world;
+  world.SetStepMethod(method);
+  PenaltyContactLaw law;
+  law.mu_static = mu;
+  law.mu_dynamic = mu / 3.0;
+  world.SetContactLaw(law);
+  FieldElementParameters p;
+  p.k_theta = 4e5;
+  p.k_theta_r = 1e4;
+  p.k_theta_z = 2e4;
+  p.k_r = 2e5;
+  p.k_rz = 5e3;
+  p.k_z = 1e5;
+  p.t_theta = 2e-2;
+  p.t_r = 3e-2;
+  p.t_z = 1e-2;
+  p.toe_half_length = 2e-5;
+  p.damping_ratio = 0.2;
+  const int n = 6;
+  const double dx = MmToM(1.0), z0 = -5e-6;
+  std::vector<int> body;
+  for (int i = 0; i < n; ++i) body.push_back(world.AddBody(SmallBody({i * dx, 0, z0})));
+  for (int i = 0; i + 1 < n; ++i)
+    world.AddFieldElement(body[i + 1], body[i], {(i + 0.5) * dx, 0, z0},
+                          Eigen::Matrix3d::Identity(), p);
+  world.AddBallJoint(body[0], -1, {0, 0, z0});
+  world.AddBallJoint(body[n - 1], -1, {(n - 1) * dx, 0, z0});
+  world.SetAppliedForce(body[2], Eigen::Vector3d(0.05, 0.3, -0.2));
+  world.SetAppliedForce(body[3], Eigen::Vector3d(0.0, 0.2, -0.1));
+  const double h = 2e-3;
+  for (int step = 0; step < 150; ++step) {
+    std::vector<ContactIncident> contacts;
+    for (int i = 1; i + 1 < n; ++i) {
+      ContactIncident c;
+      c.body_a = body[i];
+      c.p_WoC_W = world.GetBodyState(body[i]).p_WoBo_W;
+      c.normal_W = Eigen::Vector3d::UnitZ();
+      c.depth = -c.p_WoC_W.z();
+      c.tag = i;
+      contacts.push_back(c);
+    }
+    world.SetContacts(contacts);
+    const StepStatus st = world.Step(h);
+    EXPECT_TRUE(st.ok) << st.message;
+    if (!st.ok) break;
+    if (max_speed != nullptr)
+      for (int b : body) *max_speed = std::max(*max_speed, world.GetBodyState(b).v_WBo_W.norm());
+  }
+  std::vector<Eigen::Vector3d> p_out;
+  for (int b : body) p_out.push_back(world.GetBodyState(b).p_WoBo_W);
+  *statistics = world.statistics();
+  return p_out;
+}
+
+TEST(MultibodyWorldStepMethodTest, BandedAndOdeRowsAgreeWithoutFriction) {
+  // Without friction both methods solve the same linear system per step
+  // (ODE's DBall rows along the eigenvectors of h K_t + C carry the same
+  // 3x3 law as the banded solve's full block, and act through the same
+  // point); they differ by the solvers' round-off and the rigid joint's
+  // error correction (ERP), which the banded prediction leaves out.
+  StepStatistics banded_stats, ode_stats;
+  double max_speed = 0.0;
+  const auto banded =
+      RunPressedChain(StepMethod::kBandedImplicit, 0.0, &banded_stats, &max_speed);
+  const auto ode = RunPressedChain(StepMethod::kOdeRows, 0.0, &ode_stats);
+  constexpr double kAgreement = 1e-10;  // m, on motions of ~0.1 mm
+  double travel = 0.0;
+  for (size_t i = 0; i < banded.size(); ++i) {
+    EXPECT_LT((banded[i] - ode[i]).norm(), kAgreement) << "segment " << i;
+    travel = std::max(travel, (banded[i] - Eigen::Vector3d(i * MmToM(1.0), 0, -5e-6)).norm());
+  }
+  EXPECT_GT(travel, 1e-6);  // the chain did move
+  // ODE's step reproduces the banded prediction of the velocities, up to
+  // the round-off of its dense solve on the bare segments (1/m = 1e5,
+  // 1/I = 1e11 against the rigid rows' CFM of 1e-10). Measured: 4e-12 m/s
+  // and 2e-8 rad/s on speeds of 6e-4 m/s (0.6 rad/s over the 1 mm levers).
+  EXPECT_LT(banded_stats.max_velocity_mismatch, 1e-7 * max_speed);
+  EXPECT_LT(banded_stats.max_angular_velocity_mismatch, 1e-6 * max_speed / MmToM(1.0));
+  EXPECT_EQ(banded_stats.unconverged_active_sets, 0);
+  EXPECT_EQ(banded_stats.steps, 150);
+}
+
+TEST(MultibodyWorldStepMethodTest, WithFrictionTheDiskHoldsMoreThanThePyramid) {
+  // With friction the methods differ by design: ODE's pyramid bounds the
+  // friction by the normal force of a friction-free sub-solve, the banded
+  // step by the implicit normal force, on a disk. Both stay close.
+  StepStatistics banded_stats, ode_stats;
+  const auto banded = RunPressedChain(StepMethod::kBandedImplicit, 0.3, &banded_stats);
+  const auto ode = RunPressedChain(StepMethod::kOdeRows, 0.3, &ode_stats);
+  const auto frictionless = RunPressedChain(StepMethod::kBandedImplicit, 0.0, &banded_stats);
+  const Eigen::Vector3d p0(2 * MmToM(1.0), 0, -5e-6);
+  const double slide_banded = (banded[2] - p0).head<2>().norm();
+  const double slide_ode = (ode[2] - p0).head<2>().norm();
+  const double slide_free = (frictionless[2] - p0).head<2>().norm();
+  EXPECT_LT(slide_banded, slide_free);
+  EXPECT_LT(slide_ode, slide_free);
+  EXPECT_NEAR(slide_banded, slide_ode, 0.25 * slide_free);
+}
+
 }  // namespace
 }  // namespace tessera

@@ -1,0 +1,405 @@
+#include "engine/implicit_force_solver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <stdexcept>
+
+namespace tessera {
+namespace {
+
+using Matrix6 = Eigen::Matrix<double, 6, 6>;
+
+Matrix6 MassMatrix(const SolverBody& b) {
+  Matrix6 m = Matrix6::Zero();
+  m.topLeftCorner<3, 3>().diagonal().setConstant(b.mass);
+  m.bottomRightCorner<3, 3>() = b.inertia_W;
+  return m;
+}
+
+bool IsDynamic(const std::vector<SolverBody>& bodies, int i) {
+  return i >= 0 && !bodies[i].kinematic;
+}
+
+void CheckBody(const std::vector<SolverBody>& bodies, int i, const char* what) {
+  if (i < -1 || i >= static_cast<int>(bodies.size()))
+    throw std::invalid_argument(std::string("ImplicitForceSolver: ") + what + " body " +
+                                std::to_string(i) + " out of range");
+}
+
+}  // namespace
+
+bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen::VectorXd& lo,
+                const Eigen::VectorXd& hi, Eigen::VectorXd* x_out, int* iterations,
+                int max_iterations) {
+  // Block principal pivoting on the KKT conditions: free rows solve their
+  // equations, rows at a bound keep the gradient g = S x - r pointing out of
+  // the box (g >= 0 at lo, g <= 0 at hi). Each pass moves every violating row
+  // to its other set; a pass that would cycle moves only the first one
+  // (Murty's rule), which terminates.
+  const int n = static_cast<int>(r.size());
+  std::vector<int> state(n, 0);  // 0 free, -1 at lo, +1 at hi
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+  int passes = 0;
+  bool single = false;
+  for (; passes < max_iterations; ++passes) {
+    std::vector<int> free;
+    for (int i = 0; i < n; ++i) {
+      if (state[i] == 0) free.push_back(i);
+      else x(i) = state[i] < 0 ? lo(i) : hi(i);
+    }
+    if (!free.empty()) {
+      const int m = static_cast<int>(free.size());
+      Eigen::MatrixXd Sf(m, m);
+      Eigen::VectorXd rf(m);
+      for (int a = 0; a < m; ++a) {
+        rf(a) = r(free[a]);
+        for (int i = 0; i < n; ++i)
+          if (state[i] != 0) rf(a) -= S(free[a], i) * x(i);
+        for (int b = 0; b < m; ++b) Sf(a, b) = S(free[a], free[b]);
+      }
+      const Eigen::VectorXd xf = Sf.ldlt().solve(rf);
+      for (int a = 0; a < m; ++a) x(free[a]) = xf(a);
+    }
+    const Eigen::VectorXd g = S * x - r;
+    std::vector<int> violating;
+    for (int i = 0; i < n; ++i) {
+      const double scale = 1e-12 * (std::abs(r(i)) + 1.0);
+      if (state[i] == 0 && (x(i) < lo(i) || x(i) > hi(i))) violating.push_back(i);
+      if (state[i] < 0 && g(i) < -scale) violating.push_back(i);
+      if (state[i] > 0 && g(i) > scale) violating.push_back(i);
+    }
+    if (violating.empty()) {
+      *x_out = x;
+      *iterations = passes + 1;
+      return true;
+    }
+    if (passes >= 10) single = true;
+    for (size_t k = 0; k < (single ? 1 : violating.size()); ++k) {
+      const int i = violating[k];
+      if (state[i] == 0) state[i] = x(i) < lo(i) ? -1 : 1;
+      else state[i] = 0;
+    }
+  }
+  *x_out = x.cwiseMax(lo).cwiseMin(hi);
+  *iterations = passes;
+  return false;
+}
+
+ImplicitForceSolver::ImplicitForceSolver(ImplicitForceSolverOptions options)
+    : options_(options) {
+  if (options_.border_degree < 2)
+    throw std::invalid_argument("ImplicitForceSolver: border_degree must be >= 2");
+}
+
+int ImplicitForceSolver::DofOf(int body) const {
+  const int s = slot_[body];
+  return s >= 0 ? 6 * s : 6 * n_band_ + 6 * (-s - 1);
+}
+
+void ImplicitForceSolver::AddBlock(int dof_row, int dof_col, const Matrix6& block) {
+  // Adds block at H(dof_row.., dof_col..) and its transpose at the mirrored
+  // place, storing only the lower triangle.
+  const int nbd = 6 * n_band_;
+  const int p = half_band_;
+  for (int r = 0; r < 6; ++r) {
+    for (int c = 0; c < 6; ++c) {
+      int i = dof_row + r, j = dof_col + c;
+      if (dof_row == dof_col && c > r) continue;  // diagonal block: lower part
+      if (i < j) std::swap(i, j);
+      const double v = block(r, c);
+      if (i < nbd) {
+        if (i - j > p) throw std::logic_error("ImplicitForceSolver: entry outside the band");
+        band_[static_cast<size_t>(i) * (p + 1) + (j - i + p)] += v;
+      } else if (j < nbd) {
+        border_coupling_(j, i - nbd) += v;
+      } else {
+        border_block_(i - nbd, j - nbd) += v;
+      }
+    }
+  }
+}
+
+bool ImplicitForceSolver::Factorize(std::string* message) {
+  const int n = 6 * n_band_;
+  const int p = half_band_;
+  const int w = p + 1;
+  double* L = band_.data();
+  for (int i = 0; i < n; ++i) {
+    const int j0 = std::max(0, i - p);
+    double* Li = L + static_cast<size_t>(i) * w - i + p;  // Li[k] = L(i, k)
+    for (int j = j0; j <= i; ++j) {
+      const double* Lj = L + static_cast<size_t>(j) * w - j + p;
+      double s = Li[j];
+      const int k0 = std::max(j0, j - p);
+      for (int k = k0; k < j; ++k) s -= Li[k] * Lj[k];
+      if (j == i) {
+        if (!(s > 0.0)) {
+          *message = "the step matrix is not positive definite (dof " + std::to_string(i) + ")";
+          return false;
+        }
+        Li[i] = std::sqrt(s);
+      } else {
+        Li[j] = s / Lj[j];
+      }
+    }
+  }
+  if (n_border_ == 0) return true;
+  // X = L^-1 B, S = C - X^T X.
+  x_ = border_coupling_;
+  for (int c = 0; c < x_.cols(); ++c) {
+    double* y = x_.col(c).data();
+    for (int i = 0; i < n; ++i) {
+      const double* Li = L + static_cast<size_t>(i) * w - i + p;
+      double s = y[i];
+      for (int k = std::max(0, i - p); k < i; ++k) s -= Li[k] * y[k];
+      y[i] = s / Li[i];
+    }
+  }
+  Eigen::MatrixXd S = border_block_.selfadjointView<Eigen::Lower>();
+  S.noalias() -= x_.transpose() * x_;
+  schur_.compute(S);
+  if (schur_.info() != Eigen::Success) {
+    *message = "the border block of the step matrix is not positive definite";
+    return false;
+  }
+  return true;
+}
+
+void ImplicitForceSolver::ForwardInPlace(Eigen::Ref<Eigen::VectorXd> r, int first_nonzero) const {
+  const int n = 6 * n_band_;
+  const int p = half_band_;
+  const int w = p + 1;
+  const double* L = band_.data();
+  double* y = r.data();
+  for (int i = std::max(0, first_nonzero); i < n; ++i) {
+    const double* Li = L + static_cast<size_t>(i) * w - i + p;
+    double s = y[i];
+    for (int k = std::max(first_nonzero, i - p); k < i; ++k) s -= Li[k] * y[k];
+    y[i] = s / Li[i];
+  }
+  if (n_border_ > 0) {
+    auto z = r.tail(6 * n_border_);
+    if (first_nonzero < n) z.noalias() -= x_.transpose() * r.head(n);
+    schur_.matrixL().solveInPlace(z);
+  }
+}
+
+void ImplicitForceSolver::BackwardInPlace(Eigen::Ref<Eigen::VectorXd> r) const {
+  const int n = 6 * n_band_;
+  const int p = half_band_;
+  const int w = p + 1;
+  const double* L = band_.data();
+  double* y = r.data();
+  if (n_border_ > 0) {
+    auto z = r.tail(6 * n_border_);
+    schur_.matrixU().solveInPlace(z);
+    r.head(n).noalias() -= x_ * z;
+  }
+  for (int i = n - 1; i >= 0; --i) {
+    double s = y[i];
+    const int k1 = std::min(n - 1, i + p);
+    for (int k = i + 1; k <= k1; ++k)
+      s -= L[static_cast<size_t>(k) * w - k + p + i] * y[k];
+    y[i] = s / L[static_cast<size_t>(i) * w - i + p + i];
+  }
+}
+
+ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<SolverBody>& bodies,
+                                                const std::vector<SoftCoupling>& couplings,
+                                                const std::vector<HardRow>& hard_rows) {
+  if (!(h > 0.0)) throw std::invalid_argument("ImplicitForceSolver: h must be > 0");
+  const int nbodies = static_cast<int>(bodies.size());
+  for (int i = 0; i < nbodies; ++i)
+    if (!bodies[i].kinematic && !(bodies[i].mass > 0.0))
+      throw std::invalid_argument("ImplicitForceSolver: body " + std::to_string(i) +
+                                  " has no positive mass");
+  for (const SoftCoupling& c : couplings) {
+    CheckBody(bodies, c.body_a, "coupling");
+    CheckBody(bodies, c.body_b, "coupling");
+    const int m = static_cast<int>(c.f0.size());
+    if (c.J_a.rows() != m || c.A.rows() != m || c.A.cols() != m ||
+        (c.body_b >= 0 && c.J_b.rows() != m))
+      throw std::invalid_argument("ImplicitForceSolver: coupling rows do not match");
+  }
+  for (const HardRow& r : hard_rows) {
+    CheckBody(bodies, r.body_a, "hard row");
+    CheckBody(bodies, r.body_b, "hard row");
+    if (r.cfm < 0.0) throw std::invalid_argument("ImplicitForceSolver: cfm must be >= 0");
+    if (!(r.lo <= 0.0 && r.hi >= 0.0))
+      throw std::invalid_argument("ImplicitForceSolver: bounds must satisfy lo <= 0 <= hi");
+  }
+
+  // Structure: distinct dynamic neighbours per dynamic body.
+  std::vector<std::vector<int>> neighbours(nbodies);
+  for (const SoftCoupling& c : couplings) {
+    if (IsDynamic(bodies, c.body_a) && IsDynamic(bodies, c.body_b) && c.body_a != c.body_b) {
+      neighbours[c.body_a].push_back(c.body_b);
+      neighbours[c.body_b].push_back(c.body_a);
+    }
+  }
+  slot_.assign(nbodies, 0);
+  n_band_ = 0;
+  n_border_ = 0;
+  for (int i = 0; i < nbodies; ++i) {
+    if (bodies[i].kinematic) continue;
+    std::vector<int>& nb = neighbours[i];
+    std::sort(nb.begin(), nb.end());
+    nb.erase(std::unique(nb.begin(), nb.end()), nb.end());
+  }
+  for (int i = 0; i < nbodies; ++i) {
+    if (bodies[i].kinematic) {
+      slot_[i] = 0;
+      continue;
+    }
+    if (static_cast<int>(neighbours[i].size()) > options_.border_degree) {
+      slot_[i] = -(++n_border_);
+    } else {
+      slot_[i] = n_band_++;
+    }
+  }
+  int bandwidth = 0;
+  for (int i = 0; i < nbodies; ++i) {
+    if (bodies[i].kinematic || slot_[i] < 0) continue;
+    for (int j : neighbours[i])
+      if (slot_[j] >= 0) bandwidth = std::max(bandwidth, std::abs(slot_[i] - slot_[j]));
+  }
+  half_band_ = 6 * (bandwidth + 1) - 1;
+  const int nbd = 6 * n_band_;
+  const int ndof = nbd + 6 * n_border_;
+  band_.assign(static_cast<size_t>(nbd) * (half_band_ + 1), 0.0);
+  border_coupling_.setZero(nbd, 6 * n_border_);
+  border_block_.setZero(6 * n_border_, 6 * n_border_);
+
+  ImplicitStepSolution sol;
+  sol.bandwidth = bandwidth;
+  sol.border_bodies = n_border_;
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(ndof);
+  for (int i = 0; i < nbodies; ++i) {
+    if (bodies[i].kinematic) continue;
+    const Matrix6 m = MassMatrix(bodies[i]);
+    const int d = DofOf(i);
+    AddBlock(d, d, m);
+    b.segment<6>(d) = m * bodies[i].u0 + h * bodies[i].wrench;
+  }
+  for (const SoftCoupling& c : couplings) {
+    const bool da = IsDynamic(bodies, c.body_a), db = IsDynamic(bodies, c.body_b);
+    RowVector y_known = RowVector::Zero(c.f0.size());
+    if (c.body_a >= 0 && !da) y_known += c.J_a * bodies[c.body_a].u0;
+    if (c.body_b >= 0 && !db) y_known += c.J_b * bodies[c.body_b].u0;
+    const RowVector f0 = c.f0 - c.A * y_known;
+    if (da) {
+      const int d = DofOf(c.body_a);
+      b.segment<6>(d) += h * (c.J_a.transpose() * f0);
+      AddBlock(d, d, h * (c.J_a.transpose() * c.A * c.J_a));
+    }
+    if (db) {
+      const int d = DofOf(c.body_b);
+      b.segment<6>(d) += h * (c.J_b.transpose() * f0);
+      AddBlock(d, d, h * (c.J_b.transpose() * c.A * c.J_b));
+    }
+    if (da && db) {
+      if (c.body_a == c.body_b) {
+        const Matrix6 cross = h * (c.J_a.transpose() * c.A * c.J_b);
+        AddBlock(DofOf(c.body_a), DofOf(c.body_a), cross + cross.transpose());
+      } else {
+        AddBlock(DofOf(c.body_a), DofOf(c.body_b), h * (c.J_a.transpose() * c.A * c.J_b));
+      }
+    }
+  }
+  if (!Factorize(&sol.message)) return sol;
+
+  // With H = L L^T: w = L^-1 b; the hard rows' W = L^-1 G^T gives the
+  // Schur complement h W^T W + diag(cfm) and G H^-1 b = W^T w; then
+  // u = L^-T (w + h W lambda).
+  Eigen::VectorXd u_all = b;
+  ForwardInPlace(u_all);
+  std::vector<int> active;  // hard rows acting on a dynamic body
+  for (int r = 0; r < static_cast<int>(hard_rows.size()); ++r)
+    if (IsDynamic(bodies, hard_rows[r].body_a) || IsDynamic(bodies, hard_rows[r].body_b))
+      active.push_back(r);
+  const int nh = static_cast<int>(active.size());
+  sol.lambda_hard.assign(hard_rows.size(), 0.0);
+  if (nh > 0) {
+    Eigen::MatrixXd W = Eigen::MatrixXd::Zero(ndof, nh);
+    Eigen::VectorXd rhs(nh);
+    for (int k = 0; k < nh; ++k) {
+      const HardRow& r = hard_rows[active[k]];
+      rhs(k) = r.rhs;
+      int first = ndof;
+      if (IsDynamic(bodies, r.body_a)) {
+        W.col(k).segment<6>(DofOf(r.body_a)) += r.J_a;
+        first = std::min(first, DofOf(r.body_a));
+      } else if (r.body_a >= 0) {
+        rhs(k) -= r.J_a.dot(bodies[r.body_a].u0);
+      }
+      if (IsDynamic(bodies, r.body_b)) {
+        W.col(k).segment<6>(DofOf(r.body_b)) += r.J_b;
+        first = std::min(first, DofOf(r.body_b));
+      } else if (r.body_b >= 0) {
+        rhs(k) -= r.J_b.dot(bodies[r.body_b].u0);
+      }
+      ForwardInPlace(W.col(k), first);
+    }
+    rhs.noalias() -= W.transpose() * u_all;
+    Eigen::MatrixXd S(nh, nh);
+    S.noalias() = h * (W.transpose() * W);
+    bool bounded = false;
+    Eigen::VectorXd lo(nh), hi(nh);
+    for (int k = 0; k < nh; ++k) {
+      const HardRow& r = hard_rows[active[k]];
+      S(k, k) += r.cfm;
+      lo(k) = r.lo;
+      hi(k) = r.hi;
+      if (std::isfinite(r.lo) || std::isfinite(r.hi)) bounded = true;
+    }
+    Eigen::VectorXd lambda;
+    if (!bounded) {
+      Eigen::LDLT<Eigen::MatrixXd> ldlt(S);
+      lambda = ldlt.solve(rhs);
+      if (ldlt.info() != Eigen::Success) lambda.setConstant(NAN);
+    } else if (!SolveBoxQp(S, rhs, lo, hi, &lambda, &sol.box_iterations)) {
+      sol.message = "the bounded hard rows did not settle";
+      return sol;
+    }
+    if (!lambda.allFinite()) {
+      sol.message = "the hard rows are singular (redundant rigid constraints)";
+      return sol;
+    }
+    u_all.noalias() += h * (W * lambda);
+    for (int k = 0; k < nh; ++k) sol.lambda_hard[active[k]] = lambda(k);
+  }
+  BackwardInPlace(u_all);
+
+  sol.u.resize(nbodies);
+  for (int i = 0; i < nbodies; ++i)
+    sol.u[i] = bodies[i].kinematic ? bodies[i].u0 : SolverVector6(u_all.segment<6>(DofOf(i)));
+  sol.lambda.resize(couplings.size());
+  for (size_t k = 0; k < couplings.size(); ++k) {
+    const SoftCoupling& c = couplings[k];
+    RowVector y = RowVector::Zero(c.f0.size());
+    if (c.body_a >= 0) y += c.J_a * sol.u[c.body_a];
+    if (c.body_b >= 0) y += c.J_b * sol.u[c.body_b];
+    sol.lambda[k] = c.f0 - c.A * y;
+  }
+  if (!u_all.allFinite()) {
+    sol.message = "non-finite velocities";
+    return sol;
+  }
+  sol.ok = true;
+  return sol;
+}
+
+std::vector<SolverVector6> ImplicitForceSolver::SoftWrenches(
+    const std::vector<SolverBody>& bodies, const std::vector<SoftCoupling>& couplings,
+    const ImplicitStepSolution& solution) {
+  std::vector<SolverVector6> w(bodies.size(), SolverVector6::Zero());
+  for (size_t k = 0; k < couplings.size(); ++k) {
+    const SoftCoupling& c = couplings[k];
+    if (c.body_a >= 0) w[c.body_a] += c.J_a.transpose() * solution.lambda[k];
+    if (c.body_b >= 0) w[c.body_b] += c.J_b.transpose() * solution.lambda[k];
+  }
+  return w;
+}
+
+}  // namespace tessera

@@ -1,0 +1,139 @@
+#pragma once
+// The linearly implicit (backward-Euler) step of a set of rigid bodies joined
+// by stiff spring-dampers ("soft couplings") and a few rigid or ERP/CFM rows
+// ("hard rows"), solved with the sparsity of a tissue: a banded part (a chain
+// of segments, later a grid) plus a few dense "border" bodies (the v-block,
+// an indenter) that touch many segments. Pure Eigen: no ODE here.
+//
+// Law. Body k has the generalised velocity u_k = [v_WBo_W; w_WB_W] (m/s,
+// rad/s, world frame, at its centre of mass), mass matrix M_k = diag(m I,
+// I_W) and an external wrench f_k = [force; torque] (N, N*m, world, at the
+// centre of mass; gyroscopic torque included by the caller). A soft coupling
+// c between bodies a and b has a row-space velocity
+//     y_c = J_a u_a + J_b u_b                      (rows x 6 each)
+// and carries the row force
+//     lambda_c = f0_c - A_c y_c(n+1),               A_c symmetric >= 0,
+// i.e. a spring-damper f(x_n) - (h K_t + C) J v_{n+1} linearised about the
+// start of the step. Body a receives the wrench J_a^T lambda_c, body b
+// J_b^T lambda_c. A hard row r satisfies
+//     J_r u(n+1) = rhs_r - cfm_r lambda_r            (ODE's row convention),
+// with wrench J_r^T lambda_r. The step solves
+//     M (u(n+1) - u(n)) = h (f + sum_c J_c^T lambda_c + sum_r J_r^T lambda_r)
+// exactly (to rounding): with H = M + h sum_c J_c^T A_c J_c,
+//     H u = M u(n) + h (f + sum_c J_c^T f0_c) + h J_h^T lambda_h,
+//     (h J_h H^-1 J_h^T + diag(cfm)) lambda_h = rhs - J_h H^-1 b,
+// the last with the rows' bounds as a box-constrained convex quadratic
+// program (the bounded LCP of ODE's dWorldStep), solved exactly by active
+// sets on this small dense system.
+// Kinematic bodies (and the world, index -1) have known velocities; their
+// terms move to the right-hand side.
+//
+// Structure. Bodies with more than `border_degree` distinct soft neighbours
+// are border bodies; the others keep their index order and must form a band
+// (couplings between band bodies at most `w` positions apart). H is factored
+// by a banded Cholesky of the band part (cost ~ 36 n (6 w + 6)^2 / 2) and a
+// dense Schur complement for the border. Hard rows cost one pair of
+// triangular solves each.
+//
+// Units: SI throughout. Frames: world W.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+namespace tessera {
+
+using SolverVector6 = Eigen::Matrix<double, 6, 1>;
+// Row-space matrices of up to 6 rows (no heap allocation).
+using RowJacobian = Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor, 6, 6>;
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
+using RowVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1>;
+
+struct SolverBody {
+  bool kinematic = false;       // velocity u0 is prescribed for the step
+  double mass = 0.0;            // kg (> 0 unless kinematic)
+  Eigen::Matrix3d inertia_W = Eigen::Matrix3d::Identity();  // kg*m^2, about COM
+  SolverVector6 u0 = SolverVector6::Zero();     // [m/s; rad/s] at the start
+  SolverVector6 wrench = SolverVector6::Zero(); // [N; N*m] external, whole step
+};
+
+struct SoftCoupling {
+  int body_a = -1, body_b = -1;  // -1: the world
+  RowJacobian J_a, J_b;          // rows x 6 (J_b ignored for the world)
+  RowMatrix A;                   // rows x rows, symmetric positive semi-definite
+  RowVector f0;                  // rows
+};
+
+struct HardRow {
+  int body_a = -1, body_b = -1;
+  SolverVector6 J_a = SolverVector6::Zero(), J_b = SolverVector6::Zero();
+  double rhs = 0.0;  // target of J u (m/s or rad/s)
+  double cfm = 0.0;  // >= 0, (m/s) per N
+  // Bounds of lambda (N or N*m), as ODE's lo/hi: a row at a bound no longer
+  // holds J u = rhs - cfm lambda (a friction row sliding at its limit).
+  double lo = -INFINITY, hi = INFINITY;
+};
+
+struct ImplicitForceSolverOptions {
+  // Bodies with more distinct soft neighbours than this are border bodies
+  // (solved densely); a chain segment has 2, a grid piece 4.
+  int border_degree = 4;
+};
+
+struct ImplicitStepSolution {
+  bool ok = false;
+  std::string message;               // why not, when !ok
+  std::vector<SolverVector6> u;      // u(n+1) per body (kinematic: u0)
+  std::vector<RowVector> lambda;     // per soft coupling, row forces
+  std::vector<double> lambda_hard;   // per hard row
+  int bandwidth = 0;                 // in bodies, of the band part
+  int border_bodies = 0;
+  int box_iterations = 0;            // active-set passes of the bounded rows
+};
+
+// min 1/2 x^T S x - r^T x subject to lo <= x <= hi, S symmetric positive
+// definite (n small). Exact active-set iteration; returns false when it does
+// not settle within max_iterations (x is then the last feasible iterate).
+bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen::VectorXd& lo,
+                const Eigen::VectorXd& hi, Eigen::VectorXd* x, int* iterations,
+                int max_iterations = 50);
+
+class ImplicitForceSolver {
+ public:
+  explicit ImplicitForceSolver(ImplicitForceSolverOptions options = {});
+
+  // One step of length h (s). Throws std::invalid_argument on malformed
+  // input (index out of range, wrong row sizes, non-positive mass); a matrix
+  // that is not positive definite is a status, not an exception.
+  ImplicitStepSolution Solve(double h, const std::vector<SolverBody>& bodies,
+                             const std::vector<SoftCoupling>& couplings,
+                             const std::vector<HardRow>& hard_rows);
+
+  // Wrench [force; torque] on each body from the soft couplings of a
+  // solution (N, N*m, world).
+  static std::vector<SolverVector6> SoftWrenches(const std::vector<SolverBody>& bodies,
+                                                 const std::vector<SoftCoupling>& couplings,
+                                                 const ImplicitStepSolution& solution);
+
+ private:
+  ImplicitForceSolverOptions options_;
+  // Work storage reused between steps.
+  std::vector<int> slot_;     // body -> position in the band, or -(border index) - 1
+  std::vector<double> band_;  // lower band of the band part, row-major (n x (p + 1))
+  Eigen::MatrixXd border_coupling_;  // B: band dofs x border dofs
+  Eigen::MatrixXd border_block_;     // C: border x border
+  Eigen::MatrixXd x_;                // L_A^-1 B
+  Eigen::LLT<Eigen::MatrixXd> schur_;
+  int n_band_ = 0, half_band_ = 0, n_border_ = 0;
+
+  bool Factorize(std::string* message);
+  // With H = L L^T (band and border): r <- L^-1 r, skipping the band
+  // entries before first_nonzero (zero in r), and r <- L^-T r.
+  void ForwardInPlace(Eigen::Ref<Eigen::VectorXd> r, int first_nonzero = 0) const;
+  void BackwardInPlace(Eigen::Ref<Eigen::VectorXd> r) const;
+  void AddBlock(int slot_a, int slot_b, const Eigen::Matrix<double, 6, 6>& block);
+  int DofOf(int body) const;  // first dof of a dynamic body in the solve vector
+};
+
+}  // namespace tessera

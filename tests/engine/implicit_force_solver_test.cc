@@ -1,0 +1,236 @@
+#include "engine/implicit_force_solver.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+namespace tessera {
+namespace {
+
+using Matrix6 = Eigen::Matrix<double, 6, 6>;
+
+// Relative tolerance of the comparisons with a dense solve of the same
+// equations: both are direct factorisations of matrices with condition
+// numbers below ~1e6, so they agree to ~1e-10 relative.
+constexpr double kDenseTolerance = 1e-9;
+
+SolverBody Body(double mass, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  SolverBody b;
+  b.mass = mass;
+  Eigen::Matrix3d r = Eigen::Matrix3d::NullaryExpr([&]() { return u(rng); });
+  b.inertia_W = mass * 1e-6 * (Eigen::Matrix3d::Identity() + 0.1 * r * r.transpose());
+  b.u0 = SolverVector6::NullaryExpr([&]() { return 1e-3 * u(rng); });
+  b.wrench = SolverVector6::NullaryExpr([&]() { return u(rng); });
+  return b;
+}
+
+SoftCoupling Coupling(int a, int b, int rows, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  SoftCoupling c;
+  c.body_a = a;
+  c.body_b = b;
+  c.J_a = RowJacobian::NullaryExpr(rows, 6, [&]() { return u(rng); });
+  c.J_b = RowJacobian::NullaryExpr(rows, 6, [&]() { return u(rng); });
+  const Eigen::MatrixXd r = Eigen::MatrixXd::NullaryExpr(rows, rows, [&]() { return u(rng); });
+  c.A = 1e2 * (r * r.transpose() + 0.1 * Eigen::MatrixXd::Identity(rows, rows));
+  c.f0 = RowVector::NullaryExpr(rows, [&]() { return u(rng); });
+  return c;
+}
+
+// The same step by a dense KKT solve over all bodies: unknowns u (6 per
+// dynamic body) and lambda_h; equations
+//   (M + h sum J^T A J) u - h G^T lambda_h = M u0 + h (f + sum J^T f0'),
+//   G u + cfm lambda_h = rhs'.
+struct Dense {
+  Eigen::VectorXd u;
+  Eigen::VectorXd lambda_hard;
+};
+
+Dense DenseSolve(double h, const std::vector<SolverBody>& bodies,
+                 const std::vector<SoftCoupling>& couplings, const std::vector<HardRow>& rows) {
+  const int n = static_cast<int>(bodies.size());
+  const int nh = static_cast<int>(rows.size());
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(6 * n + nh, 6 * n + nh);
+  Eigen::VectorXd r = Eigen::VectorXd::Zero(6 * n + nh);
+  auto J = [&](int body, const RowJacobian& j) {
+    Eigen::MatrixXd full = Eigen::MatrixXd::Zero(j.rows(), 6 * n);
+    if (body >= 0) full.middleCols(6 * body, 6) = j;
+    return full;
+  };
+  for (int i = 0; i < n; ++i) {
+    Matrix6 m = Matrix6::Zero();
+    m.topLeftCorner<3, 3>().diagonal().setConstant(bodies[i].mass);
+    m.bottomRightCorner<3, 3>() = bodies[i].inertia_W;
+    if (bodies[i].kinematic) {
+      K.block<6, 6>(6 * i, 6 * i).setIdentity();
+      r.segment<6>(6 * i) = bodies[i].u0;
+      continue;
+    }
+    K.block<6, 6>(6 * i, 6 * i) += m;
+    r.segment<6>(6 * i) += m * bodies[i].u0 + h * bodies[i].wrench;
+  }
+  for (const SoftCoupling& c : couplings) {
+    const Eigen::MatrixXd Jc = J(c.body_a, c.J_a) + J(c.body_b, c.J_b);
+    Eigen::MatrixXd add = h * Jc.transpose() * c.A * Jc;
+    Eigen::VectorXd radd = h * Jc.transpose() * Eigen::VectorXd(c.f0);
+    for (int i = 0; i < n; ++i)
+      if (bodies[i].kinematic) {
+        add.middleRows(6 * i, 6).setZero();
+        radd.segment<6>(6 * i).setZero();
+      }
+    K.topLeftCorner(6 * n, 6 * n) += add;
+    r.head(6 * n) += radd;
+  }
+  for (int k = 0; k < nh; ++k) {
+    Eigen::RowVectorXd g = Eigen::RowVectorXd::Zero(6 * n);
+    if (rows[k].body_a >= 0) g.segment<6>(6 * rows[k].body_a) += rows[k].J_a.transpose();
+    if (rows[k].body_b >= 0) g.segment<6>(6 * rows[k].body_b) += rows[k].J_b.transpose();
+    Eigen::VectorXd gt = g.transpose();
+    for (int i = 0; i < n; ++i)
+      if (bodies[i].kinematic) gt.segment<6>(6 * i).setZero();
+    K.block(0, 6 * n + k, 6 * n, 1) = -h * gt;
+    K.block(6 * n + k, 0, 1, 6 * n) = g;
+    K(6 * n + k, 6 * n + k) = rows[k].cfm;
+    r(6 * n + k) = rows[k].rhs;
+  }
+  const Eigen::VectorXd x = K.fullPivLu().solve(r);
+  return {x.head(6 * n), x.tail(nh)};
+}
+
+TEST(ImplicitForceSolver, OneBodyOnASpringDamperIsBackwardEuler) {
+  // Body of mass m on a spring-damper row along x to the world:
+  // lambda = f0 - a v1, m (v1 - v0) = h (f + lambda)
+  // => v1 = (m v0 + h (f + f0)) / (m + h a).
+  const double m = 2e-5, h = 0.01, a = 50.0, f0 = 0.3, f = -0.1, v0 = 1e-3;
+  SolverBody body;
+  body.mass = m;
+  body.u0(0) = v0;
+  body.wrench(0) = f;
+  SoftCoupling c;
+  c.body_a = 0;
+  c.J_a = RowJacobian::Zero(1, 6);
+  c.J_a(0, 0) = 1.0;
+  c.A = RowMatrix::Constant(1, 1, a);
+  c.f0 = RowVector::Constant(1, f0);
+  ImplicitForceSolver solver;
+  const ImplicitStepSolution s = solver.Solve(h, {body}, {c}, {});
+  ASSERT_TRUE(s.ok) << s.message;
+  const double v1 = (m * v0 + h * (f + f0)) / (m + h * a);
+  EXPECT_NEAR(s.u[0](0), v1, 1e-15);
+  EXPECT_NEAR(s.lambda[0](0), f0 - a * v1, 1e-12);
+  EXPECT_EQ(s.u[0].tail<5>().norm(), 0.0);
+}
+
+TEST(ImplicitForceSolver, ChainWithBorderKinematicBodyAndHardRowsMatchesDenseSolve) {
+  std::mt19937_64 rng(7);
+  // 10 chain bodies, one border body coupled to 7 of them, one kinematic
+  // body holding both chain ends by hard rows (a vise), world couplings.
+  std::vector<SolverBody> bodies;
+  for (int i = 0; i < 10; ++i) bodies.push_back(Body(1e-5, rng));
+  bodies.push_back(Body(0.05, rng));  // border: index 10
+  SolverBody vise = Body(1.0, rng);
+  vise.kinematic = true;
+  bodies.push_back(vise);  // index 11
+  std::vector<SoftCoupling> couplings;
+  for (int i = 0; i + 1 < 10; ++i) couplings.push_back(Coupling(i, i + 1, 6, rng));
+  couplings.push_back(Coupling(2, 4, 3, rng));  // bandwidth 2
+  for (int i = 1; i < 8; ++i) couplings.push_back(Coupling(i, 10, 3, rng));
+  couplings.push_back(Coupling(10, -1, 2, rng));
+  couplings.push_back(Coupling(5, 11, 3, rng));
+  std::vector<HardRow> rows;
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k < 3; ++k) {
+    HardRow r;
+    r.body_a = k == 2 ? 10 : 9 * k;
+    r.body_b = k == 2 ? -1 : 11;
+    r.J_a = SolverVector6::NullaryExpr([&]() { return u(rng); });
+    r.J_b = SolverVector6::NullaryExpr([&]() { return u(rng); });
+    r.rhs = 1e-3 * u(rng);
+    r.cfm = k == 1 ? 1e-6 : 0.0;
+    rows.push_back(r);
+  }
+  const double h = 0.01;
+  ImplicitForceSolver solver;
+  const ImplicitStepSolution s = solver.Solve(h, bodies, couplings, rows);
+  ASSERT_TRUE(s.ok) << s.message;
+  EXPECT_EQ(s.border_bodies, 1);
+  EXPECT_EQ(s.bandwidth, 2);
+  const Dense d = DenseSolve(h, bodies, couplings, rows);
+  for (int i = 0; i < 12; ++i)
+    EXPECT_LT((s.u[i] - d.u.segment<6>(6 * i)).norm(),
+              kDenseTolerance * std::max(1e-3, d.u.segment<6>(6 * i).norm()))
+        << "body " << i;
+  for (int k = 0; k < 3; ++k)
+    EXPECT_NEAR(s.lambda_hard[k], d.lambda_hard(k),
+                kDenseTolerance * std::max(1.0, std::abs(d.lambda_hard(k))));
+  // Momentum balance of every dynamic body with the returned forces:
+  // M (u1 - u0) = h (f + soft wrenches + J_h^T lambda_h).
+  const std::vector<SolverVector6> w = ImplicitForceSolver::SoftWrenches(bodies, couplings, s);
+  for (int i = 0; i < 11; ++i) {
+    Matrix6 m = Matrix6::Zero();
+    m.topLeftCorner<3, 3>().diagonal().setConstant(bodies[i].mass);
+    m.bottomRightCorner<3, 3>() = bodies[i].inertia_W;
+    SolverVector6 total = bodies[i].wrench + w[i];
+    for (int k = 0; k < 3; ++k) {
+      if (rows[k].body_a == i) total += rows[k].J_a * s.lambda_hard[k];
+      if (rows[k].body_b == i) total += rows[k].J_b * s.lambda_hard[k];
+    }
+    const SolverVector6 residual = m * (s.u[i] - bodies[i].u0) - h * total;
+    EXPECT_LT(residual.norm(), 1e-12 * std::max(1.0, h * total.norm())) << "body " << i;
+  }
+  // Hard rows hold: J u = rhs - cfm lambda.
+  for (int k = 0; k < 3; ++k) {
+    double ju = rows[k].J_a.dot(s.u[rows[k].body_a]);
+    if (rows[k].body_b >= 0) ju += rows[k].J_b.dot(s.u[rows[k].body_b]);
+    EXPECT_NEAR(ju, rows[k].rhs - rows[k].cfm * s.lambda_hard[k], 1e-12);
+  }
+}
+
+TEST(ImplicitForceSolver, EqualAndOppositeRowsGiveActionEqualsReaction) {
+  // A coupling with J_b = -J_a on the linear part (a spring between two
+  // points at the centres of mass) gives body b the opposite force.
+  std::mt19937_64 rng(3);
+  std::vector<SolverBody> bodies = {Body(1e-5, rng), Body(2e-5, rng)};
+  SoftCoupling c = Coupling(0, 1, 3, rng);
+  c.J_a.setZero();
+  c.J_a.leftCols<3>().setIdentity();
+  c.J_b = -c.J_a;
+  ImplicitForceSolver solver;
+  const ImplicitStepSolution s = solver.Solve(0.01, bodies, {c}, {});
+  ASSERT_TRUE(s.ok);
+  const std::vector<SolverVector6> w = ImplicitForceSolver::SoftWrenches(bodies, {c}, s);
+  EXPECT_LT((w[0] + w[1]).norm(), 1e-14 * w[0].norm());
+  EXPECT_GT(w[0].norm(), 0.0);
+}
+
+TEST(ImplicitForceSolver, IndefiniteCouplingIsAStatusNotAnException) {
+  std::mt19937_64 rng(5);
+  std::vector<SolverBody> bodies = {Body(1e-5, rng)};
+  SoftCoupling c;
+  c.body_a = 0;
+  c.J_a = RowJacobian::Zero(1, 6);
+  c.J_a(0, 0) = 1.0;
+  c.A = RowMatrix::Constant(1, 1, -1.0);  // h a = -0.01 >> m: H < 0
+  c.f0 = RowVector::Zero(1);
+  ImplicitForceSolver solver;
+  const ImplicitStepSolution s = solver.Solve(0.01, bodies, {c}, {});
+  EXPECT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("positive definite"), std::string::npos);
+}
+
+TEST(ImplicitForceSolver, MalformedInputThrows) {
+  std::mt19937_64 rng(5);
+  std::vector<SolverBody> bodies = {Body(1e-5, rng)};
+  SoftCoupling c = Coupling(0, 3, 2, rng);
+  ImplicitForceSolver solver;
+  EXPECT_THROW(solver.Solve(0.01, bodies, {c}, {}), std::invalid_argument);
+  c.body_b = -1;
+  c.f0 = RowVector::Zero(3);
+  EXPECT_THROW(solver.Solve(0.01, bodies, {c}, {}), std::invalid_argument);
+  bodies[0].mass = 0.0;
+  EXPECT_THROW(solver.Solve(0.01, bodies, {}, {}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace tessera
