@@ -18,11 +18,14 @@
 int main(int argc, char** argv) {
   using namespace tessera;
   RigOptions options;
+  double contact_spacing = 0.0;  // m, 0: the rig's default
   std::vector<std::string> files;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--time-step" && i + 1 < argc) {
       options.time_step = std::atof(argv[++i]);
+    } else if (a == "--contact-spacing-mm" && i + 1 < argc) {
+      contact_spacing = units::MmToM(std::atof(argv[++i]));
     } else {
       files.push_back(a);
     }
@@ -31,7 +34,8 @@ int main(int argc, char** argv) {
   std::printf("%-20s %-18s %8s %9s %7s %9s %9s %10s\n", "specimen", "trial", "segments",
               "samples", "steps", "align_s", "trial_s", "max_mm");
   for (const std::string& f : files) {
-    const PreparedSpecimen p = PrepareSpecimen(LoadSpecimenYaml(f));
+    PreparedSpecimen p = PrepareSpecimen(LoadSpecimenYaml(f));
+    if (contact_spacing > 0.0) p.rig.contact_sample_spacing = contact_spacing;
     size_t samples = 0;
     for (const TissueSegment& s : p.tissue.segments) samples += s.surface.size();
     const auto t0 = std::chrono::steady_clock::now();

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <memory>
 #include <cmath>
 #include <mutex>
 #include <random>
@@ -41,11 +42,24 @@ class SpecimenCost : public ceres::CostFunction {
         return true;
       }
     }
-    const int tasks = want_jacobian ? n + 1 : 1;
-    std::vector<std::vector<double>> r(tasks, std::vector<double>(m));
+    // The Jacobian is asked for at the point whose residuals Ceres has just
+    // evaluated (the accepted candidate): reuse them, n columns instead of
+    // n + 1 simulations.
+    bool have_r0 = false;
+    std::vector<std::vector<double>> r((want_jacobian ? n : 0) + 1, std::vector<double>(m));
+    if (want_jacobian) {
+      std::lock_guard<std::mutex> lock(cache_mutex_);
+      if (last_residual_ok_ && u == last_residual_u_) {
+        r[0] = last_residual_;
+        have_r0 = true;
+      }
+    }
+    const int first_task = have_r0 ? 1 : 0;
+    const int tasks = static_cast<int>(r.size()) - first_task;
     std::vector<double> step(n, 0.0);
-    std::vector<char> ok(tasks, 0);
-    ParallelFor(tasks, options_.threads, [&](int k) {
+    std::vector<char> ok(r.size(), 1);
+    ParallelFor(tasks, options_.threads, [&](int task) {
+      const int k = task + first_task;
       std::vector<double> v = u;
       if (k > 0) {
         const int c = k - 1;
@@ -58,6 +72,12 @@ class SpecimenCost : public ceres::CostFunction {
       p.SetFreeUnknowns(v.data());
       ok[k] = objective_.Evaluate(p.Tissue(), p.Idisp(), r[k].data(), nullptr) ? 1 : 0;
     });
+    if (!want_jacobian) {
+      std::lock_guard<std::mutex> lock(cache_mutex_);
+      last_residual_ok_ = ok[0] != 0;
+      last_residual_u_ = u;
+      last_residual_ = r[0];
+    }
     for (char o : ok)
       if (!o) return false;
     std::copy(r[0].begin(), r[0].end(), residuals);
@@ -82,6 +102,8 @@ class SpecimenCost : public ceres::CostFunction {
   mutable std::mutex cache_mutex_;
   mutable bool cached_ = false;
   mutable std::vector<double> cached_u_, cached_r_, cached_j_;
+  mutable bool last_residual_ok_ = false;
+  mutable std::vector<double> last_residual_u_, last_residual_;
 };
 
 std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev, const std::string& role) {
@@ -206,13 +228,19 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   int best = -1;
   ceres::Solver::Summary best_solver;
+  // The cost functions outlive their problems: the best start's holds the
+  // Jacobian at its optimum, which the covariance below reuses.
+  std::vector<std::unique_ptr<SpecimenCost>> costs;
   for (int s = 0; s < options.multistart; ++s) {
     std::vector<double> u = initial.FreeUnknowns();
     if (s > 0)
       for (int k = 0; k < n; ++k)
         u[k] = std::clamp(u[k] + options.multistart_spread * unit(rng), lower[k], upper[k]);
-    ceres::Problem problem;
-    problem.AddResidualBlock(new SpecimenCost(fit, initial, options), nullptr, u.data());
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(po);
+    costs.push_back(std::make_unique<SpecimenCost>(fit, initial, options));
+    problem.AddResidualBlock(costs.back().get(), nullptr, u.data());
     for (int k = 0; k < n; ++k) {
       problem.SetParameterLowerBound(u.data(), k, lower[k]);
       problem.SetParameterUpperBound(u.data(), k, upper[k]);
@@ -225,6 +253,12 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     so.gradient_tolerance = options.gradient_tolerance;
     so.parameter_tolerance = options.parameter_tolerance;
     so.logging_type = ceres::SILENT;
+    // No projected line search on the bounds: it evaluates gradients, i.e.
+    // a full finite-difference Jacobian (n simulations) at every candidate,
+    // including the ones the trust region then rejects. Without it a
+    // candidate costs one simulation and the bounds are kept by projecting
+    // the step onto them (Ceres's bounded Plus).
+    so.max_num_line_search_step_size_iterations = 0;
     so.num_threads = 1;  // the cost function parallelises its own columns
     ProgressCallback callback(options.progress, s);
     if (options.progress) so.callbacks.push_back(&callback);
@@ -281,9 +315,12 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   evaluate_all(summary.final_parameters, &summary.trials, &summary.final_cost);
 
   if (options.compute_covariance) {
-    // Jacobian at the optimum (also cached for Ceres's covariance).
-    ceres::Problem problem;
-    auto* cost = new SpecimenCost(fit, initial, options);
+    // Jacobian at the optimum: the best start's last one (Ceres evaluates
+    // it at every accepted point), else simulated again.
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(po);
+    SpecimenCost* cost = costs[best].get();
     problem.AddResidualBlock(cost, nullptr, u_best.data());
     const int m = fit.num_residuals();
     std::vector<double> r(m), jac(static_cast<size_t>(m) * n);
@@ -397,10 +434,12 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       // Span +-ln 2 along the trade-off (a factor 2 on K_theta), as the
       // thesis's "doubling of one factor" (5.2.1).
       const double span = std::log(2.0) / std::max(1e-12, std::abs(dir(0)));
-      for (int p = 0; p < options.profile_points; ++p) {
-        const double s = options.profile_points == 1
-                             ? 0.0
-                             : -span + 2.0 * span * p / (options.profile_points - 1);
+      const int np = options.profile_points;
+      summary.profile_k_theta_factor.assign(np, NAN);
+      summary.profile_t_z_factor.assign(np, NAN);
+      summary.profile_cost.assign(np, NAN);
+      ParallelFor(np, options.threads, [&](int p) {
+        const double s = np == 1 ? 0.0 : -span + 2.0 * span * p / (np - 1);
         std::vector<double> v = u_best;
         v[ik] += s * dir(0);
         v[it] += s * dir(1);
@@ -408,10 +447,10 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         pv.SetFreeUnknowns(v.data());
         std::vector<double> r(fit.num_residuals());
         const bool ok = fit.Evaluate(pv.Tissue(), pv.Idisp(), r.data(), nullptr);
-        summary.profile_k_theta_factor.push_back(std::exp(s * dir(0)));
-        summary.profile_t_z_factor.push_back(std::exp(s * dir(1)));
-        summary.profile_cost.push_back(ok ? HalfSumOfSquares(r) : NAN);
-      }
+        summary.profile_k_theta_factor[p] = std::exp(s * dir(0));
+        summary.profile_t_z_factor[p] = std::exp(s * dir(1));
+        summary.profile_cost[p] = ok ? HalfSumOfSquares(r) : NAN;
+      });
     }
   }
   summary.simulations = fit.simulations() + (validate ? validate->simulations() : 0);

@@ -288,22 +288,38 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
     if (c.body_a >= 0 && !da) y_known += c.J_a * bodies[c.body_a].u0;
     if (c.body_b >= 0 && !db) y_known += c.J_b * bodies[c.body_b].u0;
     const RowVector f0 = c.f0 - c.A * y_known;
+    // h J^T A J per pair of bodies, with fixed-size products for the
+    // 6-row couplings (field elements) and small dynamic ones otherwise.
+    Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, 6> AJa_t, AJb_t;  // (A J)^T
+    if (c.f0.size() == 6) {
+      const Matrix6 A6 = c.A;
+      if (da) AJa_t.noalias() = (A6 * Matrix6(c.J_a)).transpose();
+      if (db) AJb_t.noalias() = (A6 * Matrix6(c.J_b)).transpose();
+    } else {
+      if (da) AJa_t.noalias() = (c.A * c.J_a).transpose();
+      if (db) AJb_t.noalias() = (c.A * c.J_b).transpose();
+    }
+    auto product = [&](const RowJacobian& J, const Eigen::Matrix<double, 6, Eigen::Dynamic, 0,
+                                                                  6, 6>& AJ_t) -> Matrix6 {
+      if (J.rows() == 6) return h * (Matrix6(J).transpose() * Matrix6(AJ_t.transpose()));
+      return h * (J.transpose() * AJ_t.transpose());
+    };
     if (da) {
       const int d = DofOf(c.body_a);
       b.segment<6>(d) += h * (c.J_a.transpose() * f0);
-      AddBlock(d, d, h * (c.J_a.transpose() * c.A * c.J_a));
+      AddBlock(d, d, product(c.J_a, AJa_t));
     }
     if (db) {
       const int d = DofOf(c.body_b);
       b.segment<6>(d) += h * (c.J_b.transpose() * f0);
-      AddBlock(d, d, h * (c.J_b.transpose() * c.A * c.J_b));
+      AddBlock(d, d, product(c.J_b, AJb_t));
     }
     if (da && db) {
+      const Matrix6 cross = product(c.J_a, AJb_t);
       if (c.body_a == c.body_b) {
-        const Matrix6 cross = h * (c.J_a.transpose() * c.A * c.J_b);
         AddBlock(DofOf(c.body_a), DofOf(c.body_a), cross + cross.transpose());
       } else {
-        AddBlock(DofOf(c.body_a), DofOf(c.body_b), h * (c.J_a.transpose() * c.A * c.J_b));
+        AddBlock(DofOf(c.body_a), DofOf(c.body_b), cross);
       }
     }
   }
@@ -323,6 +339,7 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
   if (nh > 0) {
     Eigen::MatrixXd W = Eigen::MatrixXd::Zero(ndof, nh);
     Eigen::VectorXd rhs(nh);
+    std::vector<int> first_dof(nh, ndof);  // W's column k is zero above it
     for (int k = 0; k < nh; ++k) {
       const HardRow& r = hard_rows[active[k]];
       rhs(k) = r.rhs;
@@ -340,10 +357,19 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
         rhs(k) -= r.J_b.dot(bodies[r.body_b].u0);
       }
       ForwardInPlace(W.col(k), first);
+      first_dof[k] = first;
     }
     rhs.noalias() -= W.transpose() * u_all;
+    // S = h W^T W over the rows where both columns can be non-zero (a
+    // contact row of segment s starts at s's dofs).
     Eigen::MatrixXd S(nh, nh);
-    S.noalias() = h * (W.transpose() * W);
+    for (int i = 0; i < nh; ++i) {
+      for (int j = 0; j <= i; ++j) {
+        const int start = std::min(std::max(first_dof[i], first_dof[j]), ndof);
+        const int len = ndof - start;
+        S(i, j) = S(j, i) = h * W.col(i).segment(start, len).dot(W.col(j).segment(start, len));
+      }
+    }
     bool bounded = false;
     Eigen::VectorXd lo(nh), hi(nh);
     for (int k = 0; k < nh; ++k) {

@@ -35,13 +35,10 @@ constexpr double kFrictionSlack = 1e-9;
 // (sticking) and explicit (sliding) before falling back to ODE's bounded
 // LCP rows.
 constexpr int kMaxFrictionSolves = 6;
-// Active-set iterations of the banded step (contact normal on/off, contact
-// friction stick/slide, vise friction stick/slide) before the step keeps the
-// last iterate.
+// Solves of the banded step with contact normals switched on or off where
+// the last solve contradicted them (a pulling normal force, or a released
+// contact the step would press again), before the step keeps the last one.
 constexpr int kMaxActiveSetSolves = 10;
-// Relative change of a sliding friction force's magnitude between two
-// iterations below which the active set counts as converged.
-constexpr double kSlideMagnitudeTolerance = 1e-3;
 
 Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;
@@ -98,18 +95,16 @@ struct ContactPlan {
   double f_el = 0.0, impedance = 0.0;
   double mu = 0.0;       // friction coefficient at the slip speed now
   double viscous = 0.0;  // c = mu_s F_n / v_s (N per m/s)
-  // Banded step's active set: normal row on/off; friction sticking (the
-  // viscous law, two rows of slope `viscous`) or sliding. Sliding is the
-  // Coulomb force -mu F_n v/|v| linearised about the last iterate's slip
-  // velocity v*: a constant force `slide_force` along slide_dir_W = -v*/|v*|
-  // and a viscous row of slope slide_force/|v*| across it (semi-smooth
-  // Newton on the friction disk).
+  // Banded step: the normal row (soft, in the banded matrix) on or off; the
+  // friction as two bounded rows along t1 (the slip direction at the start
+  // of the step) and t2 = n x t1.
   bool active = true;
-  bool sliding = false;
-  Eigen::Vector3d slide_dir_W = Eigen::Vector3d::Zero();
-  double slide_force = 0.0;
-  double slip_speed = 0.0;  // |v*| (m/s)
   Eigen::Vector3d t1_W = Eigen::Vector3d::Zero(), t2_W = Eigen::Vector3d::Zero();
+  int friction_row = -1;  // first of its two hard rows, -1 when none
+  // Bounds of the two rows: the box inscribed in the disk |F_t| <= mu F_n
+  // with a corner at the last step's friction force (so a sliding contact
+  // keeps mu F_n along its slip and none across it).
+  double bound1 = 0.0, bound2 = 0.0;
   int coupling = -1;  // index into the soft couplings, -1 when inactive
 };
 
@@ -154,13 +149,17 @@ struct MultibodyWorld::Impl {
   std::vector<SoftCoupling> couplings;  // elements first, then contacts
   std::vector<HardRow> hard_rows;
   std::vector<SolverVector6> base_wrench;  // applied force + gyroscopic torque
-  // Hard rows from first_friction_row on are vise friction, of these joints.
-  int first_friction_row = 0;
+  // Hard rows [first_friction_row, first_contact_row) are vise friction,
+  // of these joints; from first_contact_row on, contact friction.
+  int first_friction_row = 0, first_contact_row = 0;
   std::vector<int> friction_joint;
   std::vector<Eigen::Vector3d> contact_force_on_a;
-  // Last step's contact states, the first guess of this step's active set
-  // for the contact with the same bodies and tag.
-  std::vector<std::pair<ContactIncident, ContactPlan>> previous_plans;
+  // Last step's friction force on a per contact (matched by bodies and tag).
+  struct PreviousFriction {
+    int body_a, body_b, tag;
+    Eigen::Vector3d f_t_W;
+  };
+  std::vector<PreviousFriction> previous_friction;
 
   dBodyID body(int i) const {
     if (i < 0 || i >= static_cast<int>(bodies.size()))
@@ -183,6 +182,7 @@ struct MultibodyWorld::Impl {
   void CollectBodies();
   SoftCoupling ElementCoupling(const Element& e, double h) const;
   void AddContactCouplings();
+  void AddContactFrictionRows();
   void CollectHardRows(double h);
   bool UpdateContactStates(const ImplicitStepSolution& sol);
   void EnableElementJoints(bool enable);
@@ -811,35 +811,56 @@ void MultibodyWorld::Impl::AddContactCouplings() {
     ContactPlan& plan = contact_plans[k];
     plan.coupling = -1;
     if (!(ci.depth > 0.0) || !plan.active) continue;
-    const bool friction = plan.mu > 0.0 && law.mu_static > 0.0;
-    const int rows = friction ? 3 : 1;
-    Eigen::Matrix<double, Eigen::Dynamic, 3, 0, 3, 3> D(rows, 3);
-    D.row(0) = ci.normal_W.transpose();
     SoftCoupling c;
     c.body_a = ci.body_a;
     c.body_b = ci.body_b;
-    c.A = RowMatrix::Zero(rows, rows);
-    c.f0 = RowVector::Zero(rows);
-    c.A(0, 0) = plan.impedance;
-    c.f0(0) = plan.f_el;
-    if (friction && plan.sliding) {
-      D.row(1) = plan.slide_dir_W.transpose();
-      D.row(2) = ci.normal_W.cross(plan.slide_dir_W).transpose();
-      c.f0(1) = plan.slide_force;  // A(1, 1) = 0: a constant force
-      c.A(2, 2) = plan.slide_force / plan.slip_speed;
-    } else if (friction) {
-      D.row(1) = plan.t1_W.transpose();
-      D.row(2) = plan.t2_W.transpose();
-      c.A(1, 1) = c.A(2, 2) = plan.viscous;
-    }
+    c.A = RowMatrix::Constant(1, 1, plan.impedance);
+    c.f0 = RowVector::Constant(1, plan.f_el);
     const Eigen::Vector3d p_a = ToEigen(dBodyGetPosition(bodies[ci.body_a]));
-    c.J_a = D * PointJacobian(ci.p_WoC_W - p_a);
+    c.J_a = ci.normal_W.transpose() * PointJacobian(ci.p_WoC_W - p_a);
     if (ci.body_b >= 0) {
       const Eigen::Vector3d p_b = ToEigen(dBodyGetPosition(bodies[ci.body_b]));
-      c.J_b = -(D * PointJacobian(ci.p_WoC_W - p_b));
+      c.J_b = -(ci.normal_W.transpose() * PointJacobian(ci.p_WoC_W - p_b));
     }
     plan.coupling = static_cast<int>(couplings.size());
     couplings.push_back(std::move(c));
+  }
+}
+
+void MultibodyWorld::Impl::AddContactFrictionRows() {
+  // Per active contact with friction, two rows J v_t = -lambda / c (the
+  // viscous regularisation of stiction, c = mu_s F_n / v_s, as ODE's slip)
+  // bounded as the bounded LCP ODE solves for its friction pyramid, here
+  // with F_n the contact's elastic force at the start of the step, the first
+  // axis along the slip there and the box of bounds inscribed in the disk
+  // |F_t| <= mu F_n at the last step's friction force: a sliding contact is
+  // bounded by mu F_n along its slip (not sqrt(2) mu F_n as a pyramid).
+  hard_rows.resize(first_contact_row);
+  for (size_t k = 0; k < pending_contacts.size(); ++k) {
+    const ContactIncident& ci = pending_contacts[k];
+    ContactPlan& plan = contact_plans[k];
+    plan.friction_row = -1;
+    if (plan.coupling < 0 || !(plan.mu > 0.0 && law.mu_static > 0.0)) continue;
+    if (!(plan.mu * plan.f_el > kMinFrictionBound)) continue;
+    const Eigen::Vector3d p_a = ToEigen(dBodyGetPosition(bodies[ci.body_a]));
+    const Eigen::Matrix<double, 3, 6> Ja = PointJacobian(ci.p_WoC_W - p_a);
+    Eigen::Matrix<double, 3, 6> Jb = Eigen::Matrix<double, 3, 6>::Zero();
+    if (ci.body_b >= 0)
+      Jb = -PointJacobian(ci.p_WoC_W - ToEigen(dBodyGetPosition(bodies[ci.body_b])));
+    plan.friction_row = static_cast<int>(hard_rows.size());
+    for (int axis = 0; axis < 2; ++axis) {
+      const Eigen::Vector3d& t = axis == 0 ? plan.t1_W : plan.t2_W;
+      const double bound = axis == 0 ? plan.bound1 : plan.bound2;
+      HardRow row;
+      row.body_a = ci.body_a;
+      row.body_b = ci.body_b;
+      row.J_a = (t.transpose() * Ja).transpose();
+      row.J_b = (t.transpose() * Jb).transpose();
+      row.cfm = 1.0 / plan.viscous;
+      row.lo = -bound;
+      row.hi = bound;
+      hard_rows.push_back(row);
+    }
   }
 }
 
@@ -913,60 +934,24 @@ bool MultibodyWorld::Impl::UpdateContactStates(const ImplicitStepSolution& sol) 
     const ContactIncident& ci = pending_contacts[k];
     ContactPlan& plan = contact_plans[k];
     if (!(ci.depth > 0.0)) continue;
-    // Relative velocity of the contact point at the end of the step.
+    if (plan.active) {
+      if (sol.lambda[plan.coupling](0) < 0.0) {  // would pull: release
+        plan.active = false;
+        changed = true;
+      }
+      continue;
+    }
+    // Released: would the step press it again?
     const Eigen::Vector3d p_a = ToEigen(dBodyGetPosition(bodies[ci.body_a]));
     Eigen::Vector3d v_rel = PointJacobian(ci.p_WoC_W - p_a) * sol.u[ci.body_a];
     if (ci.body_b >= 0) {
       const Eigen::Vector3d p_b = ToEigen(dBodyGetPosition(bodies[ci.body_b]));
       v_rel -= PointJacobian(ci.p_WoC_W - p_b) * sol.u[ci.body_b];
     }
-    const double y_n = ci.normal_W.dot(v_rel);
-    if (!plan.active) {
-      if (plan.f_el - plan.impedance * y_n > 0.0) {
-        plan.active = true;
-        plan.sliding = false;
-        changed = true;
-      }
-      continue;
-    }
-    const RowVector& lambda = sol.lambda[plan.coupling];
-    const double f_n = lambda(0);
-    if (f_n < 0.0) {
-      plan.active = false;
+    if (plan.f_el - plan.impedance * ci.normal_W.dot(v_rel) > 0.0) {
+      plan.active = true;
       changed = true;
-      continue;
     }
-    if (!(plan.mu > 0.0 && law.mu_static > 0.0)) continue;
-    const double bound = plan.mu * f_n;
-    const Eigen::Vector3d v_t = v_rel - y_n * ci.normal_W;
-    // The regularised law: F_t = -c v_t while c |v_t| <= mu F_n (sticking),
-    // -mu F_n v_t/|v_t| beyond (sliding).
-    const double vt = v_t.norm();
-    const double viscous_force = plan.viscous * vt;
-    if (!plan.sliding) {
-      if (viscous_force > bound * (1.0 + kFrictionSlack) && bound > kMinFrictionBound) {
-        plan.sliding = true;
-        plan.slide_dir_W = -v_t / vt;
-        plan.slide_force = bound;
-        plan.slip_speed = vt;
-        changed = true;
-      }
-      continue;
-    }
-    if (viscous_force < bound * (1.0 - kFrictionSlack) || !(bound > kMinFrictionBound)) {
-      plan.sliding = false;
-      changed = true;
-      continue;
-    }
-    const Eigen::Vector3d dir = -v_t / vt;
-    // (The slip speed only sets the slope across the slide direction, which
-    // vanishes at the solution: it does not count as a change.)
-    if (dir.dot(plan.slide_dir_W) < 1.0 - kSlideMagnitudeTolerance ||
-        std::abs(bound - plan.slide_force) > kSlideMagnitudeTolerance * bound)
-      changed = true;
-    plan.slide_dir_W = dir;
-    plan.slide_force = bound;
-    plan.slip_speed = vt;
   }
   return changed;
 }
@@ -983,28 +968,24 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
   for (size_t k = 0; k < pending_contacts.size(); ++k) {
     ContactPlan& plan = contact_plans[k];
     const ContactIncident& c = pending_contacts[k];
-    plan.t1_W = c.normal_W.unitOrthogonal();
+    // Friction axes: t1 along the slip at the start of the step.
+    dVector3 va, vb = {0, 0, 0};
+    dBodyGetPointVel(bodies[c.body_a], c.p_WoC_W.x(), c.p_WoC_W.y(), c.p_WoC_W.z(), va);
+    if (c.body_b >= 0)
+      dBodyGetPointVel(bodies[c.body_b], c.p_WoC_W.x(), c.p_WoC_W.y(), c.p_WoC_W.z(), vb);
+    Eigen::Vector3d v_t = ToEigen(va) - ToEigen(vb);
+    v_t -= v_t.dot(c.normal_W) * c.normal_W;
+    plan.t1_W = v_t.norm() > 1e-12 ? Eigen::Vector3d(v_t.normalized())
+                                   : Eigen::Vector3d(c.normal_W.unitOrthogonal());
     plan.t2_W = c.normal_W.cross(plan.t1_W);
-    for (const auto& [old_contact, old_plan] : previous_plans) {
-      if (old_contact.body_a != c.body_a || old_contact.body_b != c.body_b ||
-          old_contact.tag != c.tag)
-        continue;
-      plan.active = old_plan.active;
-      plan.sliding = old_plan.sliding && old_plan.slip_speed > 0.0;
-      if (plan.sliding) {
-        // Slide direction projected on this step's tangent plane.
-        const Eigen::Vector3d d =
-            old_plan.slide_dir_W - old_plan.slide_dir_W.dot(c.normal_W) * c.normal_W;
-        if (d.norm() > 0.5) {
-          plan.slide_dir_W = d.normalized();
-          plan.slip_speed = old_plan.slip_speed;
-          plan.slide_force = plan.mu * plan.f_el;
-        } else {
-          plan.sliding = false;
-        }
-      }
-      break;
-    }
+    const double bound = plan.mu * plan.f_el;
+    Eigen::Vector3d f_prev = Eigen::Vector3d::Zero();
+    for (const PreviousFriction& pf : previous_friction)
+      if (pf.body_a == c.body_a && pf.body_b == c.body_b && pf.tag == c.tag) f_prev = pf.f_t_W;
+    const double u1 = bound > 0.0 ? std::min(1.0, std::abs(f_prev.dot(plan.t1_W)) / bound) : 0.0;
+    const double u2 = bound > 0.0 ? std::min(1.0, std::abs(f_prev.dot(plan.t2_W)) / bound) : 0.0;
+    plan.bound1 = bound * std::sqrt(std::max(0.0, 1.0 - u2 * u2));
+    plan.bound2 = bound * std::sqrt(std::max(0.0, 1.0 - u1 * u1));
   }
   CollectBodies();
   for (size_t i = 0; i < bodies.size(); ++i) solver_bodies[i].wrench = base_wrench[i];
@@ -1023,11 +1004,13 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
     for (int r = 0; r < 3; ++r) dJointSetAMotorParam(b.friction, kFMax[r], 0.0);
   }
   CollectHardRows(h);
+  first_contact_row = static_cast<int>(hard_rows.size());
   ImplicitStepSolution sol;
   bool converged = false;
   for (int iteration = 0; iteration < kMaxActiveSetSolves; ++iteration) {
     couplings.resize(n_elements);
     AddContactCouplings();
+    AddContactFrictionRows();
     sol = solver.Solve(h, solver_bodies, couplings, hard_rows);
     ++statistics.solves;
     if (!sol.ok) {
@@ -1040,12 +1023,10 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
     for (size_t k = 0; k < pending_contacts.size(); ++k) {
       const ContactPlan& plan = contact_plans[k];
       if (plan.coupling < 0) continue;
-      const RowVector& l = sol.lambda[plan.coupling];
-      Eigen::Vector3d f = l(0) * pending_contacts[k].normal_W;
-      if (l.size() == 3 && plan.sliding)
-        f += l(1) * plan.slide_dir_W + l(2) * pending_contacts[k].normal_W.cross(plan.slide_dir_W);
-      else if (l.size() == 3)
-        f += l(1) * plan.t1_W + l(2) * plan.t2_W;
+      Eigen::Vector3d f = sol.lambda[plan.coupling](0) * pending_contacts[k].normal_W;
+      if (plan.friction_row >= 0)
+        f += sol.lambda_hard[plan.friction_row] * plan.t1_W +
+             sol.lambda_hard[plan.friction_row + 1] * plan.t2_W;
       contact_force_on_a[k] = f;
     }
     if (!UpdateContactStates(sol)) {
@@ -1053,23 +1034,30 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
       break;
     }
   }
-  previous_plans.clear();
-  for (size_t k = 0; k < pending_contacts.size(); ++k)
-    if (pending_contacts[k].depth > 0.0)
-      previous_plans.emplace_back(pending_contacts[k], contact_plans[k]);
+  previous_friction.clear();
+  for (size_t k = 0; k < pending_contacts.size(); ++k) {
+    const ContactPlan& plan = contact_plans[k];
+    if (plan.friction_row < 0) continue;
+    const ContactIncident& c = pending_contacts[k];
+    previous_friction.push_back({c.body_a, c.body_b, c.tag,
+                                 sol.lambda_hard[plan.friction_row] * plan.t1_W +
+                                     sol.lambda_hard[plan.friction_row + 1] * plan.t2_W});
+  }
   // Not converged: the last solution is kept (the contact states it was
   // solved with differ from the ones its forces imply by one switch).
   if (!converged) ++statistics.unconverged_active_sets;
 
   std::vector<SolverVector6> wrench =
       ImplicitForceSolver::SoftWrenches(solver_bodies, couplings, sol);
+  // The bounded rows' forces are applied like the soft ones: vise friction
+  // torques and contact friction forces.
   for (size_t k = first_friction_row; k < hard_rows.size(); ++k) {
     const HardRow& row = hard_rows[k];
-    const double torque = sol.lambda_hard[k];
-    BallJoint& b = balls[friction_joint[k - first_friction_row]];
-    b.explicit_torque += row.J_a.tail<3>() * torque;
-    wrench[row.body_a] += row.J_a * torque;
-    if (row.body_b >= 0) wrench[row.body_b] += row.J_b * torque;
+    const double lambda = sol.lambda_hard[k];
+    if (static_cast<int>(k) < first_contact_row)
+      balls[friction_joint[k - first_friction_row]].explicit_torque += row.J_a.tail<3>() * lambda;
+    wrench[row.body_a] += row.J_a * lambda;
+    if (row.body_b >= 0) wrench[row.body_b] += row.J_b * lambda;
   }
   for (size_t i = 0; i < bodies.size(); ++i) {
     if (solver_bodies[i].kinematic) continue;

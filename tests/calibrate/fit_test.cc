@@ -80,6 +80,10 @@ class FitTest : public ::testing::Test {
     FitOptions o;
     o.frozen = {"k_theta_r", "k_theta_z", "k_r", "k_rz", "k_z", "t_theta", "t_r", "toe_half_length"};
     o.profile_points = 3;
+    // Three starts: the K_theta-T_z trade-off shows here as separate
+    // near-optimal solutions (the thesis's 5.2.1) of equal cost, which one
+    // start's local covariance cannot see; the starts' spread flags them.
+    o.multistart = 3;
     summary_ = new FitSummary(FitSpecimen(*prepared_, o));
   }
   static void TearDownTestSuite() {

@@ -537,24 +537,27 @@ TEST(MultibodyWorldFrictionTest, StickingIsTheViscousRegularisation) {
 }
 
 TEST(MultibodyWorldFrictionTest, SlidingFrictionIsTheCoulombDiskNotAPyramid) {
-  // A push of 2 mu_s F_n at 45 degrees to the tangent axes: the body slides
-  // and speeds up past v_d, where mu = mu_d. The friction force is then
-  // mu_d F_n exactly, opposite to the slip: an isotropic disk. (A friction
-  // pyramid bounds each tangent axis by mu F_n and would give sqrt(2) mu_d
-  // F_n at 45 degrees.)
+  // A push of 2 mu_s F_n at an angle to any fixed tangent axes: the body
+  // slides and speeds up past v_d, where mu = mu_d. The friction force is
+  // then mu_d F_n, opposite to the slip: a disk. (A friction pyramid on
+  // fixed axes bounds each by mu F_n and gives up to sqrt(2) mu_d F_n.)
   const PenaltyContactLaw law;
   const double f_n = 0.2;  // N
   const Eigen::Vector3d dir = Eigen::Vector3d(1, 2, 0).normalized();
-  const PlaneSlide s(StepMethod::kBandedImplicit, 2.0 * law.mu_static * f_n * dir, f_n, 20,
+  const PlaneSlide s(StepMethod::kBandedImplicit, 2.0 * law.mu_static * f_n * dir, f_n, 100,
                      1e-3);
   ASSERT_EQ(s.world.contact_results().size(), 1u);
   const ContactResult& c = s.world.contact_results()[0];
   const Eigen::Vector3d v = s.world.GetBodyState(s.body).v_WBo_W;
   ASSERT_GT(v.norm(), law.friction_velocity);  // past v_d: mu = mu_d
   const Eigen::Vector3d f_t = c.f_on_a_W - c.normal_force * Eigen::Vector3d::UnitZ();
-  // The active set ends when the slide force and direction change by less
-  // than 1e-3 relative between iterations (kSlideMagnitudeTolerance).
-  constexpr double kRelativeTolerance = 2e-3;
+  // The friction rows' axes follow the slip of the step before and their
+  // bounds the box inscribed in the disk at the last force: both lag by a
+  // step and settle slowly (measured: 0.33 % short of mu_d F_n after 100
+  // steps, 2.5 % after 20); never above the disk.
+  constexpr double kRelativeTolerance = 1e-2;
+  EXPECT_LE(s.world.contact_results()[0].f_on_a_W.head<2>().norm(),
+            law.mu_dynamic * s.world.contact_results()[0].normal_force * (1.0 + 1e-9));
   EXPECT_NEAR(f_t.norm(), law.mu_dynamic * c.normal_force,
               kRelativeTolerance * law.mu_dynamic * c.normal_force);
   EXPECT_GT(-f_t.normalized().dot(v.normalized()), 1.0 - kRelativeTolerance);
