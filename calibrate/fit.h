@@ -33,7 +33,9 @@ struct FitOptions {
   std::vector<std::string> frozen;        // parameter names held at their start
   ParameterBounds bounds;
   RigOptions rig;                         // time step etc. of every simulation
-  int max_iterations = 30;                // per start (Ceres iterations)
+  // Per start, Ceres iterations including the rejected trust-region steps
+  // (one simulation each; an accepted one costs a Jacobian, n more).
+  int max_iterations = 100;
   // Ceres stops when |new_cost - old_cost| < function_tolerance * old_cost.
   double function_tolerance = 1e-6;
   double gradient_tolerance = 1e-10;

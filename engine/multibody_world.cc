@@ -74,6 +74,13 @@ struct Element {
   dJointID rotation = nullptr;
 };
 
+// An element's markers as the bodies are now, and its q (Ei relative to Ej).
+struct ElementPose {
+  Eigen::Vector3d p_WoBi_W, p_WoBj_W, p_WoEio_W, p_WoEjo_W;
+  Eigen::Matrix3d R_WEj;
+  Vector6d q;
+};
+
 struct BallJoint {
   int body_a = -1, body_b = -1;
   dJointID joint = nullptr;
@@ -187,6 +194,7 @@ struct MultibodyWorld::Impl {
   bool UpdateContactStates(const ImplicitStepSolution& sol);
   void EnableElementJoints(bool enable);
 
+  ElementPose PoseOf(const Element& e) const;
   FieldElementState ElementState(const Element& e) const;
 };
 
@@ -341,18 +349,29 @@ int MultibodyWorld::num_field_elements() const {
   return static_cast<int>(impl_->elements.size());
 }
 
-FieldElementState MultibodyWorld::Impl::ElementState(const Element& e) const {
+ElementPose MultibodyWorld::Impl::PoseOf(const Element& e) const {
   const dBodyID b_i = bodies[e.body_i], b_j = bodies[e.body_j];
   const Eigen::Matrix3d R_WBi = RotationOf(b_i), R_WBj = RotationOf(b_j);
-  const Eigen::Vector3d p_WoBi_W = ToEigen(dBodyGetPosition(b_i));
-  const Eigen::Vector3d p_WoBj_W = ToEigen(dBodyGetPosition(b_j));
-  const Eigen::Vector3d p_WoEio_W = p_WoBi_W + R_WBi * e.p_BiEo_Bi;
-  const Eigen::Vector3d p_WoEjo_W = p_WoBj_W + R_WBj * e.p_BjEo_Bj;
-  const Eigen::Matrix3d R_WEi = R_WBi * e.R_BiE, R_WEj = R_WBj * e.R_BjE;
+  ElementPose x;
+  x.p_WoBi_W = ToEigen(dBodyGetPosition(b_i));
+  x.p_WoBj_W = ToEigen(dBodyGetPosition(b_j));
+  x.p_WoEio_W = x.p_WoBi_W + R_WBi * e.p_BiEo_Bi;
+  x.p_WoEjo_W = x.p_WoBj_W + R_WBj * e.p_BjEo_Bj;
+  x.R_WEj = R_WBj * e.R_BjE;
+  x.q.head<3>() = x.R_WEj.transpose() * (x.p_WoEio_W - x.p_WoEjo_W);
+  const Eigen::AngleAxisd aa(x.R_WEj.transpose() * (R_WBi * e.R_BiE));
+  x.q.tail<3>() = aa.angle() * aa.axis();
+  return x;
+}
+
+FieldElementState MultibodyWorld::Impl::ElementState(const Element& e) const {
+  const dBodyID b_i = bodies[e.body_i], b_j = bodies[e.body_j];
+  const ElementPose x = PoseOf(e);
+  const Eigen::Vector3d &p_WoBi_W = x.p_WoBi_W, &p_WoBj_W = x.p_WoBj_W;
+  const Eigen::Vector3d &p_WoEio_W = x.p_WoEio_W, &p_WoEjo_W = x.p_WoEjo_W;
+  const Eigen::Matrix3d& R_WEj = x.R_WEj;
   FieldElementState s;
-  s.q.head<3>() = R_WEj.transpose() * (p_WoEio_W - p_WoEjo_W);
-  const Eigen::AngleAxisd aa(R_WEj.transpose() * R_WEi);
-  s.q.tail<3>() = aa.angle() * aa.axis();
+  s.q = x.q;
   // Rates at the markers' midpoint, where the rows act.
   const Eigen::Vector3d p_WoM_W = 0.5 * (p_WoEio_W + p_WoEjo_W);
   const Eigen::Vector3d w_i = ToEigen(dBodyGetAngularVel(b_i));
@@ -376,16 +395,10 @@ double MultibodyWorld::FieldElementEnergy() const {
 }
 
 void MultibodyWorld::Impl::UpdateElementRows(Element& e, double h) {
-  const dBodyID b_i = bodies[e.body_i], b_j = bodies[e.body_j];
-  const Eigen::Matrix3d R_WBi = RotationOf(b_i), R_WBj = RotationOf(b_j);
-  const Eigen::Vector3d p_WoEio_W = ToEigen(dBodyGetPosition(b_i)) + R_WBi * e.p_BiEo_Bi;
-  const Eigen::Vector3d p_WoEjo_W = ToEigen(dBodyGetPosition(b_j)) + R_WBj * e.p_BjEo_Bj;
-  const Eigen::Matrix3d R_WEi = R_WBi * e.R_BiE, R_WEj = R_WBj * e.R_BjE;
-  Vector6d q;
-  q.head<3>() = R_WEj.transpose() * (p_WoEio_W - p_WoEjo_W);
-  const Eigen::AngleAxisd aa(R_WEj.transpose() * R_WEi);
-  q.tail<3>() = aa.angle() * aa.axis();
-  const FieldElementEvaluation ev = EvaluateFieldElement(e.parameters, q, Vector6d::Zero());
+  const ElementPose x = PoseOf(e);
+  const Eigen::Vector3d &p_WoEio_W = x.p_WoEio_W, &p_WoEjo_W = x.p_WoEjo_W;
+  const Eigen::Matrix3d& R_WEj = x.R_WEj;
+  const FieldElementEvaluation ev = EvaluateFieldElement(e.parameters, x.q, Vector6d::Zero());
 
   // Translations: rows along the eigenvectors of A = h K_t + C (in Ej).
   const Eigen::Matrix3d A = h * ev.tangent_stiffness.topLeftCorner<3, 3>() +
@@ -765,18 +778,11 @@ void MultibodyWorld::Impl::CollectBodies() {
 }
 
 SoftCoupling MultibodyWorld::Impl::ElementCoupling(const Element& e, double h) const {
-  const dBodyID b_i = bodies[e.body_i], b_j = bodies[e.body_j];
-  const Eigen::Matrix3d R_WBi = RotationOf(b_i), R_WBj = RotationOf(b_j);
-  const Eigen::Vector3d p_WoBi_W = ToEigen(dBodyGetPosition(b_i));
-  const Eigen::Vector3d p_WoBj_W = ToEigen(dBodyGetPosition(b_j));
-  const Eigen::Vector3d p_WoEio_W = p_WoBi_W + R_WBi * e.p_BiEo_Bi;
-  const Eigen::Vector3d p_WoEjo_W = p_WoBj_W + R_WBj * e.p_BjEo_Bj;
-  const Eigen::Matrix3d R_WEi = R_WBi * e.R_BiE, R_WEj = R_WBj * e.R_BjE;
-  Vector6d q;
-  q.head<3>() = R_WEj.transpose() * (p_WoEio_W - p_WoEjo_W);
-  const Eigen::AngleAxisd aa(R_WEj.transpose() * R_WEi);
-  q.tail<3>() = aa.angle() * aa.axis();
-  const FieldElementEvaluation ev = EvaluateFieldElement(e.parameters, q, Vector6d::Zero());
+  const ElementPose x = PoseOf(e);
+  const Eigen::Vector3d &p_WoBi_W = x.p_WoBi_W, &p_WoBj_W = x.p_WoBj_W;
+  const Eigen::Vector3d &p_WoEio_W = x.p_WoEio_W, &p_WoEjo_W = x.p_WoEjo_W;
+  const Eigen::Matrix3d& R_WEj = x.R_WEj;
+  const FieldElementEvaluation ev = EvaluateFieldElement(e.parameters, x.q, Vector6d::Zero());
   // Row impedance h K_t + C in Ej; kept positive semi-definite (a negative
   // tangent would make the step matrix indefinite).
   Matrix6d A_E = h * ev.tangent_stiffness + ev.damping;
