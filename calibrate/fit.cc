@@ -171,6 +171,7 @@ bool FitOptions::IsValid(std::string* error) const {
     return false;
   };
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
+  if (bounds_line_search_steps < 0) return fail("bounds_line_search_steps must be >= 0");
   if (!(finite_difference_step > 0)) return fail("finite_difference_step must be > 0");
   if (threads < 1) return fail("threads must be >= 1");
   if (multistart < 1) return fail("multistart must be >= 1");
@@ -253,12 +254,11 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     so.gradient_tolerance = options.gradient_tolerance;
     so.parameter_tolerance = options.parameter_tolerance;
     so.logging_type = ceres::SILENT;
-    // No projected line search on the bounds: it evaluates gradients, i.e.
-    // a full finite-difference Jacobian (n simulations) at every candidate,
-    // including the ones the trust region then rejects. Without it a
-    // candidate costs one simulation and the bounds are kept by projecting
-    // the step onto them (Ceres's bounded Plus).
-    so.max_num_line_search_step_size_iterations = 0;
+    // Ceres's projected line search on the bounds evaluates a Jacobian (n
+    // simulations) at every trial point, but its steps reach far better
+    // minima here (11L twin: sine RMSE 0.00196 mm in 822 simulations with
+    // it, 0.0063 mm in 587 without); 0 disables it.
+    so.max_num_line_search_step_size_iterations = options.bounds_line_search_steps;
     so.num_threads = 1;  // the cost function parallelises its own columns
     ProgressCallback callback(options.progress, s);
     if (options.progress) so.callbacks.push_back(&callback);

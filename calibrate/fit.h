@@ -33,9 +33,11 @@ struct FitOptions {
   std::vector<std::string> frozen;        // parameter names held at their start
   ParameterBounds bounds;
   RigOptions rig;                         // time step etc. of every simulation
-  // Per start, Ceres iterations including the rejected trust-region steps
-  // (one simulation each; an accepted one costs a Jacobian, n more).
+  // Per start, Ceres iterations, the rejected trust-region steps included.
   int max_iterations = 100;
+  // Step-size iterations of Ceres's projected line search on the bounds
+  // (Ceres's default, 20); 0: steps are only projected onto the bounds.
+  int bounds_line_search_steps = 20;
   // Ceres stops when |new_cost - old_cost| < function_tolerance * old_cost.
   double function_tolerance = 1e-6;
   double gradient_tolerance = 1e-10;

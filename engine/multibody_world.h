@@ -17,7 +17,7 @@
 // dWorldStep integrates with the rigid joints only; or every row goes to
 // dWorldStep (kOdeRows). The rows below are described as ODE rows; the banded
 // path uses the same laws (with the full 6x6 h K_t + C instead of its
-// eigenvectors, and an isotropic friction disk).
+// eigenvectors, and friction bounds that follow the slip; docs/integration.md).
 //
 // Rows used:
 //  - Field element translations: three double-ball (DBall) rows along the
@@ -104,8 +104,9 @@ enum class StepMethod {
   // Tessera's banded solve of the soft rows (ImplicitForceSolver), whose
   // forces are then applied to the ODE bodies; dWorldStep integrates them
   // with the rigid joints (vises, slider, sticking vise friction), whose
-  // reactions come from ODE's joint feedback. Contact friction is the
-  // isotropic Coulomb disk bounded by the implicit normal force. Default.
+  // reactions come from ODE's joint feedback. Contact friction: two rows
+  // per contact bounded as a box inscribed in the Coulomb disk (first axis
+  // along the slip), solved exactly with the vise friction. Default.
   kBandedImplicit,
   // Every row inside ODE's dense dWorldStep (the first implementation;
   // kept as a reference). Contact friction is ODE's friction pyramid.
