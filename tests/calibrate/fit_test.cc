@@ -80,10 +80,14 @@ class FitTest : public ::testing::Test {
     FitOptions o;
     o.frozen = {"k_theta_r", "k_theta_z", "k_r", "k_rz", "k_z", "t_theta", "t_r", "toe_half_length"};
     o.profile_points = 3;
-    // Three starts: the K_theta-T_z trade-off shows here as separate
-    // near-optimal solutions (the thesis's 5.2.1) of equal cost, which one
-    // start's local covariance cannot see; the starts' spread flags them.
-    o.multistart = 3;
+    // Five starts: the K_theta-T_z trade-off shows here as separate
+    // near-optimal solutions (the thesis's 5.2.1) of about equal cost, which
+    // one start's local covariance cannot see; the starts' spread flags
+    // them. Measured: four starts end near K_theta 549 / T_z 153 N/mm,
+    // N*mm/deg (cost 0.00227-0.00229 mm^2), one near 570 / 134; the truth
+    // 600 / 114 costs 0.00236 (1.04 x the best). Three starts all found the
+    // first basin.
+    o.multistart = 5;
     summary_ = new FitSummary(FitSpecimen(*prepared_, o));
   }
   static void TearDownTestSuite() {
@@ -143,6 +147,17 @@ void CheckDeterminedParametersHoldTheTruth(const FitSummary* summary_, const Pre
   }
   // DR and iDisp are always determined on this twin.
   EXPECT_GE(determined, 2);
+  // The truth itself is near-optimal: within near_optimal_factor (1.1) of
+  // the best cost (measured 1.04; its noise-only cost is the floor the fit
+  // reaches, up to the fit's own use of the noise).
+  RigOptions rig;
+  const SpecimenObjective objective(*prepared_, "fit", rig);
+  std::vector<double> r(objective.num_residuals());
+  ASSERT_TRUE(objective.Evaluate(truth.tissue, {truth.initial_displacement}, r.data(), nullptr));
+  double truth_cost = 0.0;
+  for (double x : r) truth_cost += 0.5 * x * x;
+  EXPECT_LT(truth_cost, FitOptions{}.near_optimal_factor * summary_->final_cost);
+  EXPECT_GE(truth_cost, 0.9 * summary_->final_cost);
 }
 
 void CheckRunStatistics(const FitSummary* summary_) {
