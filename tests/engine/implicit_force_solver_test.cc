@@ -232,5 +232,72 @@ TEST(ImplicitForceSolver, MalformedInputThrows) {
   EXPECT_THROW(solver.Solve(0.01, bodies, {}, {}), std::invalid_argument);
 }
 
+TEST(SolveBoxQp, SatisfiesTheKktConditionsOfTheBoxedQuadraticProgram) {
+  // For min 1/2 x^T S x - r^T x on lo <= x <= hi with S positive definite,
+  // x is the (unique) minimiser iff, with g = S x - r: g_i = 0 where
+  // lo_i < x_i < hi_i, g_i >= 0 where x_i = lo_i, g_i <= 0 where x_i = hi_i.
+  constexpr double kKktTolerance = 1e-10;  // relative to |r|
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int at_bounds = 0;
+  for (int trial = 0; trial < 50; ++trial) {
+    const int n = 2 + trial % 9;
+    const Eigen::MatrixXd a = Eigen::MatrixXd::NullaryExpr(n, n, [&]() { return u(rng); });
+    const Eigen::MatrixXd S = a * a.transpose() + 0.1 * Eigen::MatrixXd::Identity(n, n);
+    const Eigen::VectorXd r = Eigen::VectorXd::NullaryExpr(n, [&]() { return 2.0 * u(rng); });
+    Eigen::VectorXd lo(n), hi(n);
+    for (int i = 0; i < n; ++i) {
+      const double b = 0.2 + std::abs(u(rng));
+      lo(i) = i % 3 == 0 ? -INFINITY : -b;  // some rows unbounded
+      hi(i) = i % 3 == 0 ? INFINITY : b;
+    }
+    Eigen::VectorXd x;
+    int iterations = 0;
+    ASSERT_TRUE(SolveBoxQp(S, r, lo, hi, &x, &iterations)) << "trial " << trial;
+    const Eigen::VectorXd g = S * x - r;
+    const double tol = kKktTolerance * std::max(1.0, r.norm());
+    for (int i = 0; i < n; ++i) {
+      ASSERT_GE(x(i), lo(i));
+      ASSERT_LE(x(i), hi(i));
+      if (x(i) == lo(i)) {
+        EXPECT_GE(g(i), -tol);
+        ++at_bounds;
+      } else if (x(i) == hi(i)) {
+        EXPECT_LE(g(i), tol);
+        ++at_bounds;
+      } else {
+        EXPECT_NEAR(g(i), 0.0, tol) << "trial " << trial << " row " << i;
+      }
+    }
+  }
+  EXPECT_GT(at_bounds, 20);  // the bounds were active, the test is not vacuous
+}
+
+TEST(ImplicitForceSolver, BoundedRowSlidesAtItsBound) {
+  // A body pushed by F along x, held by a rigid row along x bounded by
+  // |lambda| <= b < F (friction at its limit): the row carries -b and the
+  // body accelerates, m (v1 - v0) = h (F - b). Unbounded it would hold.
+  const double m = 1e-5, h = 0.01, F = 0.3, b = 0.1;
+  SolverBody body;
+  body.mass = m;
+  body.wrench(0) = F;
+  HardRow row;
+  row.body_a = 0;
+  row.J_a(0) = 1.0;
+  row.lo = -b;
+  row.hi = b;
+  ImplicitForceSolver solver;
+  ImplicitStepSolution s = solver.Solve(h, {body}, {}, {row});
+  ASSERT_TRUE(s.ok) << s.message;
+  EXPECT_NEAR(s.lambda_hard[0], -b, 1e-15);
+  EXPECT_NEAR(s.u[0](0), h * (F - b) / m, 1e-12);
+  row.lo = -INFINITY;
+  row.hi = INFINITY;
+  s = solver.Solve(h, {body}, {}, {row});
+  ASSERT_TRUE(s.ok);
+  EXPECT_NEAR(s.lambda_hard[0], -F, 1e-12);
+  EXPECT_NEAR(s.u[0](0), 0.0, 1e-12);
+}
+
 }  // namespace
 }  // namespace tessera
