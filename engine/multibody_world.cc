@@ -185,6 +185,9 @@ struct MultibodyWorld::Impl {
   void RestoreSnapshot();
   // Banded step (StepMethod::kBandedImplicit).
   StepStatus StepBanded(double h);
+  // Feedback pointers, ball-joint rows and friction bounds, contact plans:
+  // what both step methods do first.
+  void PrepareJointsAndContacts(double h);
   StepStatus StepOdeRows(double h);
   void CollectBodies();
   SoftCoupling ElementCoupling(const Element& e, double h) const;
@@ -692,9 +695,7 @@ bool MultibodyWorld::Impl::UpdateFrictionStates() {
   return changed;
 }
 
-StepStatus MultibodyWorld::Impl::StepOdeRows(double h) {
-  StepStatus status;
-  for (Element& e : elements) UpdateElementRows(e, h);
+void MultibodyWorld::Impl::PrepareJointsAndContacts(double h) {
   for (BallJoint& b : balls) {
     dJointSetFeedback(b.joint, &b.feedback);
     if (b.friction) dJointSetFeedback(b.friction, &b.friction_feedback);
@@ -702,6 +703,12 @@ StepStatus MultibodyWorld::Impl::StepOdeRows(double h) {
   }
   for (Prismatic& p : prismatics) dJointSetFeedback(p.joint, &p.feedback);
   PlanContacts(h);
+}
+
+StepStatus MultibodyWorld::Impl::StepOdeRows(double h) {
+  StepStatus status;
+  for (Element& e : elements) UpdateElementRows(e, h);
+  PrepareJointsAndContacts(h);
   TakeSnapshot();
   // Vise friction: solve with the sticking axes unbounded and the sliding
   // ones explicit, switch the axes whose state the solution contradicts
@@ -964,13 +971,7 @@ bool MultibodyWorld::Impl::UpdateContactStates(const ImplicitStepSolution& sol) 
 
 StepStatus MultibodyWorld::Impl::StepBanded(double h) {
   StepStatus status;
-  for (BallJoint& b : balls) {
-    dJointSetFeedback(b.joint, &b.feedback);
-    if (b.friction) dJointSetFeedback(b.friction, &b.friction_feedback);
-    UpdateBallRows(b, h);
-  }
-  for (Prismatic& p : prismatics) dJointSetFeedback(p.joint, &p.feedback);
-  PlanContacts(h);
+  PrepareJointsAndContacts(h);
   for (size_t k = 0; k < pending_contacts.size(); ++k) {
     ContactPlan& plan = contact_plans[k];
     const ContactIncident& c = pending_contacts[k];
