@@ -81,8 +81,9 @@ struct PullCase {
 // the origin (J), a free body (I) 1 mm away along theta, the element frame
 // at marker_fraction of the way to it; I is pulled along theta by F. Steps
 // to steady state (failing if a step fails) and checks the static solution.
-void CheckPullAlongTheta(const PullCase& c) {
+void CheckPullAlongTheta(const PullCase& c, StepMethod method = StepMethod::kBandedImplicit) {
   MultibodyWorld world;
+  world.SetStepMethod(method);
   const Eigen::Vector3d theta = Eigen::Vector3d(1, 1, 0).normalized();
   Eigen::Matrix3d R_WE;
   R_WE.col(0) = theta;
@@ -143,7 +144,7 @@ INSTANTIATE_TEST_SUITE_P(
                       PullCase{"MarkerMidwayThesisT_h10ms", 0.5, 2.65, 0.408, 1e-2}),
     [](const ::testing::TestParamInfo<PullCase>& info) { return std::string(info.param.name); });
 
-// BUG (MultibodyWorld, linearly implicit rows): the geometric stiffness of a
+// BUG (both step methods): the geometric stiffness of a
 // loaded element row is integrated explicitly. The three DBall rows act
 // through the midpoint M of the markers Ei and Ej along directions fixed in
 // Ej; when I turns by phi about z, Ei (L/2 = 0.5 mm from I's COM) moves
@@ -162,8 +163,14 @@ INSTANTIATE_TEST_SUITE_P(
 // must be non-negative in dJointSetDBallDistance()". Consistently, 0.1 N
 // passes and 0.2 N diverges at h = 1e-3 s (limit 16 I / (L h^2) = 0.16 N),
 // and h = 1e-4 s or T >= 1e-4 N*m/rad pass at 0.408 N.
+// (Measured for StepMethod::kOdeRows. The banded step, whose rows act
+// through the same midpoint with the same start-of-step geometry, passes
+// this case at h = 1 ms but diverges the same way at h = 10 ms: the body
+// leaves at 450 m/s, which a rig's max_speed check reports as unstable.)
 TEST(MultibodyWorldTest, DISABLED_ElementPulledAlongThetaWithTinyRotationalStiffness) {
-  CheckPullAlongTheta(PullCase{"MarkerMidwayTinyT_h1ms", 0.5, 1e-6, 0.408, 1e-3});
+  CheckPullAlongTheta(PullCase{"MarkerMidwayTinyT_h1ms", 0.5, 1e-6, 0.408, 1e-3},
+                      StepMethod::kOdeRows);
+  CheckPullAlongTheta(PullCase{"MarkerMidwayTinyT_h10ms", 0.5, 1e-6, 0.408, 1e-2});
 }
 
 // ---------------------------------------------------------------------------
