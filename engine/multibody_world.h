@@ -1,7 +1,9 @@
 #pragma once
 // A rigid multibody world on ODE carrying tissue segments, field elements,
-// joints and penalty contacts, all integrated *linearly implicitly* by ODE's
-// dWorldStep (docs/integration.md).
+// joints and penalty contacts, all integrated *linearly implicitly*
+// (docs/integration.md): by default the soft rows are solved by a banded
+// step (multibody_world_banded_step.cc) and ODE's dWorldStep integrates their
+// forces with the rigid joints.
 //
 // Why implicit: ODE integrates applied forces explicitly (symplectic Euler),
 // which for these elements is stable only for h < 2m/c, about 5e-12 s at true
@@ -45,7 +47,8 @@
 //
 // Frames and units: world frame W, SI. Body frames B have their origin at the
 // centre of mass (ODE's convention) and are aligned with W when built.
-// Only this file's .cc and ode_world.cc include ODE.
+// Only multibody_world*.cc, multibody_world_impl.h (internal) and
+// ode_world.cc include ODE.
 #include <memory>
 #include <string>
 #include <vector>
