@@ -438,8 +438,8 @@ void MultibodyWorld::Impl::PlanContacts(double h) {
     dBodyGetPointVel(a, c.p_WoC_W.x(), c.p_WoC_W.y(), c.p_WoC_W.z(), va);
     if (b) dBodyGetPointVel(b, c.p_WoC_W.x(), c.p_WoC_W.y(), c.p_WoC_W.z(), vb);
     const Eigen::Vector3d v_rel = ToEigen(va) - ToEigen(vb);
-    const Eigen::Vector3d v_t = v_rel - v_rel.dot(c.normal_W) * c.normal_W;
-    const double slip = v_t.norm();
+    plan.v_t_W = v_rel - v_rel.dot(c.normal_W) * c.normal_W;
+    const double slip = plan.v_t_W.norm();
     plan.mu = slip <= law.stiction_velocity ? law.mu_static : law.FrictionCoefficient(slip);
     plan.viscous = law.mu_static * std::max(plan.f_el, 1e-9) / law.stiction_velocity;
   }

@@ -17,14 +17,13 @@ namespace tessera {
 void MultibodyWorld::Impl::CollectBodies() {
   const size_t n = bodies.size();
   solver_bodies.resize(n);
-  base_wrench.resize(n);
   for (size_t i = 0; i < n; ++i) {
     const dBodyID b = bodies[i];
     SolverBody& sb = solver_bodies[i];
     sb.kinematic = dBodyIsKinematic(b) != 0;
     sb.u0.head<3>() = ToEigen(dBodyGetLinearVel(b));
     sb.u0.tail<3>() = ToEigen(dBodyGetAngularVel(b));
-    base_wrench[i].setZero();
+    sb.wrench.setZero();
     if (sb.kinematic) continue;
     dMass m;
     dBodyGetMass(b, &m);
@@ -35,9 +34,9 @@ void MultibodyWorld::Impl::CollectBodies() {
     sb.mass = m.mass;
     sb.inertia_W = R * I_B * R.transpose();
     const Eigen::Vector3d w = sb.u0.tail<3>();
-    base_wrench[i].head<3>() = applied_force[i];
+    sb.wrench.head<3>() = applied_force[i];
     // ODE's dWorldStep adds the gyroscopic torque explicitly; the same here.
-    if (dBodyGetGyroscopicMode(b)) base_wrench[i].tail<3>() = -w.cross(sb.inertia_W * w);
+    if (dBodyGetGyroscopicMode(b)) sb.wrench.tail<3>() = -w.cross(sb.inertia_W * w);
   }
 }
 
@@ -233,12 +232,7 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
     ContactPlan& plan = contact_plans[k];
     const ContactIncident& c = pending_contacts[k];
     // Friction axes: t1 along the slip at the start of the step.
-    dVector3 va, vb = {0, 0, 0};
-    dBodyGetPointVel(bodies[c.body_a], c.p_WoC_W.x(), c.p_WoC_W.y(), c.p_WoC_W.z(), va);
-    if (c.body_b >= 0)
-      dBodyGetPointVel(bodies[c.body_b], c.p_WoC_W.x(), c.p_WoC_W.y(), c.p_WoC_W.z(), vb);
-    Eigen::Vector3d v_t = ToEigen(va) - ToEigen(vb);
-    v_t -= v_t.dot(c.normal_W) * c.normal_W;
+    const Eigen::Vector3d& v_t = plan.v_t_W;
     plan.t1_W = v_t.norm() > 1e-12 ? Eigen::Vector3d(v_t.normalized())
                                    : Eigen::Vector3d(c.normal_W.unitOrthogonal());
     plan.t2_W = c.normal_W.cross(plan.t1_W);
@@ -252,7 +246,6 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
     plan.bound2 = bound * std::sqrt(std::max(0.0, 1.0 - u1 * u1));
   }
   CollectBodies();
-  for (size_t i = 0; i < bodies.size(); ++i) solver_bodies[i].wrench = base_wrench[i];
   couplings.clear();
   for (const Element& e : elements) couplings.push_back(ElementCoupling(e, h));
   const size_t n_elements = couplings.size();

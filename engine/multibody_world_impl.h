@@ -103,6 +103,7 @@ struct ContactPlan {
   double f_el = 0.0, impedance = 0.0;
   double mu = 0.0;       // friction coefficient at the slip speed now
   double viscous = 0.0;  // c = mu_s F_n / v_s (N per m/s)
+  Eigen::Vector3d v_t_W = Eigen::Vector3d::Zero();  // slip velocity now (m/s)
   // Banded step: the normal row (soft, in the banded matrix) on or off; the
   // friction as two bounded rows along t1 (the slip direction at the start
   // of the step) and t2 = n x t1.
@@ -158,7 +159,6 @@ struct MultibodyWorld::Impl {
   std::vector<SolverBody> solver_bodies;
   std::vector<SoftCoupling> couplings;  // elements first, then contacts
   std::vector<HardRow> hard_rows;
-  std::vector<SolverVector6> base_wrench;  // applied force + gyroscopic torque
   // Hard rows [first_friction_row, first_contact_row) are vise friction,
   // of these joints; from first_contact_row on, contact friction.
   int first_friction_row = 0, first_contact_row = 0;
