@@ -8,7 +8,9 @@
 //
 // Usage: bench_doe_vs_ceres [SPECIMEN.yaml] [--time-step S] [--quick]
 //                           [--threads N] [--no-ceres] [--no-doe] [--verbose]
-//                           [--failure-penalty MM] [--max-rounds N]
+//                           [--failure-penalty MM] [--max-rounds N] [--lean]
+//                           [--line-search cubic|quadratic|bisection]
+//   --lean: the DOE without the thesis's 155-run first CCD.
 //   --quick: at most 2 DOE rounds and 10 Ceres iterations, no covariance.
 // A 20 s sine trial costs ~1-1.5 s at the default step (0.01 s): the full run
 // takes several minutes.
@@ -30,7 +32,8 @@ int main(int argc, char** argv) {
   using namespace tessera;
   std::string file = std::string(TESSERA_SOURCE_DIR) + "/specimens/2R-lateral-narrow.yaml";
   RigOptions rig;
-  bool quick = false, run_ceres = true, run_doe = true, verbose = false;
+  bool quick = false, run_ceres = true, run_doe = true, verbose = false, lean = false;
+  std::string line_search;
   int threads = 2, max_rounds = 0;
   double penalty = NAN;
   for (int i = 1; i < argc; ++i) {
@@ -40,6 +43,8 @@ int main(int argc, char** argv) {
     else if (a == "--failure-penalty" && i + 1 < argc) penalty = std::atof(argv[++i]);
     else if (a == "--max-rounds" && i + 1 < argc) max_rounds = std::atoi(argv[++i]);
     else if (a == "--quick") quick = true;
+    else if (a == "--lean") lean = true;
+    else if (a == "--line-search" && i + 1 < argc) line_search = argv[++i];
     else if (a == "--no-ceres") run_ceres = false;
     else if (a == "--no-doe") run_doe = false;
     else if (a == "--verbose") verbose = true;
@@ -60,9 +65,10 @@ int main(int argc, char** argv) {
 
   double doe_rms = NAN, ceres_rms = NAN;
   long doe_sims = 0, ceres_sims = 0;
+  long ceres_sims_to_doe = -1;  // simulations until Ceres first matched the DOE's RMS
   double doe_time = 0, ceres_time = 0;
   if (run_doe) {
-    DoeOptions o;
+    DoeOptions o = DoeOptions::Thesis(!lean);
     o.threads = threads;
     if (quick) o.max_rounds = 2;
     if (max_rounds > 0) o.max_rounds = max_rounds;
@@ -99,18 +105,22 @@ int main(int argc, char** argv) {
     FitOptions o;  // defaults, but the bench's step and threads
     o.rig = rig;
     o.threads = threads;
+    if (!line_search.empty()) o.line_search_interpolation = line_search;
     if (quick) {
       o.max_iterations = 10;
       o.compute_covariance = false;
     }
     // Iteration costs and times, to find when Ceres first matched the DOE.
     std::vector<double> costs, times;
+    std::vector<long> sims;
     const auto t0 = std::chrono::steady_clock::now();
-    o.progress = [&](int s, int it, double cost) {
+    o.progress = [&](int s, int it, double cost, long simulations) {
       costs.push_back(cost);
+      sims.push_back(simulations);
       times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       if (verbose) {
-        std::printf("  Ceres start %d iteration %2d cost %.6g (%.1f s)\n", s, it, cost, times.back());
+        std::printf("  Ceres start %d iteration %2d cost %.6g, %ld simulations (%.1f s)\n", s, it,
+                    cost, simulations, times.back());
         std::fflush(stdout);
       }
     };
@@ -127,11 +137,12 @@ int main(int argc, char** argv) {
     if (run_doe) {
       for (size_t i = 0; i < costs.size(); ++i)
         if (std::sqrt(2.0 * costs[i] / m) <= doe_rms) {
-          // Simulations so far estimated by the share of the fit's wall time
-          // (every simulation costs about the same).
-          std::printf("Ceres reached the DOE's final RMS at iteration %zu, %.1f s "
-                      "(~%.0f simulations by wall-time share)\n",
-                      i, times[i], ceres_sims * times[i] / ceres_time);
+          // Counted: the start's evaluation plus every fit simulation up to
+          // the end of that iteration.
+          std::printf("Ceres reached the DOE's final RMS at iteration %zu, %.1f s, "
+                      "after %ld simulations (DOE / Ceres = %.1f)\n",
+                      i, times[i], sims[i], sims[i] > 0 ? double(doe_sims) / sims[i] : 0.0);
+          ceres_sims_to_doe = sims[i];
           break;
         }
     }
@@ -140,9 +151,14 @@ int main(int argc, char** argv) {
   if (run_doe) std::printf("%-8s %14.5f %12ld %10.1f\n", "DOE", doe_rms, doe_sims, doe_time);
   if (run_ceres) std::printf("%-8s %14.5f %12ld %10.1f\n", "Ceres", ceres_rms, ceres_sims, ceres_time);
   if (run_doe && run_ceres) {
-    const bool beats = ceres_sims * 5 <= doe_sims && ceres_rms <= doe_rms * (1 + 1e-9);
-    std::printf("Ceres/DOE simulations %.3f, RMS ratio %.3f: thesis baseline (<= 1/5 at <= RMS) %s\n",
-                static_cast<double>(ceres_sims) / std::max(1L, doe_sims), ceres_rms / doe_rms,
+    // The baseline: the simulations Ceres needs to reach the DOE's final RMS
+    // (equal or lower) against the DOE's own, at most 1/5. Ceres's total
+    // (it goes on to the noise floor) is printed above.
+    const bool beats = ceres_sims_to_doe > 0 && ceres_sims_to_doe * 5 <= doe_sims;
+    std::printf("Ceres needed %ld simulations to reach the DOE's RMS, the DOE %ld: ratio %.3f; "
+                "thesis baseline (<= 1/5 at <= RMS) %s\n",
+                ceres_sims_to_doe, doe_sims,
+                ceres_sims_to_doe > 0 ? static_cast<double>(ceres_sims_to_doe) / std::max(1L, doe_sims) : NAN,
                 beats ? "BEATEN" : "NOT beaten");
   }
   return 0;

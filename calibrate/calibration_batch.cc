@@ -170,7 +170,7 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
         MakeDirectories(dir.string());
         const PreparedSpecimen prepared = PrepareSpecimen(d);
         FitOptions fo = o.fit;
-        fo.progress = [&, i](int start, int iteration, double cost) {
+        fo.progress = [&, i](int start, int iteration, double cost, long) {
           char buf[256];
           std::snprintf(buf, sizeof(buf), "[%zu/%zu] %s start %d iteration %d cost %.6g mm^2 elapsed %.0f s",
                         i + 1, n, d.name.c_str(), start + 1, iteration, cost, elapsed());

@@ -84,34 +84,58 @@ std::string FactorLetter(int index) {
   return std::string(1, letters[index]);
 }
 
-TwoLevelDesign ScreeningDesign(int k) {
-  if (k < 1 || k > 16)
-    throw std::invalid_argument("ScreeningDesign: 1..16 factors, not " + std::to_string(k));
+namespace {
+
+// A regular two-level fraction: base factors A.. in Yates order, the rest
+// generated as products of base columns (words over the base letters).
+TwoLevelDesign RegularFraction(int k, int base, const std::vector<const char*>& words) {
   TwoLevelDesign d;
   d.factors = k;
-  const int base = std::min(k, 5);
   d.runs = 1 << base;
   d.matrix.resize(d.runs, k);
   for (int r = 0; r < d.runs; ++r)
     for (int j = 0; j < base; ++j) d.matrix(r, j) = (r >> j) & 1 ? 1.0 : -1.0;
-  if (k <= 5) {
+  if (k == base) {
     d.resolution = 0;
     d.name = "2^" + std::to_string(k) + " full factorial";
     return d;
   }
-  const std::vector<const char*>& words = GeneratorTable()[k - 6];
-  for (int g = 0; g < k - 5; ++g) {
+  for (int g = 0; g < k - base; ++g) {
     const std::string w = words[g];
     for (int r = 0; r < d.runs; ++r) {
       double v = 1.0;
       for (char c : w) v *= d.matrix(r, c - 'A');
-      d.matrix(r, 5 + g) = v;
+      d.matrix(r, base + g) = v;
     }
-    d.generators.push_back(FactorLetter(5 + g) + "=" + w);
+    d.generators.push_back(FactorLetter(base + g) + "=" + w);
   }
   d.resolution = Resolution(d);
-  d.name = "2^(" + std::to_string(k) + "-" + std::to_string(k - 5) + ") " + Roman(d.resolution);
+  d.name = "2^(" + std::to_string(k) + "-" + std::to_string(k - base) + ") " + Roman(d.resolution);
   return d;
+}
+
+}  // namespace
+
+TwoLevelDesign ScreeningDesign(int k) {
+  if (k < 1 || k > 16)
+    throw std::invalid_argument("ScreeningDesign: 1..16 factors, not " + std::to_string(k));
+  if (k <= 5) return RegularFraction(k, k, {});
+  return RegularFraction(k, 5, GeneratorTable()[k - 6]);
+}
+
+TwoLevelDesign CcdFactorialDesign(int k) {
+  if (k < 1 || k > 10)
+    throw std::invalid_argument("CcdFactorialDesign: 1..10 factors, not " + std::to_string(k));
+  // Resolution >= V fractions (no two-factor interaction aliased with a main
+  // effect or another two-factor interaction), the smallest regular ones.
+  switch (k) {
+    case 6: return RegularFraction(6, 5, {"ABCDE"});                  // 2^(6-1) VI, 32
+    case 7: return RegularFraction(7, 6, {"ABCDEF"});                 // 2^(7-1) VII, 64
+    case 8: return RegularFraction(8, 6, {"ABCD", "ABEF"});           // 2^(8-2) V, 64
+    case 9: return RegularFraction(9, 7, {"ACDFG", "BCEFG"});         // 2^(9-2) VI, 128
+    case 10: return RegularFraction(10, 7, {"ABCG", "BCDE", "ACDF"}); // 2^(10-3) V, 128
+    default: return RegularFraction(k, k, {});                        // full 2^k
+  }
 }
 
 std::vector<std::vector<int>> DefiningRelation(const TwoLevelDesign& design) {
@@ -146,16 +170,19 @@ int Resolution(const TwoLevelDesign& design) {
   return r;
 }
 
-Eigen::MatrixXd CentralCompositeDesign(int k, CcdType type, int center_points, double* alpha) {
+Eigen::MatrixXd CentralCompositeDesign(int k, CcdType type, int center_points, double* alpha,
+                                       CcdFactorial factorial) {
   if (k < 1 || k > 10)
     throw std::invalid_argument("CentralCompositeDesign: 1..10 factors, not " + std::to_string(k));
   if (center_points < 0) throw std::invalid_argument("CentralCompositeDesign: center_points < 0");
-  const int nf = 1 << k;
+  const TwoLevelDesign cube =
+      factorial == CcdFactorial::kFull ? RegularFraction(k, k, {}) : CcdFactorialDesign(k);
+  const int nf = cube.runs;
+  // Rotatable: alpha = F^(1/4), F the number of factorial points.
   const double a = type == CcdType::kFaceCentred ? 1.0 : std::pow(static_cast<double>(nf), 0.25);
   if (alpha) *alpha = a;
   Eigen::MatrixXd m = Eigen::MatrixXd::Zero(nf + 2 * k + center_points, k);
-  for (int r = 0; r < nf; ++r)
-    for (int j = 0; j < k; ++j) m(r, j) = (r >> j) & 1 ? 1.0 : -1.0;
+  m.topRows(nf) = cube.matrix;
   for (int j = 0; j < k; ++j) {
     m(nf + 2 * j, j) = -a;
     m(nf + 2 * j + 1, j) = a;
@@ -353,6 +380,10 @@ bool DoeOptions::IsValid(std::string* error) const {
   if (max_rounds < 1) return fail("max_rounds must be >= 1");
   if (threads < 1) return fail("threads must be >= 1");
   if (!std::isfinite(failure_penalty)) return fail("failure_penalty must be finite");
+  if (first_ccd_factors.size() > 10) return fail("first_ccd_factors names more than 10 factors");
+  if (first_ccd_center_points < 0) return fail("first_ccd_center_points must be >= 0");
+  if (!first_ccd_factors.empty() && ccd_type == CcdType::kFaceCentred && first_ccd_center_points < 1)
+    return fail("a face-centred CCD needs at least one centre point (first_ccd_center_points)");
   if (static_cast<int>(always_include.size()) > max_ccd_factors)
     return fail("always_include names more factors than max_ccd_factors");
   return true;
@@ -449,14 +480,20 @@ DoeResult RunDoe(const DoeResponse& response, const DoeProblem& problem,
   auto name = [&](int i) {
     return problem.names.empty() ? "u" + std::to_string(i) : problem.names[i];
   };
-  std::vector<int> always;
-  for (const std::string& a : options.always_include) {
-    int found = -1;
-    for (int i = 0; i < n; ++i)
-      if (name(i) == a) found = i;
-    if (found < 0) throw std::invalid_argument("DoeOptions::always_include: no free unknown '" + a + "'");
-    if (std::find(always.begin(), always.end(), found) == always.end()) always.push_back(found);
-  }
+  auto indices_of = [&](const std::vector<std::string>& names, const char* what) {
+    std::vector<int> out;
+    for (const std::string& a : names) {
+      int found = -1;
+      for (int i = 0; i < n; ++i)
+        if (name(i) == a) found = i;
+      if (found < 0)
+        throw std::invalid_argument(std::string("DoeOptions::") + what + ": no free unknown '" + a + "'");
+      if (std::find(out.begin(), out.end(), found) == out.end()) out.push_back(found);
+    }
+    return out;
+  };
+  const std::vector<int> always = indices_of(options.always_include, "always_include");
+  const std::vector<int> first_ccd = indices_of(options.first_ccd_factors, "first_ccd_factors");
 
   DoeResult result;
   result.initial_unknowns = result.final_unknowns = problem.start;
@@ -567,17 +604,23 @@ DoeResult RunDoe(const DoeResponse& response, const DoeProblem& problem,
           chosen.push_back(f);
           break;
         }
+    const bool first = r == 1 && !first_ccd.empty();
+    if (first) chosen = first_ccd;
     round.ccd_factors = chosen;
     const int kc = static_cast<int>(chosen.size());
 
     // 3. Central composite design and its quadratic surface.
     double axial = 1.0;
-    const Eigen::MatrixXd ccd =
-        CentralCompositeDesign(kc, options.ccd_type, options.ccd_center_points, &axial);
-    char buf[128];
-    std::snprintf(buf, sizeof(buf), "%s CCD k=%d (alpha %.3g): %d + %d + %d",
+    const int ccd_centres = first ? options.first_ccd_center_points : options.ccd_center_points;
+    const Eigen::MatrixXd ccd = CentralCompositeDesign(kc, options.ccd_type, ccd_centres, &axial,
+                                                       CcdFactorial::kResolutionV);
+    const TwoLevelDesign cube = CcdFactorialDesign(kc);
+    std::string cube_name = cube.name;
+    for (const std::string& g : cube.generators) cube_name += " " + g;
+    char buf[256];
+    std::snprintf(buf, sizeof(buf), "%s CCD k=%d (alpha %.3g) on %s: %d + %d + %d",
                   options.ccd_type == CcdType::kFaceCentred ? "face-centred" : "rotatable", kc,
-                  axial, 1 << kc, 2 * kc, options.ccd_center_points);
+                  axial, cube_name.c_str(), cube.runs, 2 * kc, ccd_centres);
     round.ccd_design = buf;
     pts.clear();
     for (int i = 0; i < ccd.rows(); ++i) pts.push_back(point(chosen, ccd.row(i)));
@@ -635,6 +678,17 @@ DoeResult RunDoe(const DoeResponse& response, const DoeProblem& problem,
   }
   return finish(DoeTermination::kMaxRounds,
                 std::to_string(options.max_rounds) + " rounds done, the last still improving");
+}
+
+DoeOptions DoeOptions::Thesis(bool thesis_first_round) {
+  DoeOptions o;
+  o.max_ccd_factors = 5;                // "4 significant terms ... and the damping ratio"
+  o.always_include = {"damping_ratio"};
+  if (thesis_first_round)
+    o.first_ccd_factors = {"k_theta", "k_theta_r", "k_theta_z", "k_r", "k_rz",
+                           "k_z",     "t_theta",   "t_r",       "t_z", "damping_ratio"};
+  o.first_ccd_center_points = 7;        // 128 + 20 + 7 = the thesis's 155 runs
+  return o;
 }
 
 DoeSummary RunThesisDoe(const SpecimenObjective& objective, const ParameterVector& start,

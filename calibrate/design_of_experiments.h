@@ -22,10 +22,13 @@
 //     degrees of freedom (StudentTTwoSidedP).
 //  2. The factors with p < alpha, most significant first, at most
 //     max_ccd_factors of them (always_include added first); when none is
-//     significant, the one with the largest |t|.
-//  3. A central composite design on them (full 2^kc factorial + 2 kc axial
-//     points at +-axial distance + `ccd_center_points`), the other factors at
-//     the centre; a full quadratic response surface fitted by least squares.
+//     significant, the one with the largest |t|. In round 1 with
+//     first_ccd_factors: those, whatever the screening says (the thesis's
+//     155-run CCD on the 9 stiffnesses and the damping ratio).
+//  3. A central composite design on them (the resolution >= V cube of
+//     CcdFactorialDesign: the full 2^kc for kc <= 5; + 2 kc axial points at
+//     +-axial distance + centre runs), the other factors at the centre; a full
+//     quadratic response surface fitted by least squares.
 //  4. Its minimum on the factorial cube [-1, 1]^kc (within the bounds): the
 //     stationary point when the Hessian is positive definite and the point is
 //     inside; otherwise a projected coordinate descent on the quadratic from
@@ -98,13 +101,33 @@ std::vector<std::vector<int>> DefiningRelation(const TwoLevelDesign& design);
 int Resolution(const TwoLevelDesign& design);
 
 enum class CcdType { kFaceCentred, kRotatable };
+enum class CcdFactorial {
+  kFull,        // the full 2^k
+  kResolutionV  // CcdFactorialDesign(k): the same for k <= 5, a fraction above
+};
 
-// Central composite design in coded units: 2^k factorial points (Yates
-// order), then 2k axial points (+-alpha on each axis: 1 face-centred,
-// (2^k)^(1/4) rotatable), then `center_points` zeros. Rows: 2^k + 2k + c.
+// The cube of a central composite design on k factors at resolution >= V
+// (every main effect and two-factor interaction of the quadratic model
+// estimable): the full 2^k for k <= 5, else
+//   k = 6: 2^(6-1) VI  F=ABCDE           (32 runs)
+//   k = 7: 2^(7-1) VII G=ABCDEF          (64)
+//   k = 8: 2^(8-2) V   G=ABCD H=ABEF     (64)
+//   k = 9: 2^(9-2) VI  H=ACDFG J=BCEFG   (128)
+//   k = 10: 2^(10-3) V H=ABCG J=BCDE K=ACDF (128)
+// (the resolutions are computed from the defining relation, and tested).
+// @throws std::invalid_argument unless 1 <= k <= 10.
+TwoLevelDesign CcdFactorialDesign(int k);
+
+// Central composite design in coded units: the factorial points (the full
+// 2^k, or CcdFactorialDesign(k); Yates order), then 2k axial points (+-alpha
+// on each axis: 1 face-centred, F^(1/4) rotatable for F factorial points),
+// then `center_points` zeros. Rows: F + 2k + c. The thesis's 155-run CCD of
+// its first round is the 10-factor one on the 2^(10-3) V fraction with 7
+// centre runs: 128 + 20 + 7.
 // @throws std::invalid_argument unless 1 <= k <= 10 and center_points >= 0.
 Eigen::MatrixXd CentralCompositeDesign(int k, CcdType type, int center_points,
-                                       double* alpha = nullptr);
+                                       double* alpha = nullptr,
+                                       CcdFactorial factorial = CcdFactorial::kFull);
 
 // ---------------------------------------------------------------- statistics
 
@@ -170,6 +193,15 @@ struct DoeOptions {
   // Parameter names (ParameterVector spec names, e.g. "damping_ratio") always
   // taken into the CCD, as the thesis kept the damping ratio.
   std::vector<std::string> always_include;
+  // The thesis's first round: "These still rough values were then optimized
+  // using a 155 run central composite design" -- on the 9 stiffnesses and the
+  // damping ratio it had just screened -- before the rounds that screen
+  // "down to 4 significant terms ... and the damping ratio". Names of round
+  // 1's CCD factors (all of them, whatever the screening says; at most 10),
+  // with first_ccd_center_points centre runs; empty: round 1 chooses its
+  // factors like the others.
+  std::vector<std::string> first_ccd_factors;
+  int first_ccd_center_points = 7;
   double min_improvement = 0.05;        // stop below this relative RMS reduction
   int max_rounds = 4;                   // screening + CCD rounds (>= 1)
   int threads = 2;                      // parallel evaluations of a design
@@ -179,6 +211,14 @@ struct DoeOptions {
   // response so far.
   std::function<void(int round, const std::string& stage, long evaluations, double best)> progress;
   bool IsValid(std::string* error) const;
+
+  // The thesis's procedure (3.4) for the 12 unknowns of one fitted trial:
+  // round 1 screens all, then a 155-run CCD (128 + 20 + 7, the 2^(10-3) V
+  // cube) on the 9 stiffnesses and the damping ratio; later rounds screen and
+  // run a CCD on the 4 most significant factors plus the damping ratio.
+  // Without `thesis_first_round` round 1 is like the later ones (the leaner
+  // variant).
+  static DoeOptions Thesis(bool thesis_first_round = true);
 };
 
 enum class DoeTermination {

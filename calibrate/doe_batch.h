@@ -15,7 +15,7 @@ namespace tessera {
 
 struct DoeBatchOptions {
   std::string out_dir;
-  DoeOptions doe;
+  DoeOptions doe = DoeOptions::Thesis();  // the thesis's procedure (3.4)
   RigOptions rig;
   std::function<void(const std::string& line)> log;
 };

@@ -1,6 +1,7 @@
 #include "calibrate/fit.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <memory>
 #include <cmath>
@@ -36,8 +37,15 @@ class SpecimenCost : public ceres::CostFunction {
     const bool want_jacobian = jacobians != nullptr && jacobians[0] != nullptr;
     {
       std::lock_guard<std::mutex> lock(cache_mutex_);
-      if (want_jacobian && cached_ && u == cached_u_) {
+      if (cached_ && u == cached_u_) {
+        // The line search evaluated the Jacobian at the point Ceres now
+        // accepts: its cost (and Jacobian) are known.
         std::copy(cached_r_.begin(), cached_r_.end(), residuals);
+        if (!want_jacobian) {
+          ++residual_cache_hits_;
+          return true;
+        }
+        ++jacobian_cache_hits_;
         std::copy(cached_j_.begin(), cached_j_.end(), jacobians[0]);
         return true;
       }
@@ -54,6 +62,10 @@ class SpecimenCost : public ceres::CostFunction {
         have_r0 = true;
       }
     }
+    if (want_jacobian)
+      ++jacobian_evaluations_;
+    else
+      ++residual_evaluations_;
     const int first_task = have_r0 ? 1 : 0;
     const int tasks = static_cast<int>(r.size()) - first_task;
     std::vector<double> step(n, 0.0);
@@ -94,6 +106,11 @@ class SpecimenCost : public ceres::CostFunction {
     return true;
   }
 
+  long residual_evaluations() const { return residual_evaluations_; }
+  long jacobian_evaluations() const { return jacobian_evaluations_; }
+  long jacobian_cache_hits() const { return jacobian_cache_hits_; }
+  long residual_cache_hits() const { return residual_cache_hits_; }
+
  private:
   const SpecimenObjective& objective_;
   const ParameterVector parameters_;
@@ -104,6 +121,8 @@ class SpecimenCost : public ceres::CostFunction {
   mutable std::vector<double> cached_u_, cached_r_, cached_j_;
   mutable bool last_residual_ok_ = false;
   mutable std::vector<double> last_residual_u_, last_residual_;
+  mutable std::atomic<long> residual_evaluations_{0}, jacobian_evaluations_{0},
+      jacobian_cache_hits_{0}, residual_cache_hits_{0};
 };
 
 std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev, const std::string& role) {
@@ -125,16 +144,18 @@ std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev, const st
 
 class ProgressCallback : public ceres::IterationCallback {
  public:
-  ProgressCallback(const std::function<void(int, int, double)>& f, int start)
-      : f_(f), start_(start) {}
+  ProgressCallback(const std::function<void(int, int, double, long)>& f, int start,
+                   const SpecimenObjective& objective)
+      : f_(f), start_(start), objective_(objective) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
-    if (f_) f_(start_, s.iteration, s.cost);
+    if (f_) f_(start_, s.iteration, s.cost, objective_.simulations());
     return ceres::SOLVER_CONTINUE;
   }
 
  private:
-  const std::function<void(int, int, double)>& f_;
+  const std::function<void(int, int, double, long)>& f_;
   int start_;
+  const SpecimenObjective& objective_;
 };
 
 // 1 + 2 sum_{k=1..K} (1 - k/(K+1)) rho_k of the residuals, each trial's
@@ -172,6 +193,10 @@ bool FitOptions::IsValid(std::string* error) const {
   };
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
   if (bounds_line_search_steps < 0) return fail("bounds_line_search_steps must be >= 0");
+  if (line_search_interpolation != "cubic" && line_search_interpolation != "quadratic" &&
+      line_search_interpolation != "bisection")
+    return fail("line_search_interpolation must be cubic, quadratic or bisection, got '" +
+                line_search_interpolation + "'");
   if (!(finite_difference_step > 0)) return fail("finite_difference_step must be > 0");
   if (threads < 1) return fail("threads must be >= 1");
   if (multistart < 1) return fail("multistart must be >= 1");
@@ -259,12 +284,24 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     // minima here (11L twin: sine RMSE 0.00196 mm in 822 simulations with
     // it, 0.0063 mm in 587 without); 0 disables it.
     so.max_num_line_search_step_size_iterations = options.bounds_line_search_steps;
+    so.line_search_interpolation_type =
+        options.line_search_interpolation == "cubic"       ? ceres::CUBIC
+        : options.line_search_interpolation == "quadratic" ? ceres::QUADRATIC
+                                                           : ceres::BISECTION;
     so.num_threads = 1;  // the cost function parallelises its own columns
-    ProgressCallback callback(options.progress, s);
+    ProgressCallback callback(options.progress, s, fit);
     if (options.progress) so.callbacks.push_back(&callback);
     ceres::Solver::Summary ss;
+    const long sims_before = fit.simulations();
     ceres::Solve(so, &problem, &ss);
     StartResult r;
+    r.successful_steps = ss.num_successful_steps;
+    r.unsuccessful_steps = ss.num_unsuccessful_steps;
+    r.residual_evaluations = costs.back()->residual_evaluations();
+    r.jacobian_evaluations = costs.back()->jacobian_evaluations();
+    r.jacobian_cache_hits = costs.back()->jacobian_cache_hits();
+    r.residual_cache_hits = costs.back()->residual_cache_hits();
+    r.simulations = fit.simulations() - sims_before;
     r.unknowns = u;
     r.cost = ss.final_cost;
     r.iterations = static_cast<int>(ss.iterations.size());

@@ -38,6 +38,11 @@ struct FitOptions {
   // Step-size iterations of Ceres's projected line search on the bounds
   // (Ceres's default, 20); 0: steps are only projected onto the bounds.
   int bounds_line_search_steps = 20;
+  // How that line search picks its next trial step. "cubic" (Ceres's
+  // default) needs the gradient, i.e. a simulated Jacobian (n simulations),
+  // at every trial point; "quadratic" and "bisection" need only its cost (one
+  // simulation).
+  std::string line_search_interpolation = "cubic";
   // Ceres stops when |new_cost - old_cost| < function_tolerance * old_cost.
   double function_tolerance = 1e-6;
   double gradient_tolerance = 1e-10;
@@ -55,8 +60,9 @@ struct FitOptions {
   double near_optimal_factor = 1.1;
   bool compute_covariance = true;
   int profile_points = 7;                 // K_theta-T_z trade-off profile (0: none)
-  // Called after every Ceres iteration: start index, iteration, cost.
-  std::function<void(int start, int iteration, double cost)> progress;
+  // Called after every Ceres iteration: start index, iteration, cost, and
+  // the fit trials' simulations so far (all starts).
+  std::function<void(int start, int iteration, double cost, long simulations)> progress;
   bool IsValid(std::string* error) const;
 };
 
@@ -77,6 +83,16 @@ struct StartResult {
   std::vector<double> unknowns;
   double cost = 0.0;              // 1/2 sum r^2, r in mm
   int iterations = 0;
+  int successful_steps = 0;       // Ceres's accepted / rejected trust-region steps
+  int unsuccessful_steps = 0;
+  // Where this start's simulations went: cost-only evaluations, Jacobians
+  // simulated (each n columns, plus the point unless its residuals were
+  // reused) and Jacobians answered from the cache (no simulation).
+  long residual_evaluations = 0;
+  long jacobian_evaluations = 0;
+  long jacobian_cache_hits = 0;
+  long residual_cache_hits = 0;   // cost evaluations answered from the cache
+  long simulations = 0;           // of this start (each simulates every fit trial)
   std::string message;
 };
 

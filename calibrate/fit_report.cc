@@ -142,6 +142,13 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
     JsonValue st = JsonValue::Object();
     st.Set("cost_mm2", r.cost);
     st.Set("iterations", r.iterations);
+    st.Set("successful_steps", r.successful_steps);
+    st.Set("unsuccessful_steps", r.unsuccessful_steps);
+    st.Set("residual_evaluations", static_cast<double>(r.residual_evaluations));
+    st.Set("jacobian_evaluations", static_cast<double>(r.jacobian_evaluations));
+    st.Set("jacobian_cache_hits", static_cast<double>(r.jacobian_cache_hits));
+    st.Set("residual_cache_hits", static_cast<double>(r.residual_cache_hits));
+    st.Set("simulations", static_cast<double>(r.simulations));
     st.Set("message", r.message);
     starts.Append(st);
   }

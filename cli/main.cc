@@ -59,12 +59,15 @@ const char kUsage[] =
     "  calibrate SPECIMEN.yaml [...] --out DIR [--jobs N] [--force]\n"
     "           [--freeze NAME,NAME] [--start SET] [--multistart N] [--seed S]\n"
     "           [--max-iterations N] [--threads N] [--time-step S] [--fd-step U]\n"
+    "           [--line-search cubic|quadratic|bisection]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
     "      trials, validates on its ramps; DIR/<specimen>/fit.json and\n"
     "      DIR/summary.{csv,md}. Resumes: finished specimens are skipped.\n"
     "  doe SPECIMEN.yaml [...] --out DIR [--threads N] [--time-step S] [--max-rounds N]\n"
+    "           [--variant thesis|lean]\n"
     "      The thesis's design of experiments (3.4) from the initial set: 2-level\n"
-    "      resolution IV screening, central composite designs on the significant\n"
+    "      resolution IV screening, a 155-run CCD on the 9 stiffnesses and DR\n"
+    "      (--variant lean: skipped), central composite designs on the significant\n"
     "      factors, until the RMS improves by < 5 %; DIR/<specimen>/doe.json and\n"
     "      DIR/doe_vs_ceres.md beside a calibrate run in the same DIR.\n"
     "  help     this text\n";
@@ -225,7 +228,11 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--threads") threads = static_cast<int>(ParseNumber(arg, value(), 1, 64));
     else if (arg == "--time-step") o.fit.rig.time_step = ParseNumber(arg, value(), 1e-5, 0.1);
     else if (arg == "--fd-step") o.fit.finite_difference_step = ParseNumber(arg, value(), 1e-8, 0.5);
-    else if (arg == "--freeze") {
+    else if (arg == "--line-search") {
+      o.fit.line_search_interpolation = value();
+      std::string error;
+      if (!o.fit.IsValid(&error)) throw UsageError(error);
+    } else if (arg == "--freeze") {
       std::stringstream ss(value());
       std::string name;
       while (std::getline(ss, name, ','))
@@ -265,7 +272,13 @@ int RunDoe(int argc, char** argv) {
     else if (arg == "--threads") o.doe.threads = static_cast<int>(ParseNumber(arg, value(), 1, 64));
     else if (arg == "--time-step") o.rig.time_step = ParseNumber(arg, value(), 1e-5, 0.1);
     else if (arg == "--max-rounds") o.doe.max_rounds = static_cast<int>(ParseNumber(arg, value(), 1, 100));
-    else if (!arg.empty() && arg[0] == '-') throw UsageError("unknown option '" + arg + "'");
+    else if (arg == "--variant") {
+      const std::string v = value();
+      if (v != "thesis" && v != "lean")
+        throw UsageError("--variant must be thesis or lean, got '" + v + "'");
+      const DoeOptions d = DoeOptions::Thesis(v == "thesis");
+      o.doe.first_ccd_factors = d.first_ccd_factors;
+    } else if (!arg.empty() && arg[0] == '-') throw UsageError("unknown option '" + arg + "'");
     else files.push_back(arg);
   }
   if (files.empty()) throw UsageError("doe: no specimen file given");

@@ -127,6 +127,46 @@ TEST(DesignOfExperimentsDesign, CentralCompositeDesignPointCounts) {
   EXPECT_NEAR(s4, 3.0 * s22, 1e-9);
 }
 
+TEST(DesignOfExperimentsDesign, CcdCubesAreResolutionVOrthogonalFractions) {
+  // Expected runs: the full 2^k up to k = 5, then the tabulated fractions.
+  const int runs[] = {0, 2, 4, 8, 16, 32, 32, 64, 64, 128, 128};
+  for (int k = 1; k <= 10; ++k) {
+    SCOPED_TRACE(k);
+    const TwoLevelDesign d = CcdFactorialDesign(k);
+    EXPECT_EQ(d.runs, runs[k]);
+    ASSERT_EQ(d.matrix.rows(), d.runs);
+    // Orthogonal, balanced columns: X'X = n I.
+    EXPECT_TRUE((d.matrix.transpose() * d.matrix).isApprox(d.runs * Eigen::MatrixXd::Identity(k, k), 1e-12));
+    // Every defining word is a product column equal to +1, and the shortest
+    // has >= 5 letters: no two-factor interaction is aliased with a main
+    // effect or another two-factor interaction, so the CCD's quadratic
+    // model is estimable.
+    for (const std::vector<int>& w : DefiningRelation(d))
+      EXPECT_TRUE(ProductColumn(d.matrix, w).isApprox(Eigen::VectorXd::Ones(d.runs)));
+    if (k > 5) EXPECT_GE(d.resolution, 5);
+    // Directly: the columns of the two-factor interactions are orthogonal to
+    // each other and to the main effects.
+    Eigen::MatrixXd x(d.runs, k + k * (k - 1) / 2);
+    x.leftCols(k) = d.matrix;
+    int c = k;
+    for (int i = 0; i < k; ++i)
+      for (int j = i + 1; j < k; ++j) x.col(c++) = d.matrix.col(i).cwiseProduct(d.matrix.col(j));
+    const Eigen::MatrixXd xtx = x.transpose() * x;
+    EXPECT_TRUE(xtx.isApprox(d.runs * Eigen::MatrixXd::Identity(x.cols(), x.cols()), 1e-12));
+  }
+  EXPECT_THROW(CcdFactorialDesign(11), std::invalid_argument);
+  // The thesis's 155-run CCD: 10 factors on the 2^(10-3) V cube, 20 axial
+  // points and 7 centre runs.
+  EXPECT_EQ(CentralCompositeDesign(10, CcdType::kFaceCentred, 7, nullptr, CcdFactorial::kResolutionV).rows(), 155);
+  // Its quadratic model (66 terms) is determined by the design.
+  const Eigen::MatrixXd ccd = CentralCompositeDesign(10, CcdType::kFaceCentred, 7, nullptr,
+                                                     CcdFactorial::kResolutionV);
+  Eigen::MatrixXd terms(ccd.rows(), QuadraticSurface::NumTerms(10));
+  for (int r = 0; r < ccd.rows(); ++r) terms.row(r) = QuadraticSurface::Terms(ccd.row(r).transpose());
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(terms);
+  EXPECT_EQ(qr.rank(), QuadraticSurface::NumTerms(10));
+}
+
 TEST(DesignOfExperimentsStatistics, IncompleteBetaKnownValues) {
   EXPECT_NEAR(RegularizedIncompleteBeta(1.0, 1.0, 0.3), 0.3, 1e-14);
   EXPECT_NEAR(RegularizedIncompleteBeta(2.5, 1.0, 0.4), std::pow(0.4, 2.5), 1e-14);
@@ -396,6 +436,62 @@ TEST(DesignOfExperimentsLoop, FailuresArePenalisedCountedAndNeverChosen) {
   long failures = 0;
   for (const DoeRound& round : r.rounds) failures += round.failures;
   EXPECT_EQ(failures, r.failures);
+}
+
+TEST(DesignOfExperimentsLoop, ThesisFirstRoundRunsTheCcdOnTheNamedFactors) {
+  // Twelve unknowns named as RunThesisDoe names them; the response is a
+  // shifted quadratic, so round 1's 10-factor CCD (128 + 20 + 1 distinct
+  // centre) recovers its minimum in those 10 factors exactly.
+  const std::vector<std::string> names = {"k_theta", "k_theta_r", "k_theta_z", "k_r",
+                                          "k_rz",    "k_z",       "t_theta",   "t_r",
+                                          "t_z",     "toe_half_length", "damping_ratio",
+                                          "initial_displacement:a"};
+  ShiftedQuadratic f;
+  DoeProblem p;
+  for (int i = 0; i < 12; ++i) {
+    f.m.push_back(0.3 * std::cos(0.7 * i));
+    f.w.push_back(1.0);
+    p.start.push_back(0.0);
+    p.lower.push_back(-5.0);
+    p.upper.push_back(5.0);
+    p.half_width.push_back(0.5);
+    p.names.push_back(names[i]);
+  }
+  DoeOptions o = DoeOptions::Thesis();
+  o.max_rounds = 1;
+  std::atomic<long> calls{0};
+  const DoeResult r = RunDoe([&](const std::vector<double>& u) { ++calls; return f(u); }, p, o);
+  ASSERT_EQ(r.rounds.size(), 1u);
+  const DoeRound& round = r.rounds[0];
+  ASSERT_EQ(round.ccd_factors.size(), 10u);
+  for (int j = 0; j < 10; ++j) EXPECT_EQ(p.names[round.ccd_factors[j]], o.first_ccd_factors[j]);
+  EXPECT_EQ(round.ccd_runs, 155);
+  // Distinct simulations: start 1, screening 32 (+ the centre again), CCD
+  // 128 + 20 (its 7 centre runs repeat the start), the predicted optimum 1.
+  EXPECT_EQ(r.evaluations, 1 + 32 + 148 + 1);
+  EXPECT_EQ(calls.load(), r.evaluations);
+  EXPECT_TRUE(round.surface_ok);
+  ASSERT_EQ(round.surface_optimum.size(), 12u);
+  // The surface is the response itself in the CCD factors (the other two at
+  // the centre): its minimum is m restricted to them, up to the
+  // cross-terms' coupling with the two factors held at 0 (0.05 x 0.3 / 2 =
+  // 0.0075 at most), all within the cube |x| <= 1, i.e. |u| <= 0.5.
+  constexpr double kTolerance = 0.02;
+  for (int j = 0; j < 10; ++j) {
+    const int i = round.ccd_factors[j];
+    EXPECT_NEAR(round.surface_optimum[i], f.m[i], kTolerance) << names[i];
+  }
+  EXPECT_NE(round.ccd_design.find("2^(10-3) V"), std::string::npos) << round.ccd_design;
+
+  // Later rounds: 4 screened factors plus the damping ratio.
+  o.max_rounds = 2;
+  o.min_improvement = 0.0;  // never stop by the 5 % rule here
+  const DoeResult r2 = RunDoe(f, p, o);
+  ASSERT_EQ(r2.rounds.size(), 2u);
+  EXPECT_LE(r2.rounds[1].ccd_factors.size(), 5u);
+  EXPECT_EQ(p.names[r2.rounds[1].ccd_factors.front()], "damping_ratio");
+  o.first_ccd_factors = {"k_theta", "nope"};
+  EXPECT_THROW(RunDoe(f, p, o), std::invalid_argument);
 }
 
 TEST(DesignOfExperimentsLoop, AlwaysIncludeAndValidation) {
