@@ -188,6 +188,7 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
         WriteFileAtomically((dir / "optimized_set.txt").string(),
                             FittedSetToText(fit.final_parameters.Tissue(), fitted_trials,
                                             fit.final_parameters.Idisp()));
+        WriteFileAtomically((dir / "history.tsv").string(), FitHistoryTsv(fit));
         WriteFileAtomically((dir / "fit.json").string(), FitSummaryToJson(d.name, fit).Dump());
         fs::remove(dir / "error.txt");
         std::lock_guard<std::mutex> lock(mutex);

@@ -55,7 +55,8 @@ DoeBatchSummary RunDoeBatch(const std::vector<std::string>& files, const DoeBatc
   DoeBatchSummary summary;
   std::string table =
       "| specimen | DOE sine RMSE (mm) | DOE ramp RMSE (mm) | DOE simulations | Ceres sine RMSE (mm) | "
-      "Ceres ramp RMSE (mm) | Ceres simulations |\n|---|---|---|---|---|---|---|\n";
+      "Ceres ramp RMSE (mm) | Ceres simulations | Ceres simulations to the DOE's RMSE | DOE / Ceres |\n"
+      "|---|---|---|---|---|---|---|---|---|\n";
   for (const SpecimenDescription& d : specimens) {
     auto log = [&](const std::string& s) {
       if (o.log) o.log(d.name + ": " + s);
@@ -139,11 +140,28 @@ DoeBatchSummary RunDoeBatch(const std::vector<std::string>& files, const DoeBatc
       ++summary.done;
       log("DOE " + std::string(ToString(s.termination)) + ", RMS " + Fmt(s.initial_rms) + " -> " +
           Fmt(s.final_rms) + " mm, " + std::to_string(simulations) + " simulations");
+      // Ceres's simulations until its fit RMSE first matched the DOE's final
+      // one (the thesis baseline: at most 1/5 of the DOE's), from the
+      // calibration's history.tsv.
+      std::string to_reach = "- | -";
+      if (fs::exists(dir / "history.tsv")) {
+        std::ifstream in(dir / "history.tsv");
+        std::stringstream text;
+        text << in.rdbuf();
+        const long n = SimulationsToReach(text.str(), s.final_rms);
+        if (n > 0) {
+          char ratio[32];
+          std::snprintf(ratio, sizeof(ratio), "%.1f", static_cast<double>(s.simulations) / n);
+          to_reach = std::to_string(n) + " | " + ratio;
+        } else {
+          to_reach = "never | -";
+        }
+      }
       table += "| " + d.name + " | " + Fmt(units::MToMm(Rms(fit_ev))) + " | " +
                (has_validate ? Fmt(units::MToMm(Rms(val_ev))) : "-") + " | " +
                std::to_string(simulations) + " | " + CeresCell(dir, "(fit) RMSE (mm)") + " | " +
                CeresCell(dir, "(validation) RMSE (mm)") + " | " + CeresCell(dir, "simulations") +
-               " |\n";
+               " | " + to_reach + " |\n";
     } catch (const std::exception& e) {
       ++summary.failed;
       summary.failed_specimens.push_back(d.name);

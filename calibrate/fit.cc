@@ -145,10 +145,13 @@ std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev, const st
 class ProgressCallback : public ceres::IterationCallback {
  public:
   ProgressCallback(const std::function<void(int, int, double, long)>& f, int start,
-                   const SpecimenObjective& objective)
-      : f_(f), start_(start), objective_(objective) {}
+                   const SpecimenObjective& objective, int iteration_offset, StartResult* record)
+      : f_(f), start_(start), objective_(objective), offset_(iteration_offset), record_(record) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
-    if (f_) f_(start_, s.iteration, s.cost, objective_.simulations());
+    record_->history_cost.push_back(s.cost);
+    record_->history_accepted.push_back(s.iteration == 0 || s.step_is_successful ? 1 : 0);
+    record_->history_simulations.push_back(objective_.simulations());
+    if (f_) f_(start_, offset_ + s.iteration, s.cost, objective_.simulations());
     return ceres::SOLVER_CONTINUE;
   }
 
@@ -156,6 +159,8 @@ class ProgressCallback : public ceres::IterationCallback {
   const std::function<void(int, int, double, long)>& f_;
   int start_;
   const SpecimenObjective& objective_;
+  int offset_;
+  StartResult* record_;
 };
 
 // 1 + 2 sum_{k=1..K} (1 - k/(K+1)) rho_k of the residuals, each trial's
@@ -193,6 +198,8 @@ bool FitOptions::IsValid(std::string* error) const {
   };
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
   if (bounds_line_search_steps < 0) return fail("bounds_line_search_steps must be >= 0");
+  if (restarts < 0) return fail("restarts must be >= 0");
+  if (!(restart_min_gain >= 0)) return fail("restart_min_gain must be >= 0");
   if (line_search_interpolation != "cubic" && line_search_interpolation != "quadratic" &&
       line_search_interpolation != "bisection")
     return fail("line_search_interpolation must be cubic, quadratic or bisection, got '" +
@@ -223,6 +230,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   const ParameterVector initial(start, fit_names, options.frozen, options.bounds);
   FitSummary summary(initial);
   summary.seed = options.seed;
+  summary.fit_residuals = fit.num_residuals();
 
   auto evaluate_all = [&](const ParameterVector& p, std::vector<TrialFit>* out, double* cost) {
     std::vector<TrialEvaluation> ev;
@@ -289,14 +297,41 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         : options.line_search_interpolation == "quadratic" ? ceres::QUADRATIC
                                                            : ceres::BISECTION;
     so.num_threads = 1;  // the cost function parallelises its own columns
-    ProgressCallback callback(options.progress, s, fit);
-    if (options.progress) so.callbacks.push_back(&callback);
+    // Restarts: Ceres stops on its tolerances when a line search has shrunk
+    // the step to nothing, which on this objective (contact and friction
+    // switching under the finite differences) happens before the minimum.
+    // A fresh solve from the end point (new trust region, new Jacobian) goes
+    // on while it lowers the cost by more than restart_min_gain.
     ceres::Solver::Summary ss;
     const long sims_before = fit.simulations();
-    ceres::Solve(so, &problem, &ss);
     StartResult r;
-    r.successful_steps = ss.num_successful_steps;
-    r.unsuccessful_steps = ss.num_unsuccessful_steps;
+    int iterations = 0, successful = 0, unsuccessful = 0, passes = 0;
+    for (int pass = 0; pass <= options.restarts; ++pass) {
+      so.max_num_iterations = options.max_iterations - iterations;
+      if (so.max_num_iterations <= 0) break;
+      ProgressCallback callback(options.progress, s, fit, iterations, &r);
+      so.callbacks.clear();
+      so.callbacks.push_back(&callback);
+      const std::vector<double> u_before = u;
+      ceres::Solver::Summary pass_summary;
+      ceres::Solve(so, &problem, &pass_summary);
+      if (pass > 0 && !pass_summary.IsSolutionUsable()) {
+        u = u_before;  // keep the last usable pass
+        break;
+      }
+      ++passes;
+      iterations += static_cast<int>(pass_summary.iterations.size());
+      successful += pass_summary.num_successful_steps;
+      unsuccessful += pass_summary.num_unsuccessful_steps;
+      const double before = pass == 0 ? pass_summary.initial_cost : ss.final_cost;
+      ss = pass_summary;
+      if (!ss.IsSolutionUsable() || ss.termination_type != ceres::CONVERGENCE) break;
+      if (pass > 0 && !(before - ss.final_cost > options.restart_min_gain * before)) break;
+    }
+    r.iterations = iterations;
+    r.passes = passes;
+    r.successful_steps = successful;
+    r.unsuccessful_steps = unsuccessful;
     r.residual_evaluations = costs.back()->residual_evaluations();
     r.jacobian_evaluations = costs.back()->jacobian_evaluations();
     r.jacobian_cache_hits = costs.back()->jacobian_cache_hits();
@@ -304,7 +339,6 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     r.simulations = fit.simulations() - sims_before;
     r.unknowns = u;
     r.cost = ss.final_cost;
-    r.iterations = static_cast<int>(ss.iterations.size());
     r.message = ss.message;
     summary.starts.push_back(r);
     if (ss.IsSolutionUsable() && (best < 0 || r.cost < summary.starts[best].cost)) {

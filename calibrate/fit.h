@@ -43,6 +43,14 @@ struct FitOptions {
   // at every trial point; "quadratic" and "bisection" need only its cost (one
   // simulation).
   std::string line_search_interpolation = "cubic";
+  // A start that Ceres ends on a tolerance is solved again from its end
+  // point (fresh trust region) while that lowers its cost by more than
+  // restart_min_gain (relative), at most `restarts` times; max_iterations
+  // bounds all passes together. Off by default: measured (h = 20 ms), a
+  // restart lowered 11L's cost by 1.3 % with the quadratic line search and
+  // 2R wide's by nothing with the cubic one, for 260 simulations.
+  int restarts = 0;
+  double restart_min_gain = 0.01;
   // Ceres stops when |new_cost - old_cost| < function_tolerance * old_cost.
   double function_tolerance = 1e-6;
   double gradient_tolerance = 1e-10;
@@ -82,7 +90,8 @@ struct TrialFit {
 struct StartResult {
   std::vector<double> unknowns;
   double cost = 0.0;              // 1/2 sum r^2, r in mm
-  int iterations = 0;
+  int iterations = 0;              // all passes, rejected steps included
+  int passes = 0;                  // Ceres solves (1 + restarts that ran)
   int successful_steps = 0;       // Ceres's accepted / rejected trust-region steps
   int unsuccessful_steps = 0;
   // Where this start's simulations went: cost-only evaluations, Jacobians
@@ -93,6 +102,13 @@ struct StartResult {
   long jacobian_cache_hits = 0;
   long residual_cache_hits = 0;   // cost evaluations answered from the cache
   long simulations = 0;           // of this start (each simulates every fit trial)
+  // After every Ceres iteration (all passes): its cost (mm^2; of the
+  // candidate for a rejected step, +inf-like for a failed simulation),
+  // whether the step was accepted, and the fit trials' simulations since the
+  // fit began (all starts so far).
+  std::vector<double> history_cost;
+  std::vector<char> history_accepted;
+  std::vector<long> history_simulations;
   std::string message;
 };
 
@@ -103,6 +119,7 @@ struct FitSummary {
   ParameterVector final_parameters;
   std::vector<bool> at_bound;      // per spec: ended within 1e-6 of a bound
   double initial_cost = 0.0, final_cost = 0.0;
+  int fit_residuals = 0;           // m: RMSE = sqrt(2 cost / m), mm
   int iterations = 0;              // of the best start
   long simulations = 0;            // all starts, Jacobians, covariance, profile
   double wall_time = 0.0;          // s

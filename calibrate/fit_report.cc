@@ -1,5 +1,9 @@
 #include "calibrate/fit_report.h"
 
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -142,6 +146,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
     JsonValue st = JsonValue::Object();
     st.Set("cost_mm2", r.cost);
     st.Set("iterations", r.iterations);
+    st.Set("passes", r.passes);
     st.Set("successful_steps", r.successful_steps);
     st.Set("unsuccessful_steps", r.unsuccessful_steps);
     st.Set("residual_evaluations", static_cast<double>(r.residual_evaluations));
@@ -269,6 +274,37 @@ std::string FitTableMarkdown(const std::vector<FitTableColumn>& columns) {
   }
   out += "\n`*`: the optimized value sits at its bound (as the thesis marks T_z of Table 4).\n";
   return out;
+}
+
+std::string FitHistoryTsv(const FitSummary& s) {
+  std::string out = "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\n";
+  char buf[160];
+  for (size_t k = 0; k < s.starts.size(); ++k) {
+    const StartResult& r = s.starts[k];
+    for (size_t i = 0; i < r.history_cost.size(); ++i) {
+      const double rmse = s.fit_residuals > 0 ? std::sqrt(2.0 * r.history_cost[i] / s.fit_residuals) : NAN;
+      const int accepted = i < r.history_accepted.size() ? r.history_accepted[i] : 1;
+      std::snprintf(buf, sizeof(buf), "%zu\t%zu\t%d\t%.10g\t%.10g\t%ld\n", k + 1, i, accepted,
+                    r.history_cost[i], rmse, r.history_simulations[i]);
+      out += buf;
+    }
+  }
+  return out;
+}
+
+long SimulationsToReach(const std::string& history_tsv, double rmse_mm) {
+  std::istringstream in(history_tsv);
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    long start = 0, iteration = 0, simulations = 0;
+    int accepted = 0;
+    double cost = 0.0, rmse = 0.0;
+    if (!(row >> start >> iteration >> accepted >> cost >> rmse >> simulations)) continue;
+    if (accepted == 1 && rmse <= rmse_mm) return simulations;
+  }
+  return -1;
 }
 
 }  // namespace tessera

@@ -24,6 +24,15 @@ struct FitTableColumn {
 FitTableColumn MakeFitTableColumn(const std::string& specimen, const FitSummary& s);
 // Tab-separated text: a line per row "label<TAB>initial<TAB>optimized".
 std::string FitTableColumnToText(const FitTableColumn& c);
+
+// The fit's convergence history, one line per Ceres iteration of every start:
+// "start iteration accepted cost_mm2 rmse_mm simulations" (tab-separated,
+// with a header; accepted 1 or 0 (a rejected step's cost is its candidate's);
+// rmse over the fit trials' residuals; simulations since the fit began).
+std::string FitHistoryTsv(const FitSummary& s);
+// From such a text: the simulations after which the RMSE of an accepted
+// point first reached `rmse_mm` or less, or -1 when it never did.
+long SimulationsToReach(const std::string& history_tsv, double rmse_mm);
 FitTableColumn FitTableColumnFromText(const std::string& specimen, const std::string& text);
 std::string FitTableCsv(const std::vector<FitTableColumn>& columns);
 std::string FitTableMarkdown(const std::vector<FitTableColumn>& columns);

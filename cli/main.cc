@@ -59,7 +59,8 @@ const char kUsage[] =
     "  calibrate SPECIMEN.yaml [...] --out DIR [--jobs N] [--force]\n"
     "           [--freeze NAME,NAME] [--start SET] [--multistart N] [--seed S]\n"
     "           [--max-iterations N] [--threads N] [--time-step S] [--fd-step U]\n"
-    "           [--line-search cubic|quadratic|bisection]\n"
+    "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
+    "           [--restarts N]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
     "      trials, validates on its ramps; DIR/<specimen>/fit.json and\n"
     "      DIR/summary.{csv,md}. Resumes: finished specimens are skipped.\n"
@@ -228,6 +229,9 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--threads") threads = static_cast<int>(ParseNumber(arg, value(), 1, 64));
     else if (arg == "--time-step") o.fit.rig.time_step = ParseNumber(arg, value(), 1e-5, 0.1);
     else if (arg == "--fd-step") o.fit.finite_difference_step = ParseNumber(arg, value(), 1e-8, 0.5);
+    else if (arg == "--line-search-steps")
+      o.fit.bounds_line_search_steps = static_cast<int>(ParseNumber(arg, value(), 0, 100));
+    else if (arg == "--restarts") o.fit.restarts = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--line-search") {
       o.fit.line_search_interpolation = value();
       std::string error;

@@ -167,6 +167,35 @@ void CheckRunStatistics(const FitSummary* summary_) {
   EXPECT_EQ(summary_->profile_cost.size(), 3u);
   // The profile's middle point is the optimum itself.
   EXPECT_NEAR(summary_->profile_cost[1], summary_->final_cost, 1e-9 * summary_->final_cost + 1e-12);
+  // Accounting of every start: each iteration's cost is in the history, the
+  // last one the start's final cost; the simulations are those of the
+  // evaluations: a cost-only one simulates once, a Jacobian n columns plus
+  // at most the point (its residuals may be reused); cache hits none.
+  const int n = summary_->final_parameters.num_free();
+  long simulations = 0;
+  for (const StartResult& r : summary_->starts) {
+    ASSERT_EQ(r.history_cost.size(), static_cast<size_t>(r.iterations));
+    ASSERT_EQ(r.history_simulations.size(), r.history_cost.size());
+    ASSERT_EQ(r.history_accepted.size(), r.history_cost.size());
+    // The last accepted point is where the start ended.
+    for (size_t i = r.history_cost.size(); i-- > 0;)
+      if (r.history_accepted[i]) {
+        EXPECT_DOUBLE_EQ(r.history_cost[i], r.cost);
+        break;
+      }
+    for (size_t i = 1; i < r.history_simulations.size(); ++i)
+      EXPECT_GE(r.history_simulations[i], r.history_simulations[i - 1]);
+    EXPECT_EQ(r.passes, 1);  // restarts are off by default
+    // Ceres counts its iteration 0 among the successful steps.
+    EXPECT_EQ(r.successful_steps + r.unsuccessful_steps, r.iterations);
+    EXPECT_GE(r.simulations, r.residual_evaluations + n * r.jacobian_evaluations);
+    EXPECT_LE(r.simulations, r.residual_evaluations + (n + 1) * r.jacobian_evaluations);
+    simulations += r.simulations;
+  }
+  EXPECT_EQ(summary_->fit_residuals > 0, true);
+  // All starts' simulations, plus the start and final evaluations, the
+  // covariance's Jacobian when not cached, the profile and the validation.
+  EXPECT_LT(simulations, summary_->simulations);
 }
 
 TEST_F(FitTest, SyntheticTwin) {
@@ -191,6 +220,16 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   o.multistart = 0;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("multistart"), std::string::npos);
+  o = FitOptions();
+  o.restarts = -1;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("restarts"), std::string::npos);
+  o = FitOptions();
+  o.line_search_interpolation = "spline";
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("line_search_interpolation"), std::string::npos);
+  o.line_search_interpolation = "quadratic";
+  EXPECT_TRUE(o.IsValid(&error));
 }
 
 }  // namespace

@@ -1,0 +1,54 @@
+// The fit's convergence history (calibrate/fit_report.h): written per Ceres
+// iteration, and read back for the DOE comparison's "simulations until Ceres
+// matched the DOE".
+#include "calibrate/fit_report.h"
+
+#include <cmath>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace tessera {
+namespace {
+
+FitSummary TwoStartSummary() {
+  FitSummary s{ParameterVector(ParameterSet{}, {"a"}, {}, ParameterBounds{})};
+  s.fit_residuals = 200;
+  StartResult first, second;
+  first.history_cost = {100.0, 1.0, 0.0004, 0.01};
+  first.history_accepted = {1, 1, 0, 1};  // a rejected candidate below the target
+  first.history_simulations = {1, 14, 15, 27};
+  second.history_cost = {50.0, 0.0025};
+  second.history_accepted = {1, 1};
+  second.history_simulations = {28, 41};
+  s.starts = {first, second};
+  return s;
+}
+
+TEST(FitReport, HistoryHasOneLinePerIterationWithTheRmseOfTheCost) {
+  const std::string tsv = FitHistoryTsv(TwoStartSummary());
+  // RMSE = sqrt(2 cost / m): cost 0.01 mm^2 over m = 200 residuals gives
+  // sqrt(1e-4) = 0.01 mm; cost 100 gives 1 mm.
+  EXPECT_EQ(tsv,
+            "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\n"
+            "1\t0\t1\t100\t1\t1\n"
+            "1\t1\t1\t1\t0.1\t14\n"
+            "1\t2\t0\t0.0004\t0.002\t15\n"
+            "1\t3\t1\t0.01\t0.01\t27\n"
+            "2\t0\t1\t50\t0.7071067812\t28\n"
+            "2\t1\t1\t0.0025\t0.005\t41\n");
+}
+
+TEST(FitReport, SimulationsToReachIsTheFirstIterationAtOrBelowTheTarget) {
+  const std::string tsv = FitHistoryTsv(TwoStartSummary());
+  EXPECT_EQ(SimulationsToReach(tsv, 2.0), 1);     // the start already
+  EXPECT_EQ(SimulationsToReach(tsv, 0.1), 14);    // equal counts as reached
+  EXPECT_EQ(SimulationsToReach(tsv, 0.05), 27);     // not the rejected candidate at 15
+  EXPECT_EQ(SimulationsToReach(tsv, 0.006), 41);  // only the second start
+  EXPECT_EQ(SimulationsToReach(tsv, 0.001), -1);  // never
+  EXPECT_EQ(SimulationsToReach("", 1.0), -1);
+  EXPECT_EQ(SimulationsToReach("header\nnot a row\n", 1.0), -1);
+}
+
+}  // namespace
+}  // namespace tessera
