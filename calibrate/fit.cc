@@ -208,6 +208,8 @@ bool FitOptions::IsValid(std::string* error) const {
   if (threads < 1) return fail("threads must be >= 1");
   if (multistart < 1) return fail("multistart must be >= 1");
   if (!(multistart_spread >= 0)) return fail("multistart_spread must be >= 0");
+  if (multistart_from != "initial" && multistart_from != "best")
+    return fail("multistart_from must be initial or best, got '" + multistart_from + "'");
   if (!(near_optimal_factor >= 1)) return fail("near_optimal_factor must be >= 1");
   if (profile_points < 0) return fail("profile_points must be >= 0");
   return true;
@@ -267,6 +269,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   std::vector<std::unique_ptr<SpecimenCost>> costs;
   for (int s = 0; s < options.multistart; ++s) {
     std::vector<double> u = initial.FreeUnknowns();
+    if (s > 0 && options.multistart_from == "best" && best >= 0) u = summary.starts[best].unknowns;
     if (s > 0)
       for (int k = 0; k < n; ++k)
         u[k] = std::clamp(u[k] + options.multistart_spread * unit(rng), lower[k], upper[k]);

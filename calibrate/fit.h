@@ -11,7 +11,8 @@
 // unstable simulation makes the evaluation fail, which Ceres treats as an
 // unsuccessful step (it shrinks the trust region): a clean cost signal.
 // Seeded multi-start: the first start is the given set, the others draw each
-// free unknown uniformly in +-multistart_spread around it (mt19937_64).
+// free unknown uniformly in +-multistart_spread around it (mt19937_64), or
+// around the best optimum so far (multistart_from = "best").
 // Uncertainty: ceres::Covariance with the rank-deficient-safe dense SVD,
 // scaled by the residual variance s^2 = 2 cost / (m - n) and by the
 // residuals' autocorrelation (the preprocessing filter correlates them; on
@@ -63,6 +64,11 @@ struct FitOptions {
   int threads = 2;                        // parallel Jacobian columns
   int multistart = 1;                     // number of starts (>= 1)
   double multistart_spread = 0.7;         // half-width, scaled unknowns (x/ 2 for log)
+  // Where the later starts are drawn around: "initial" (the start set, to
+  // escape local minima) or "best" (the best optimum found so far: hops
+  // along the near-optimal valley, which map its spread; each such start
+  // begins near the valley floor, so it converges in fewer iterations).
+  std::string multistart_from = "initial";
   std::uint64_t seed = 1;
   // Near-optimal set: starts whose final cost is within this factor of the best.
   double near_optimal_factor = 1.1;

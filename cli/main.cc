@@ -60,7 +60,7 @@ const char kUsage[] =
     "           [--freeze NAME,NAME] [--start SET] [--multistart N] [--seed S]\n"
     "           [--max-iterations N] [--threads N] [--time-step S] [--fd-step U]\n"
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
-    "           [--restarts N]\n"
+    "           [--restarts N] [--multistart-from initial|best]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
     "      trials, validates on its ramps; DIR/<specimen>/fit.json and\n"
     "      DIR/summary.{csv,md}. Resumes: finished specimens are skipped.\n"
@@ -231,7 +231,11 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--fd-step") o.fit.finite_difference_step = ParseNumber(arg, value(), 1e-8, 0.5);
     else if (arg == "--line-search-steps")
       o.fit.bounds_line_search_steps = static_cast<int>(ParseNumber(arg, value(), 0, 100));
-    else if (arg == "--restarts") o.fit.restarts = static_cast<int>(ParseNumber(arg, value(), 0, 100));
+    else if (arg == "--multistart-from") {
+      o.fit.multistart_from = value();
+      std::string error;
+      if (!o.fit.IsValid(&error)) throw UsageError(error);
+    } else if (arg == "--restarts") o.fit.restarts = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--line-search") {
       o.fit.line_search_interpolation = value();
       std::string error;

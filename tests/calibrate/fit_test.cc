@@ -230,6 +230,9 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   EXPECT_NE(error.find("line_search_interpolation"), std::string::npos);
   o.line_search_interpolation = "quadratic";
   EXPECT_TRUE(o.IsValid(&error));
+  o.multistart_from = "elsewhere";
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("multistart_from"), std::string::npos);
 }
 
 }  // namespace
