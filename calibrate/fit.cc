@@ -302,7 +302,8 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     so.num_threads = 1;  // the cost function parallelises its own columns
     // Restarts: Ceres stops on its tolerances when a line search has shrunk
     // the step to nothing, which on this objective (contact and friction
-    // switching under the finite differences) happens before the minimum.
+    // switching under the finite differences) can happen before the minimum
+    // (seen with the quadratic line search).
     // A fresh solve from the end point (new trust region, new Jacobian) goes
     // on while it lowers the cost by more than restart_min_gain.
     ceres::Solver::Summary ss;

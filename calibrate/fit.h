@@ -47,9 +47,9 @@ struct FitOptions {
   // A start that Ceres ends on a tolerance is solved again from its end
   // point (fresh trust region) while that lowers its cost by more than
   // restart_min_gain (relative), at most `restarts` times; max_iterations
-  // bounds all passes together. Off by default: measured (h = 20 ms), a
-  // restart lowered 11L's cost by 1.3 % with the quadratic line search and
-  // 2R wide's by nothing with the cubic one, for 260 simulations.
+  // bounds all passes together. Off by default: measured, restarts lowered
+  // 11L's cost by 1.3 % (h = 20 ms, quadratic line search) and 2R wide's by
+  // nothing for 260 simulations (h = 10 ms, cubic: the default).
   int restarts = 0;
   double restart_min_gain = 0.01;
   // Ceres stops when |new_cost - old_cost| < function_tolerance * old_cost.
