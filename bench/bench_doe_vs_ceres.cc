@@ -23,6 +23,7 @@
 
 #include "calibrate/design_of_experiments.h"
 #include "calibrate/fit.h"
+#include "calibrate/fit_report.h"
 #include "calibrate/parameter_vector.h"
 #include "calibrate/specimen_objective.h"
 #include "io/specimen_pipeline.h"
@@ -110,20 +111,14 @@ int main(int argc, char** argv) {
       o.max_iterations = 10;
       o.compute_covariance = false;
     }
-    // Iteration costs and times, to find when Ceres first matched the DOE.
-    std::vector<double> costs, times;
-    std::vector<long> sims;
     const auto t0 = std::chrono::steady_clock::now();
-    o.progress = [&](int s, int it, double cost, long simulations) {
-      costs.push_back(cost);
-      sims.push_back(simulations);
-      times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-      if (verbose) {
+    if (verbose)
+      o.progress = [&](int s, int it, double cost, long simulations) {
         std::printf("  Ceres start %d iteration %2d cost %.6g, %ld simulations (%.1f s)\n", s, it,
-                    cost, simulations, times.back());
+                    cost, simulations,
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         std::fflush(stdout);
-      }
-    };
+      };
     const FitSummary s = FitSpecimen(specimen, o);
     ceres_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     // cost = 1/2 sum r^2 (mm^2) over the fit trials' residuals.
@@ -135,16 +130,12 @@ int main(int argc, char** argv) {
                 s.message.c_str(), std::sqrt(2.0 * s.initial_cost / m), ceres_rms, s.iterations,
                 s.simulations, o.compute_covariance ? ", covariance and profile" : "", ceres_time);
     if (run_doe) {
-      for (size_t i = 0; i < costs.size(); ++i)
-        if (std::sqrt(2.0 * costs[i] / m) <= doe_rms) {
-          // Counted: the start's evaluation plus every fit simulation up to
-          // the end of that iteration.
-          std::printf("Ceres reached the DOE's final RMS at iteration %zu, %.1f s, "
-                      "after %ld simulations (DOE / Ceres = %.1f)\n",
-                      i, times[i], sims[i], sims[i] > 0 ? double(doe_sims) / sims[i] : 0.0);
-          ceres_sims_to_doe = sims[i];
-          break;
-        }
+      // The same count as `tessera doe`'s table: the fit's history, accepted
+      // points only, every fit simulation up to the end of that iteration.
+      ceres_sims_to_doe = SimulationsToReach(FitHistoryTsv(s), doe_rms);
+      if (ceres_sims_to_doe > 0)
+        std::printf("Ceres reached the DOE's final RMS after %ld simulations (DOE / Ceres = %.1f)\n",
+                    ceres_sims_to_doe, double(doe_sims) / ceres_sims_to_doe);
     }
   }
   std::printf("\n%-8s %14s %12s %10s\n", "method", "final_rms_mm", "simulations", "wall_s");

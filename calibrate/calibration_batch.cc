@@ -4,9 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <mutex>
-#include <sstream>
 #include <thread>
 
 #include "calibrate/fit_report.h"
@@ -20,13 +18,6 @@
 namespace tessera {
 namespace fs = std::filesystem;
 namespace {
-
-std::string ReadText(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 std::string Fmt(double v) { return FormatCell(v); }
 
@@ -46,7 +37,7 @@ void WriteNominalTables(const std::vector<SpecimenDescription>& specimens, const
     const fs::path f = fs::path(o.out_dir) / d.name / "optimized_set.txt";
     if (!fs::exists(f) || !fs::exists(fs::path(o.out_dir) / d.name / "fit.json")) continue;
     Fitted x{&d, FieldElementParameters{}, {}, {}};
-    FittedSetFromText(ReadText(f), &x.tissue, &x.trials, &x.idisp);
+    FittedSetFromText(ReadFileText(f.string()), &x.tissue, &x.trials, &x.idisp);
     fitted.push_back(std::move(x));
   }
   if (fitted.size() < 2) return;
@@ -224,7 +215,7 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
   for (const SpecimenDescription& d : specimens) {
     const fs::path dir = fs::path(o.out_dir) / d.name;
     if (fs::exists(dir / "fit.json") && fs::exists(dir / "table_column.tsv"))
-      columns.push_back(FitTableColumnFromText(d.name, ReadText(dir / "table_column.tsv")));
+      columns.push_back(FitTableColumnFromText(d.name, ReadFileText((dir / "table_column.tsv").string())));
   }
   if (!columns.empty()) {
     WriteFileAtomically(o.out_dir + "/summary.csv", FitTableCsv(columns));

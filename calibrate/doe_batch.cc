@@ -4,7 +4,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 #include "calibrate/fit_report.h"
 #include "calibrate/specimen_objective.h"
@@ -145,10 +144,7 @@ DoeBatchSummary RunDoeBatch(const std::vector<std::string>& files, const DoeBatc
       // calibration's history.tsv.
       std::string to_reach = "- | -";
       if (fs::exists(dir / "history.tsv")) {
-        std::ifstream in(dir / "history.tsv");
-        std::stringstream text;
-        text << in.rdbuf();
-        const long n = SimulationsToReach(text.str(), s.final_rms);
+        const long n = SimulationsToReach(ReadFileText((dir / "history.tsv").string()), s.final_rms);
         if (n > 0) {
           char ratio[32];
           std::snprintf(ratio, sizeof(ratio), "%.1f", static_cast<double>(s.simulations) / n);

@@ -275,30 +275,26 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
       status.message = "banded implicit step: " + sol.message;
       return status;
     }
-    // Contact forces of this solution, before its states are updated.
-    contact_force_on_a.assign(pending_contacts.size(), Eigen::Vector3d::Zero());
-    for (size_t k = 0; k < pending_contacts.size(); ++k) {
-      const ContactPlan& plan = contact_plans[k];
-      if (plan.coupling < 0) continue;
-      Eigen::Vector3d f = sol.lambda[plan.coupling](0) * pending_contacts[k].normal_W;
-      if (plan.friction_row >= 0)
-        f += sol.lambda_hard[plan.friction_row] * plan.t1_W +
-             sol.lambda_hard[plan.friction_row + 1] * plan.t2_W;
-      contact_force_on_a[k] = f;
-    }
     if (!UpdateContactStates(sol)) {
       converged = true;
       break;
     }
   }
+  // Contact forces of the last solution: UpdateContactStates switches only
+  // `active`, so each plan's coupling and friction rows are still the ones
+  // that solution was solved with.
+  contact_force_on_a.assign(pending_contacts.size(), Eigen::Vector3d::Zero());
   previous_friction.clear();
   for (size_t k = 0; k < pending_contacts.size(); ++k) {
     const ContactPlan& plan = contact_plans[k];
-    if (plan.friction_row < 0) continue;
+    if (plan.coupling < 0) continue;
     const ContactIncident& c = pending_contacts[k];
-    previous_friction.push_back({c.body_a, c.body_b, c.tag,
-                                 sol.lambda_hard[plan.friction_row] * plan.t1_W +
-                                     sol.lambda_hard[plan.friction_row + 1] * plan.t2_W});
+    contact_force_on_a[k] = sol.lambda[plan.coupling](0) * c.normal_W;
+    if (plan.friction_row < 0) continue;
+    const Eigen::Vector3d f_t = sol.lambda_hard[plan.friction_row] * plan.t1_W +
+                                sol.lambda_hard[plan.friction_row + 1] * plan.t2_W;
+    contact_force_on_a[k] += f_t;
+    previous_friction.push_back({c.body_a, c.body_b, c.tag, f_t});
   }
   // Not converged: the last solution is kept (the contact states it was
   // solved with differ from the ones its forces imply by one switch).

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <stdexcept>
 
 #include <unistd.h>
@@ -22,6 +23,14 @@ void WriteFileAtomically(const std::string& path, const std::string& contents) {
     std::remove(tmp.c_str());
     throw std::runtime_error(path + ": cannot rename the temporary file into place");
   }
+}
+
+std::string ReadFileText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string text;
+  if (!in) return text;
+  text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return text;
 }
 
 void MakeDirectories(const std::string& path) {

@@ -9,6 +9,10 @@ namespace tessera {
 // @throws std::runtime_error naming the path when writing or renaming fails.
 void WriteFileAtomically(const std::string& path, const std::string& contents);
 
+// The whole file as bytes; empty when it does not exist or cannot be read
+// (callers check existence where a missing file matters).
+std::string ReadFileText(const std::string& path);
+
 // Creates the directory and its parents (like mkdir -p).
 void MakeDirectories(const std::string& path);
 
