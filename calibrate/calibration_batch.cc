@@ -161,10 +161,11 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
         MakeDirectories(dir.string());
         const PreparedSpecimen prepared = PrepareSpecimen(d);
         FitOptions fo = o.fit;
-        fo.progress = [&, i](int start, int iteration, double cost, long) {
+        fo.progress = [&, i](int start, int iteration, double cost, long simulations) {
           char buf[256];
-          std::snprintf(buf, sizeof(buf), "[%zu/%zu] %s start %d iteration %d cost %.6g mm^2 elapsed %.0f s",
-                        i + 1, n, d.name.c_str(), start + 1, iteration, cost, elapsed());
+          std::snprintf(buf, sizeof(buf),
+                        "[%zu/%zu] %s start %d iteration %d cost %.6g mm^2 simulations %ld elapsed %.0f s",
+                        i + 1, n, d.name.c_str(), start + 1, iteration, cost, simulations, elapsed());
           std::lock_guard<std::mutex> lock(mutex);
           log(buf, true);
         };

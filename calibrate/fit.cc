@@ -12,15 +12,24 @@
 #include <ceres/ceres.h>
 
 #include "calibrate/parallel_for.h"
+#include "calibrate/secant_update.h"
 
 #include "engine/units.h"
 
 namespace tessera {
 namespace {
 
-// The specimen's residuals as one Ceres cost function of the free unknowns;
-// Jacobian by forward differences, columns in parallel. The last evaluation
-// with a Jacobian is cached, so the covariance at the optimum reuses it.
+// The specimen's residuals as one Ceres cost function of the free unknowns.
+// Jacobian by forward differences, columns in parallel; or (secant mode,
+// FitOptions::jacobian) the last Jacobian updated by Broyden's rank-one
+// secant formula along the step from its point,
+//   J = J_prev + (r - r_prev - J_prev s) s^T / (s^T s),   s = u - u_prev,
+// with `secant_columns` columns then recomputed by forward differences in
+// cyclic order, so every column is refreshed each n / secant_columns
+// updates (the secant Levenberg-Marquardt method of Madsen, Nielsen and
+// Tingleff, "Methods for non-linear least squares problems", 2004, 3.4).
+// The last evaluation with a Jacobian is cached (a line search's trial point
+// that Ceres accepts, the covariance at the optimum).
 class SpecimenCost : public ceres::CostFunction {
  public:
   SpecimenCost(const SpecimenObjective& objective, const ParameterVector& parameters,
@@ -31,13 +40,25 @@ class SpecimenCost : public ceres::CostFunction {
     mutable_parameter_block_sizes()->push_back(parameters.num_free());
   }
 
+  // Secant updates on (true) or every Jacobian by finite differences.
+  void set_secant(bool on) { secant_ = on; }
+  // The next Jacobian by finite differences (a secant pass's first).
+  void RequireFiniteDifferenceJacobian() { force_fd_ = true; }
+
   bool Evaluate(double const* const* x, double* residuals, double** jacobians) const override {
     const int n = parameters_.num_free(), m = num_residuals();
     const std::vector<double> u(x[0], x[0] + n);
     const bool want_jacobian = jacobians != nullptr && jacobians[0] != nullptr;
+    // The Jacobian is asked for at the point whose residuals Ceres has just
+    // evaluated (the accepted candidate): reuse them, one simulation fewer.
+    bool have_r0 = false;
+    std::vector<double> r0(m);
+    // The previous Jacobian and its point, for the secant update.
+    bool have_previous = false;
+    std::vector<double> u_prev, r_prev, j_prev;
     {
       std::lock_guard<std::mutex> lock(cache_mutex_);
-      if (cached_ && u == cached_u_) {
+      if (cached_ && u == cached_u_ && (!want_jacobian || cached_exact_ || (secant_ && !force_fd_))) {
         // The line search evaluated the Jacobian at the point Ceres now
         // accepts: its cost (and Jacobian) are known.
         std::copy(cached_r_.begin(), cached_r_.end(), residuals);
@@ -46,83 +67,130 @@ class SpecimenCost : public ceres::CostFunction {
           return true;
         }
         ++jacobian_cache_hits_;
+        force_fd_ = false;  // this one is exact, or secant ones are allowed
         std::copy(cached_j_.begin(), cached_j_.end(), jacobians[0]);
         return true;
       }
-    }
-    // The Jacobian is asked for at the point whose residuals Ceres has just
-    // evaluated (the accepted candidate): reuse them, n columns instead of
-    // n + 1 simulations.
-    bool have_r0 = false;
-    std::vector<std::vector<double>> r((want_jacobian ? n : 0) + 1, std::vector<double>(m));
-    if (want_jacobian) {
-      std::lock_guard<std::mutex> lock(cache_mutex_);
-      if (last_residual_ok_ && u == last_residual_u_) {
-        r[0] = last_residual_;
+      if (want_jacobian && cached_ && u == cached_u_) {
+        r0 = cached_r_;  // a secant Jacobian here; finite differences wanted
+        have_r0 = true;
+      } else if (want_jacobian && last_residual_ok_ && u == last_residual_u_) {
+        r0 = last_residual_;
         have_r0 = true;
       }
+      if (want_jacobian && secant_ && cached_ && !force_fd_) {
+        have_previous = true;
+        u_prev = cached_u_;
+        r_prev = cached_r_;
+        j_prev = cached_j_;
+      }
     }
-    if (want_jacobian)
-      ++jacobian_evaluations_;
-    else
+    // Columns simulated: all (finite differences, or the first secant
+    // Jacobian), the next secant_columns in cyclic order, or none (a cost).
+    std::vector<int> columns;
+    if (want_jacobian) {
+      force_fd_ = false;
+      const int count = have_previous ? std::min(n, options_.secant_columns) : n;
+      for (int i = 0; i < count; ++i) columns.push_back(have_previous ? (next_column_ + i) % n : i);
+      if (have_previous) next_column_ = (next_column_ + count) % n;
+    }
+    if (want_jacobian) {
+      if (have_previous)
+        ++secant_evaluations_;
+      else
+        ++jacobian_evaluations_;
+    } else {
       ++residual_evaluations_;
+    }
+    // Task 0: the point (unless reused); task 1 + i: column columns[i].
     const int first_task = have_r0 ? 1 : 0;
-    const int tasks = static_cast<int>(r.size()) - first_task;
-    std::vector<double> step(n, 0.0);
-    std::vector<char> ok(r.size(), 1);
+    const int tasks = static_cast<int>(columns.size()) + 1 - first_task;
+    std::vector<std::vector<double>> rc(columns.size(), std::vector<double>(m));
+    std::vector<double> step(columns.size(), 0.0);
+    std::vector<char> ok(columns.size() + 1, 1);
     ParallelFor(tasks, options_.threads, [&](int task) {
       const int k = task + first_task;
       std::vector<double> v = u;
+      double* out = r0.data();
       if (k > 0) {
-        const int c = k - 1;
+        const int c = columns[k - 1];
         double h = options_.finite_difference_step;
         if (v[c] + h > upper_[c]) h = -h;  // stay inside the bounds
         v[c] += h;
-        step[c] = h;
+        step[k - 1] = h;
+        out = rc[k - 1].data();
       }
       ParameterVector p = parameters_;
       p.SetFreeUnknowns(v.data());
-      ok[k] = objective_.Evaluate(p.Tissue(), p.Idisp(), r[k].data(), nullptr) ? 1 : 0;
+      ok[k] = objective_.Evaluate(p.Tissue(), p.Idisp(), out, nullptr) ? 1 : 0;
     });
     if (!want_jacobian) {
       std::lock_guard<std::mutex> lock(cache_mutex_);
       last_residual_ok_ = ok[0] != 0;
       last_residual_u_ = u;
-      last_residual_ = r[0];
+      last_residual_ = r0;
+      // Secant mode: a cost at another point (a trial step) is secant
+      // information too; the next Jacobian Ceres gets is updated with it.
+      if (secant_ && cached_ && ok[0]) {
+        BroydenUpdate(u, r0, cached_u_, cached_r_, &cached_j_);
+        cached_exact_ = false;
+      }
     }
     for (char o : ok)
       if (!o) return false;
-    std::copy(r[0].begin(), r[0].end(), residuals);
+    std::copy(r0.begin(), r0.end(), residuals);
     if (want_jacobian) {
-      double* j = jacobians[0];
-      for (int row = 0; row < m; ++row)
-        for (int c = 0; c < n; ++c) j[row * n + c] = (r[c + 1][row] - r[0][row]) / step[c];
+      // Row-major m x n.
+      Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(
+          jacobians[0], m, n);
+      if (have_previous) {
+        BroydenUpdate(u, r0, u_prev, r_prev, &j_prev);
+        std::copy(j_prev.begin(), j_prev.end(), jacobians[0]);
+      }
+      for (size_t i = 0; i < columns.size(); ++i)
+        for (int row = 0; row < m; ++row) J(row, columns[i]) = (rc[i][row] - r0[row]) / step[i];
       std::lock_guard<std::mutex> lock(cache_mutex_);
       cached_ = true;
+      cached_exact_ = !have_previous || static_cast<int>(columns.size()) == n;
       cached_u_ = u;
-      cached_r_ = r[0];
-      cached_j_.assign(j, j + static_cast<size_t>(m) * n);
+      cached_r_ = r0;
+      cached_j_.assign(jacobians[0], jacobians[0] + static_cast<size_t>(m) * n);
     }
     return true;
   }
 
   long residual_evaluations() const { return residual_evaluations_; }
   long jacobian_evaluations() const { return jacobian_evaluations_; }
+  long secant_evaluations() const { return secant_evaluations_; }
   long jacobian_cache_hits() const { return jacobian_cache_hits_; }
   long residual_cache_hits() const { return residual_cache_hits_; }
 
  private:
+  // SecantUpdate of j (row-major m x n, at u0 with residuals r0) along the
+  // step from u0 to u (residuals r).
+  void BroydenUpdate(const std::vector<double>& u, const std::vector<double>& r,
+                     const std::vector<double>& u0, const std::vector<double>& r0,
+                     std::vector<double>* j) const {
+    const int n = parameters_.num_free(), m = num_residuals();
+    using Map = Eigen::Map<const Eigen::VectorXd>;
+    SecantUpdate(Map(u0.data(), n), Map(r0.data(), m), Map(u.data(), n), Map(r.data(), m),
+                 Eigen::Map<RowMajorMatrix>(j->data(), m, n));
+  }
+
   const SpecimenObjective& objective_;
   const ParameterVector parameters_;
   const FitOptions& options_;
   const std::vector<double> lower_, upper_;
+  bool secant_ = false;
+  mutable bool force_fd_ = false;
+  mutable int next_column_ = 0;
   mutable std::mutex cache_mutex_;
-  mutable bool cached_ = false;
+  mutable bool cached_ = false, cached_exact_ = false;
   mutable std::vector<double> cached_u_, cached_r_, cached_j_;
   mutable bool last_residual_ok_ = false;
   mutable std::vector<double> last_residual_u_, last_residual_;
   mutable std::atomic<long> residual_evaluations_{0}, jacobian_evaluations_{0},
-      jacobian_cache_hits_{0}, residual_cache_hits_{0};
+      secant_evaluations_{0}, jacobian_cache_hits_{0}, residual_cache_hits_{0};
 };
 
 std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev, const std::string& role) {
@@ -147,15 +215,36 @@ class ProgressCallback : public ceres::IterationCallback {
   ProgressCallback(const std::function<void(int, int, double, long)>& f, int start,
                    const SpecimenObjective& objective, int iteration_offset, StartResult* record)
       : f_(f), start_(start), objective_(objective), offset_(iteration_offset), record_(record) {}
+  // A secant pass ends (Ceres's USER_SUCCESS) once its last `window`
+  // simulations, at least `window` after its first, lowered its cost by
+  // less than the fraction min_gain.
+  void EndOnStall(long window, double min_gain) {
+    stall_window_ = window;
+    stall_min_gain_ = min_gain;
+    pass_start_ = objective_.simulations();
+  }
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    const bool accepted = s.iteration == 0 || s.step_is_successful;
+    const long sims = objective_.simulations();
     record_->history_cost.push_back(s.cost);
-    record_->history_accepted.push_back(s.iteration == 0 || s.step_is_successful ? 1 : 0);
-    record_->history_simulations.push_back(objective_.simulations());
-    if (f_) f_(start_, offset_ + s.iteration, s.cost, objective_.simulations());
+    record_->history_accepted.push_back(accepted ? 1 : 0);
+    record_->history_simulations.push_back(sims);
+    if (f_) f_(start_, offset_ + s.iteration, s.cost, sims);
+    if (stall_window_ <= 0 || !accepted) return ceres::SOLVER_CONTINUE;
+    trace_.push_back({sims, s.cost});
+    if (sims - pass_start_ < 2 * stall_window_) return ceres::SOLVER_CONTINUE;
+    // The cost `window` simulations ago: the last accepted one by then.
+    double earlier = -1.0;
+    for (const auto& [at, cost] : trace_)
+      if (at <= sims - stall_window_) earlier = cost;
+    if (earlier > 0.0 && s.cost > (1.0 - stall_min_gain_) * earlier) return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
     return ceres::SOLVER_CONTINUE;
   }
 
  private:
+  long stall_window_ = 0, pass_start_ = 0;
+  double stall_min_gain_ = 0.0;
+  std::vector<std::pair<long, double>> trace_;
   const std::function<void(int, int, double, long)>& f_;
   int start_;
   const SpecimenObjective& objective_;
@@ -208,6 +297,10 @@ bool FitOptions::IsValid(std::string* error) const {
   if (threads < 1) return fail("threads must be >= 1");
   if (multistart < 1) return fail("multistart must be >= 1");
   if (!(multistart_spread >= 0)) return fail("multistart_spread must be >= 0");
+  if (jacobian != "finite_differences" && jacobian != "secant")
+    return fail("jacobian must be finite_differences or secant, got '" + jacobian + "'");
+  if (secant_columns < 0) return fail("secant_columns must be >= 0");
+  if (!(secant_min_gain >= 0 && secant_min_gain < 1)) return fail("secant_min_gain must be in [0, 1)");
   if (multistart_from != "initial" && multistart_from != "best")
     return fail("multistart_from must be initial or best, got '" + multistart_from + "'");
   if (!(near_optimal_factor >= 1)) return fail("near_optimal_factor must be >= 1");
@@ -232,6 +325,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   const ParameterVector initial(start, fit_names, options.frozen, options.bounds);
   FitSummary summary(initial);
   summary.seed = options.seed;
+  summary.jacobian = options.jacobian;
   summary.fit_residuals = fit.num_residuals();
 
   auto evaluate_all = [&](const ParameterVector& p, std::vector<TrialFit>* out, double* cost) {
@@ -277,7 +371,8 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     ceres::Problem problem(po);
     costs.push_back(std::make_unique<SpecimenCost>(fit, initial, options));
-    problem.AddResidualBlock(costs.back().get(), nullptr, u.data());
+    SpecimenCost* cost = costs.back().get();
+    problem.AddResidualBlock(cost, nullptr, u.data());
     for (int k = 0; k < n; ++k) {
       problem.SetParameterLowerBound(u.data(), k, lower[k]);
       problem.SetParameterUpperBound(u.data(), k, upper[k]);
@@ -295,7 +390,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     // minima here (11L twin: sine RMSE 0.00196 mm in 822 simulations with
     // it, 0.0063 mm in 587 without); 0 disables it.
     so.max_num_line_search_step_size_iterations = options.bounds_line_search_steps;
-    so.line_search_interpolation_type =
+    const ceres::LineSearchInterpolationType interpolation =
         options.line_search_interpolation == "cubic"       ? ceres::CUBIC
         : options.line_search_interpolation == "quadratic" ? ceres::QUADRATIC
                                                            : ceres::BISECTION;
@@ -310,10 +405,31 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     const long sims_before = fit.simulations();
     StartResult r;
     int iterations = 0, successful = 0, unsuccessful = 0, passes = 0;
-    for (int pass = 0; pass <= options.restarts; ++pass) {
+    // Secant mode: passes with secant Jacobians, each from a finite-
+    // difference one, while a pass lowers the cost by more than
+    // restart_min_gain (a pass that Ceres ends on a tolerance may have
+    // stalled on a stale Jacobian: its trust region shrinks on steps the
+    // secant model mispredicts); then finite-difference passes (Ceres's
+    // tolerances are then met on the true Jacobian), restarts as configured.
+    bool secant_phase = options.jacobian == "secant";
+    std::string secant_message;
+    int fd_passes = 0;
+    for (int pass = 0;; ++pass) {
       so.max_num_iterations = options.max_iterations - iterations;
       if (so.max_num_iterations <= 0) break;
+      cost->set_secant(secant_phase);
+      cost->RequireFiniteDifferenceJacobian();
+      // A secant pass's line search interpolates costs only (a trial
+      // point's Jacobian would cost simulations for a gradient that is
+      // itself a secant estimate).
+      so.line_search_interpolation_type = secant_phase ? ceres::QUADRATIC : interpolation;
       ProgressCallback callback(options.progress, s, fit, iterations, &r);
+      // A secant pass that gains less per a Jacobian's worth of simulations
+      // than secant_min_gain hands over (a long curved valley, where the
+      // secant model mispredicts its steps).
+      if (secant_phase)
+        callback.EndOnStall(static_cast<long>(n) * static_cast<long>(fit.trials().size()),
+                            options.secant_min_gain);
       so.callbacks.clear();
       so.callbacks.push_back(&callback);
       const std::vector<double> u_before = u;
@@ -329,21 +445,31 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       unsuccessful += pass_summary.num_unsuccessful_steps;
       const double before = pass == 0 ? pass_summary.initial_cost : ss.final_cost;
       ss = pass_summary;
-      if (!ss.IsSolutionUsable() || ss.termination_type != ceres::CONVERGENCE) break;
-      if (pass > 0 && !(before - ss.final_cost > options.restart_min_gain * before)) break;
+      if (!ss.IsSolutionUsable()) break;
+      const bool gained = before - ss.final_cost > options.restart_min_gain * before;
+      if (secant_phase) {
+        secant_message += "secant pass: " + ss.message + "; ";
+        if (!gained || ss.termination_type != ceres::CONVERGENCE) secant_phase = false;
+        continue;
+      }
+      ++fd_passes;
+      if (ss.termination_type != ceres::CONVERGENCE) break;
+      if (fd_passes > options.restarts || (fd_passes > 1 && !gained)) break;
     }
+    cost->set_secant(false);  // the covariance's Jacobian: finite differences
     r.iterations = iterations;
     r.passes = passes;
     r.successful_steps = successful;
     r.unsuccessful_steps = unsuccessful;
-    r.residual_evaluations = costs.back()->residual_evaluations();
-    r.jacobian_evaluations = costs.back()->jacobian_evaluations();
-    r.jacobian_cache_hits = costs.back()->jacobian_cache_hits();
-    r.residual_cache_hits = costs.back()->residual_cache_hits();
+    r.residual_evaluations = cost->residual_evaluations();
+    r.jacobian_evaluations = cost->jacobian_evaluations();
+    r.secant_evaluations = cost->secant_evaluations();
+    r.jacobian_cache_hits = cost->jacobian_cache_hits();
+    r.residual_cache_hits = cost->residual_cache_hits();
     r.simulations = fit.simulations() - sims_before;
     r.unknowns = u;
     r.cost = ss.final_cost;
-    r.message = ss.message;
+    r.message = secant_message + ss.message;
     summary.starts.push_back(r);
     if (ss.IsSolutionUsable() && (best < 0 || r.cost < summary.starts[best].cost)) {
       best = s;

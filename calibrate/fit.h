@@ -53,7 +53,15 @@ struct FitOptions {
   int restarts = 0;
   double restart_min_gain = 0.01;
   // Ceres stops when |new_cost - old_cost| < function_tolerance * old_cost.
-  double function_tolerance = 1e-6;
+  // 1e-4 (Ceres's default: 1e-6): with m ~ 2000-4000 residuals of variance
+  // s^2, cost ~ m s^2 / 2, so a step that gains less changes the cost by
+  // less than 0.1-0.2 s^2, far inside the parameters' 95 % confidence region
+  // (about chi2_12(0.95) / 2 ~ 10 s^2 times the autocorrelation factor).
+  // Measured on the shipped twins' histories at 1e-6: the fits of 11L and
+  // 14L would stop at 508 and 590 of their 703 and 870 simulations with
+  // costs 1.004 and 1.000 times their final ones; 2R narrow and wide stop
+  // at the same iteration either way.
+  double function_tolerance = 1e-4;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-6;
   // In scaled unknowns: 1 % of a stiffness, 10 um of iDisp. Smaller steps
@@ -61,6 +69,23 @@ struct FitOptions {
   // (on synthetic twins a 1e-3 step overstated the K_theta-T_z valley's
   // curvature tenfold).
   double finite_difference_step = 1e-2;
+  // "finite_differences": every Jacobian by forward differences (n
+  // simulations). "secant": after a pass's first, each Jacobian is the last
+  // one updated by Broyden's secant formula along the step (and along every
+  // trial step whose cost was simulated), with secant_columns of its columns
+  // recomputed by forward differences in turn (1 + secant_columns
+  // simulations, or secant_columns where the point's residuals are known);
+  // the line search of such a pass interpolates costs only (quadratic).
+  // Secant passes repeat, each from a finite-difference Jacobian, while one
+  // lowers the cost by more than restart_min_gain; then finite-difference
+  // passes go on from there (restarts as configured), so the end point and
+  // the covariance rest on true Jacobians.
+  std::string jacobian = "finite_differences";
+  int secant_columns = 2;
+  // A secant pass also ends when the last n * (fit trials) simulations (what
+  // one finite-difference Jacobian costs) lowered its cost by less than this
+  // fraction: then finite differences make more progress per simulation.
+  double secant_min_gain = 0.1;
   int threads = 2;                        // parallel Jacobian columns
   int multistart = 1;                     // number of starts (>= 1)
   double multistart_spread = 0.7;         // half-width, scaled unknowns (x/ 2 for log)
@@ -97,7 +122,7 @@ struct StartResult {
   std::vector<double> unknowns;
   double cost = 0.0;              // 1/2 sum r^2, r in mm
   int iterations = 0;              // all passes, rejected steps included
-  int passes = 0;                  // Ceres solves (1 + restarts that ran)
+  int passes = 0;                  // Ceres solves (secant pass, 1, restarts that ran)
   int successful_steps = 0;       // Ceres's accepted / rejected trust-region steps
   int unsuccessful_steps = 0;
   // Where this start's simulations went: cost-only evaluations, Jacobians
@@ -105,6 +130,7 @@ struct StartResult {
   // reused) and Jacobians answered from the cache (no simulation).
   long residual_evaluations = 0;
   long jacobian_evaluations = 0;
+  long secant_evaluations = 0;    // secant Jacobians (secant_columns columns each)
   long jacobian_cache_hits = 0;
   long residual_cache_hits = 0;   // cost evaluations answered from the cache
   long simulations = 0;           // of this start (each simulates every fit trial)
@@ -130,6 +156,7 @@ struct FitSummary {
   long simulations = 0;            // all starts, Jacobians, covariance, profile
   double wall_time = 0.0;          // s
   std::uint64_t seed = 0;
+  std::string jacobian;            // FitOptions::jacobian used
   std::vector<TrialFit> trials;    // fit and validation trials, final set
   std::vector<TrialFit> initial_trials;  // the same with the start set
   std::vector<StartResult> starts;

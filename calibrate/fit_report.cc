@@ -58,6 +58,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("simulations", static_cast<double>(s.simulations));
   j.Set("wall_time_s", s.wall_time);
   j.Set("seed", static_cast<double>(s.seed));
+  j.Set("jacobian", s.jacobian);
   j.Set("initial_cost_mm2", s.initial_cost);
   j.Set("final_cost_mm2", s.final_cost);
   const auto& specs = s.final_parameters.specs();
@@ -151,6 +152,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
     st.Set("unsuccessful_steps", r.unsuccessful_steps);
     st.Set("residual_evaluations", static_cast<double>(r.residual_evaluations));
     st.Set("jacobian_evaluations", static_cast<double>(r.jacobian_evaluations));
+    st.Set("secant_evaluations", static_cast<double>(r.secant_evaluations));
     st.Set("jacobian_cache_hits", static_cast<double>(r.jacobian_cache_hits));
     st.Set("residual_cache_hits", static_cast<double>(r.residual_cache_hits));
     st.Set("simulations", static_cast<double>(r.simulations));

@@ -59,8 +59,10 @@ const char kUsage[] =
     "  calibrate SPECIMEN.yaml [...] --out DIR [--jobs N] [--force]\n"
     "           [--freeze NAME,NAME] [--start SET] [--multistart N] [--seed S]\n"
     "           [--max-iterations N] [--threads N] [--time-step S] [--fd-step U]\n"
+    "           [--function-tolerance F]\n"
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
     "           [--restarts N] [--multistart-from initial|best]\n"
+    "           [--jacobian finite_differences|secant] [--secant-columns N]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
     "      trials, validates on its ramps; DIR/<specimen>/fit.json and\n"
     "      DIR/summary.{csv,md}. Resumes: finished specimens are skipped.\n"
@@ -229,6 +231,8 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--threads") threads = static_cast<int>(ParseNumber(arg, value(), 1, 64));
     else if (arg == "--time-step") o.fit.rig.time_step = ParseNumber(arg, value(), 1e-5, 0.1);
     else if (arg == "--fd-step") o.fit.finite_difference_step = ParseNumber(arg, value(), 1e-8, 0.5);
+    else if (arg == "--function-tolerance")
+      o.fit.function_tolerance = ParseNumber(arg, value(), 1e-12, 0.1);
     else if (arg == "--line-search-steps")
       o.fit.bounds_line_search_steps = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--multistart-from") {
@@ -236,6 +240,12 @@ int RunCalibrate(int argc, char** argv) {
       std::string error;
       if (!o.fit.IsValid(&error)) throw UsageError(error);
     } else if (arg == "--restarts") o.fit.restarts = static_cast<int>(ParseNumber(arg, value(), 0, 100));
+    else if (arg == "--jacobian") {
+      o.fit.jacobian = value();
+      std::string error;
+      if (!o.fit.IsValid(&error)) throw UsageError(error);
+    } else if (arg == "--secant-columns")
+      o.fit.secant_columns = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--line-search") {
       o.fit.line_search_interpolation = value();
       std::string error;

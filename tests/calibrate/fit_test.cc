@@ -1,6 +1,8 @@
 #include "calibrate/fit.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -65,21 +67,33 @@ trials:
     load: {shape: ramp, rate_N_per_s: 8, preload_N: 0.1, force_max_N: 0, duration_s: 4}
 )";
 
+// Writes and synthesizes the twin under `root`; its surviving noise in *noise.
+PreparedSpecimen* MakeTwin(const fs::path& root, double* noise) {
+  fs::create_directories(root);
+  std::ofstream(root / "base.yaml") << kBase;
+  std::ofstream(root / "twin.truth.yaml") << "schema_version: 1\ntruth: twin\nspecimen: base.yaml\nseed: 11\n";
+  const SynthesisSummary s =
+      Synthesize(LoadTruthYaml((root / "twin.truth.yaml").string()), (root / "out").string());
+  if (!s.ok) return nullptr;
+  *noise = s.surviving_displacement_noise;
+  return new PreparedSpecimen(PrepareSpecimen(LoadSpecimenYaml((root / "out" / "twin.yaml").string())));
+}
+
+// The four free parameters of the twin: K_theta, T_z, DR and iDisp.
+FitOptions TwinFitOptions() {
+  FitOptions o;
+  o.frozen = {"k_theta_r", "k_theta_z", "k_r", "k_rz", "k_z", "t_theta", "t_r", "toe_half_length"};
+  o.profile_points = 3;
+  return o;
+}
+
 class FitTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     root_ = new fs::path(fs::temp_directory_path() / ("tessera_fit_test." + std::to_string(::getpid())));
-    fs::create_directories(*root_);
-    std::ofstream(*root_ / "base.yaml") << kBase;
-    std::ofstream(*root_ / "twin.truth.yaml") << "schema_version: 1\ntruth: twin\nspecimen: base.yaml\nseed: 11\n";
-    const SynthesisSummary s = Synthesize(LoadTruthYaml((*root_ / "twin.truth.yaml").string()),
-                                          (*root_ / "out").string());
-    ASSERT_TRUE(s.ok) << s.message;
-    noise_ = s.surviving_displacement_noise;
-    prepared_ = new PreparedSpecimen(PrepareSpecimen(LoadSpecimenYaml((*root_ / "out" / "twin.yaml").string())));
-    FitOptions o;
-    o.frozen = {"k_theta_r", "k_theta_z", "k_r", "k_rz", "k_z", "t_theta", "t_r", "toe_half_length"};
-    o.profile_points = 3;
+    prepared_ = MakeTwin(*root_, &noise_);
+    ASSERT_NE(prepared_, nullptr);
+    FitOptions o = TwinFitOptions();
     // Five starts: the K_theta-T_z trade-off shows here as separate
     // near-optimal solutions (the thesis's 5.2.1) of about equal cost, which
     // one start's local covariance cannot see; the starts' spread flags
@@ -185,11 +199,17 @@ void CheckRunStatistics(const FitSummary* summary_) {
       }
     for (size_t i = 1; i < r.history_simulations.size(); ++i)
       EXPECT_GE(r.history_simulations[i], r.history_simulations[i - 1]);
-    EXPECT_EQ(r.passes, 1);  // restarts are off by default
+    // Restarts are off by default; the secant mode adds its first pass.
+    EXPECT_EQ(r.passes, summary_->jacobian == "secant" ? 2 : 1);
     // Ceres counts its iteration 0 among the successful steps.
     EXPECT_EQ(r.successful_steps + r.unsuccessful_steps, r.iterations);
-    EXPECT_GE(r.simulations, r.residual_evaluations + n * r.jacobian_evaluations);
-    EXPECT_LE(r.simulations, r.residual_evaluations + (n + 1) * r.jacobian_evaluations);
+    // A secant Jacobian simulates its secant_columns (2) columns, plus the
+    // point unless its residuals are known.
+    const int c = std::min(n, FitOptions{}.secant_columns);
+    EXPECT_GE(r.simulations, r.residual_evaluations + n * r.jacobian_evaluations + c * r.secant_evaluations);
+    EXPECT_LE(r.simulations,
+              r.residual_evaluations + (n + 1) * r.jacobian_evaluations + (c + 1) * r.secant_evaluations);
+    if (summary_->jacobian != "secant") EXPECT_EQ(r.secant_evaluations, 0);
     simulations += r.simulations;
   }
   EXPECT_EQ(summary_->fit_residuals > 0, true);
@@ -199,6 +219,8 @@ void CheckRunStatistics(const FitSummary* summary_) {
 }
 
 TEST_F(FitTest, SyntheticTwin) {
+  for (const StartResult& r : summary_->starts)
+    std::printf("start: %ld simulations, %d iterations, cost %.6g mm^2\n", r.simulations, r.iterations, r.cost);
   {
     SCOPED_TRACE("converges to the surviving noise");
     CheckConvergesToTheNoise(summary_, noise_);
@@ -210,6 +232,60 @@ TEST_F(FitTest, SyntheticTwin) {
   {
     SCOPED_TRACE("run statistics");
     CheckRunStatistics(summary_);
+  }
+}
+
+// The same twin fitted with secant Jacobians (one start): it reaches the
+// noise as the finite-difference fit does, with fewer simulations per
+// iteration, and its accounting adds up. Its covariance rests on a finite-
+// difference Jacobian (the second pass ends on one).
+class FitSecantTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = new fs::path(fs::temp_directory_path() / ("tessera_fit_secant_test." + std::to_string(::getpid())));
+    prepared_ = MakeTwin(*root_, &noise_);
+    ASSERT_NE(prepared_, nullptr);
+    FitOptions o = TwinFitOptions();
+    o.jacobian = "secant";
+    summary_ = new FitSummary(FitSpecimen(*prepared_, o));
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*root_);
+    delete summary_;
+    delete prepared_;
+    delete root_;
+  }
+  static fs::path* root_;
+  static PreparedSpecimen* prepared_;
+  static FitSummary* summary_;
+  static double noise_;
+};
+fs::path* FitSecantTest::root_ = nullptr;
+PreparedSpecimen* FitSecantTest::prepared_ = nullptr;
+FitSummary* FitSecantTest::summary_ = nullptr;
+double FitSecantTest::noise_ = 0.0;
+
+TEST_F(FitSecantTest, SyntheticTwin) {
+  {
+    SCOPED_TRACE("converges to the surviving noise");
+    CheckConvergesToTheNoise(summary_, noise_);
+  }
+  {
+    SCOPED_TRACE("run statistics");
+    CheckRunStatistics(summary_);
+    ASSERT_EQ(summary_->starts.size(), 1u);
+    const StartResult& r = summary_->starts[0];
+    std::printf("secant fit: %ld simulations, %d passes, %d iterations, cost %.6g mm^2; %s\n",
+                r.simulations, r.passes, r.iterations, r.cost, r.message.c_str());
+    EXPECT_EQ(summary_->jacobian, "secant");
+    EXPECT_GT(r.secant_evaluations, 0);
+    // The first Jacobian of each pass by finite differences at least.
+    EXPECT_GE(r.jacobian_evaluations, 2);
+  }
+  {
+    SCOPED_TRACE("covariance from finite differences");
+    ASSERT_TRUE(summary_->covariance_ok) << summary_->covariance_message;
+    EXPECT_EQ(summary_->standard_error.size(), 4u);
   }
 }
 
@@ -233,6 +309,15 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   o.multistart_from = "elsewhere";
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("multistart_from"), std::string::npos);
+  o = FitOptions();
+  o.jacobian = "broyden";
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("jacobian"), std::string::npos);
+  o.jacobian = "secant";
+  EXPECT_TRUE(o.IsValid(&error));
+  o.secant_columns = -1;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("secant_columns"), std::string::npos);
 }
 
 }  // namespace
