@@ -57,10 +57,9 @@ struct FitOptions {
   // s^2, cost ~ m s^2 / 2, so a step that gains less changes the cost by
   // less than 0.1-0.2 s^2, far inside the parameters' 95 % confidence region
   // (about chi2_12(0.95) / 2 ~ 10 s^2 times the autocorrelation factor).
-  // Measured on the shipped twins' histories at 1e-6: the fits of 11L and
-  // 14L would stop at 508 and 590 of their 703 and 870 simulations with
-  // costs 1.004 and 1.000 times their final ones; 2R narrow and wide stop
-  // at the same iteration either way.
+  // Measured on the shipped twins (docs/benchmarks.md): against 1e-6 the
+  // batch takes 21 % less time, each fit 0-48 % fewer simulations, and
+  // ends at 1.000-1.028 times the cost.
   double function_tolerance = 1e-4;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-6;

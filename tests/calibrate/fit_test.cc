@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <string>
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -87,21 +88,14 @@ FitOptions TwinFitOptions() {
   return o;
 }
 
-class FitTest : public ::testing::Test {
+// One fit of the twin per test suite, with the options of the suite's
+// SetUpTestSuite (ctest runs each TEST in its own process).
+class TwinFitTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    root_ = new fs::path(fs::temp_directory_path() / ("tessera_fit_test." + std::to_string(::getpid())));
+  static void FitTwin(const std::string& tag, const FitOptions& o) {
+    root_ = new fs::path(fs::temp_directory_path() / ("tessera_" + tag + "." + std::to_string(::getpid())));
     prepared_ = MakeTwin(*root_, &noise_);
     ASSERT_NE(prepared_, nullptr);
-    FitOptions o = TwinFitOptions();
-    // Five starts: the K_theta-T_z trade-off shows here as separate
-    // near-optimal solutions (the thesis's 5.2.1) of about equal cost, which
-    // one start's local covariance cannot see; the starts' spread flags
-    // them. Measured: four starts end near K_theta 549 / T_z 153 N/mm,
-    // N*mm/deg (cost 0.00227-0.00229 mm^2), one near 570 / 134; the truth
-    // 600 / 114 costs 0.00236 (1.04 x the best). Three starts all found the
-    // first basin.
-    o.multistart = 5;
     summary_ = new FitSummary(FitSpecimen(*prepared_, o));
   }
   static void TearDownTestSuite() {
@@ -115,10 +109,26 @@ class FitTest : public ::testing::Test {
   static FitSummary* summary_;
   static double noise_;
 };
-fs::path* FitTest::root_ = nullptr;
-PreparedSpecimen* FitTest::prepared_ = nullptr;
-FitSummary* FitTest::summary_ = nullptr;
-double FitTest::noise_ = 0.0;
+fs::path* TwinFitTest::root_ = nullptr;
+PreparedSpecimen* TwinFitTest::prepared_ = nullptr;
+FitSummary* TwinFitTest::summary_ = nullptr;
+double TwinFitTest::noise_ = 0.0;
+
+class FitTest : public TwinFitTest {
+ protected:
+  static void SetUpTestSuite() {
+    FitOptions o = TwinFitOptions();
+    // Five starts: the K_theta-T_z trade-off shows here as separate
+    // near-optimal solutions (the thesis's 5.2.1) of about equal cost, which
+    // one start's local covariance cannot see; the starts' spread flags
+    // them. Measured: four starts end near K_theta 549 / T_z 153 N/mm,
+    // N*mm/deg (cost 0.00227-0.00229 mm^2), one near 570 / 134; the truth
+    // 600 / 114 costs 0.00236 (1.04 x the best). Three starts all found the
+    // first basin.
+    o.multistart = 5;
+    FitTwin("fit_test", o);
+  }
+};
 
 // One fit serves all checks (ctest runs each TEST in its own process).
 void CheckConvergesToTheNoise(const FitSummary* summary_, double noise_) {
@@ -239,31 +249,14 @@ TEST_F(FitTest, SyntheticTwin) {
 // noise as the finite-difference fit does, with fewer simulations per
 // iteration, and its accounting adds up. Its covariance rests on a finite-
 // difference Jacobian (the second pass ends on one).
-class FitSecantTest : public ::testing::Test {
+class FitSecantTest : public TwinFitTest {
  protected:
   static void SetUpTestSuite() {
-    root_ = new fs::path(fs::temp_directory_path() / ("tessera_fit_secant_test." + std::to_string(::getpid())));
-    prepared_ = MakeTwin(*root_, &noise_);
-    ASSERT_NE(prepared_, nullptr);
     FitOptions o = TwinFitOptions();
     o.jacobian = "secant";
-    summary_ = new FitSummary(FitSpecimen(*prepared_, o));
+    FitTwin("fit_secant_test", o);
   }
-  static void TearDownTestSuite() {
-    fs::remove_all(*root_);
-    delete summary_;
-    delete prepared_;
-    delete root_;
-  }
-  static fs::path* root_;
-  static PreparedSpecimen* prepared_;
-  static FitSummary* summary_;
-  static double noise_;
 };
-fs::path* FitSecantTest::root_ = nullptr;
-PreparedSpecimen* FitSecantTest::prepared_ = nullptr;
-FitSummary* FitSecantTest::summary_ = nullptr;
-double FitSecantTest::noise_ = 0.0;
 
 TEST_F(FitSecantTest, SyntheticTwin) {
   {
