@@ -79,6 +79,9 @@ struct FitOptions {
   // lowers the cost by more than restart_min_gain; then finite-difference
   // passes go on from there (restarts as configured), so the end point and
   // the covariance rest on true Jacobians.
+  // Measured on the shipped twins (docs/benchmarks.md): secant reaches the
+  // DOE's RMSE 1.3-2.4x sooner on three of five, but ends in other minima
+  // (two lower, two higher), so it is not the default.
   std::string jacobian = "finite_differences";
   int secant_columns = 2;
   // A secant pass also ends when the last n * (fit trials) simulations (what
