@@ -132,7 +132,7 @@ class SpecimenCost : public ceres::CostFunction {
       // Secant mode: a cost at another point (a trial step) is secant
       // information too; the next Jacobian Ceres gets is updated with it.
       if (secant_ && cached_ && ok[0]) {
-        BroydenUpdate(u, r0, cached_u_, cached_r_, &cached_j_);
+        BroydenUpdate(u, r0, cached_u_, cached_r_, cached_j_.data());
         cached_exact_ = false;
       }
     }
@@ -140,12 +140,10 @@ class SpecimenCost : public ceres::CostFunction {
       if (!o) return false;
     std::copy(r0.begin(), r0.end(), residuals);
     if (want_jacobian) {
-      // Row-major m x n.
-      Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(
-          jacobians[0], m, n);
+      Eigen::Map<RowMajorMatrix> J(jacobians[0], m, n);
       if (have_previous) {
-        BroydenUpdate(u, r0, u_prev, r_prev, &j_prev);
         std::copy(j_prev.begin(), j_prev.end(), jacobians[0]);
+        BroydenUpdate(u, r0, u_prev, r_prev, jacobians[0]);
       }
       for (size_t i = 0; i < columns.size(); ++i)
         for (int row = 0; row < m; ++row) J(row, columns[i]) = (rc[i][row] - r0[row]) / step[i];
@@ -170,11 +168,11 @@ class SpecimenCost : public ceres::CostFunction {
   // step from u0 to u (residuals r).
   void BroydenUpdate(const std::vector<double>& u, const std::vector<double>& r,
                      const std::vector<double>& u0, const std::vector<double>& r0,
-                     std::vector<double>* j) const {
+                     double* j) const {
     const int n = parameters_.num_free(), m = num_residuals();
     using Map = Eigen::Map<const Eigen::VectorXd>;
     SecantUpdate(Map(u0.data(), n), Map(r0.data(), m), Map(u.data(), n), Map(r.data(), m),
-                 Eigen::Map<RowMajorMatrix>(j->data(), m, n));
+                 Eigen::Map<RowMajorMatrix>(j, m, n));
   }
 
   const SpecimenObjective& objective_;
@@ -395,12 +393,6 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         : options.line_search_interpolation == "quadratic" ? ceres::QUADRATIC
                                                            : ceres::BISECTION;
     so.num_threads = 1;  // the cost function parallelises its own columns
-    // Restarts: Ceres stops on its tolerances when a line search has shrunk
-    // the step to nothing, which on this objective (contact and friction
-    // switching under the finite differences) can happen before the minimum
-    // (seen with the quadratic line search).
-    // A fresh solve from the end point (new trust region, new Jacobian) goes
-    // on while it lowers the cost by more than restart_min_gain.
     ceres::Solver::Summary ss;
     const long sims_before = fit.simulations();
     StartResult r;
@@ -410,7 +402,13 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     // restart_min_gain (a pass that Ceres ends on a tolerance may have
     // stalled on a stale Jacobian: its trust region shrinks on steps the
     // secant model mispredicts); then finite-difference passes (Ceres's
-    // tolerances are then met on the true Jacobian), restarts as configured.
+    // tolerances are then met on the true Jacobian). Restarts: Ceres stops
+    // on its tolerances when a line search has shrunk the step to nothing,
+    // which on this objective (contact and friction switching under the
+    // finite differences) can happen before the minimum (seen with the
+    // quadratic line search); a fresh finite-difference solve from the end
+    // point goes on while it gains more than restart_min_gain, at most
+    // `restarts` times.
     bool secant_phase = options.jacobian == "secant";
     std::string secant_message;
     int fd_passes = 0;
