@@ -28,6 +28,16 @@ namespace {
 // cyclic order, so every column is refreshed each n / secant_columns
 // updates (the secant Levenberg-Marquardt method of Madsen, Nielsen and
 // Tingleff, "Methods for non-linear least squares problems", 2004, 3.4).
+//
+// Directional line-search gradients (FitOptions::line_search_gradient):
+// Ceres's line search along a step d from x (the accepted point, whose
+// Jacobian J_x is exact) uses only phi'(a) = g(x + a d) . d at its trial
+// points u, so a trial point gets
+//   J = J_x + (j_d - J_x e) e^T,   e = (u - x) / |u - x|,
+//   j_d = (r(u + eps e) - r(u)) / eps   (one simulation),
+// exact along the line (J e = j_d, to the finite difference's error), J_x
+// across it. The point Ceres accepts is asked for again (its cost, then its
+// Jacobian) and gets a full one.
 // The last evaluation with a Jacobian is cached (a line search's trial point
 // that Ceres accepts, the covariance at the optimum).
 class SpecimenCost : public ceres::CostFunction {
@@ -44,6 +54,9 @@ class SpecimenCost : public ceres::CostFunction {
   void set_secant(bool on) { secant_ = on; }
   // The next Jacobian by finite differences (a secant pass's first).
   void RequireFiniteDifferenceJacobian() { force_fd_ = true; }
+  // Directional Jacobians at line-search trial points (while Ceres solves;
+  // off for the covariance's Jacobian).
+  void set_directional_line_search(bool on) { directional_ = on; }
 
   bool Evaluate(double const* const* x, double* residuals, double** jacobians) const override {
     const int n = parameters_.num_free(), m = num_residuals();
@@ -56,8 +69,16 @@ class SpecimenCost : public ceres::CostFunction {
     // The previous Jacobian and its point, for the secant update.
     bool have_previous = false;
     std::vector<double> u_prev, r_prev, j_prev;
+    // Directional: the line's unit direction e from the anchor (the last
+    // point with an exact Jacobian) and its Jacobian.
+    bool directional = false;
+    std::vector<double> e, j_anchor;
     {
       std::lock_guard<std::mutex> lock(cache_mutex_);
+      // Ceres asks for the accepted point's Jacobian right after its cost.
+      const bool accepting = previous_cost_only_ && u == previous_u_;
+      previous_cost_only_ = !want_jacobian;
+      previous_u_ = u;
       if (cached_ && u == cached_u_ && (!want_jacobian || cached_exact_ || (secant_ && !force_fd_))) {
         // The line search evaluated the Jacobian at the point Ceres now
         // accepts: its cost (and Jacobian) are known.
@@ -72,7 +93,7 @@ class SpecimenCost : public ceres::CostFunction {
         return true;
       }
       if (want_jacobian && cached_ && u == cached_u_) {
-        r0 = cached_r_;  // a secant Jacobian here; finite differences wanted
+        r0 = cached_r_;  // a secant or directional Jacobian here; a full one wanted
         have_r0 = true;
       } else if (want_jacobian && last_residual_ok_ && u == last_residual_u_) {
         r0 = last_residual_;
@@ -84,44 +105,74 @@ class SpecimenCost : public ceres::CostFunction {
         r_prev = cached_r_;
         j_prev = cached_j_;
       }
+      if (want_jacobian && directional_ && !secant_ && !accepting && anchor_ && u != anchor_u_) {
+        e.resize(n);
+        double norm = 0.0;
+        for (int k = 0; k < n; ++k) {
+          e[k] = u[k] - anchor_u_[k];
+          norm += e[k] * e[k];
+        }
+        norm = std::sqrt(norm);
+        for (double& v : e) v /= norm;
+        directional = true;
+        j_anchor = anchor_j_;
+      }
     }
-    // Columns simulated: all (finite differences, or the first secant
-    // Jacobian), the next secant_columns in cyclic order, or none (a cost).
-    std::vector<int> columns;
-    if (want_jacobian) {
+    // The probes: perturbed points, each one simulation. All columns
+    // (finite differences, or a secant pass's first Jacobian), the next
+    // secant_columns in cyclic order, one along the line, or none (a cost).
+    struct Probe {
+      std::vector<double> v;
+      double h = 0.0;
+      int column = -1;  // -1: along e
+    };
+    std::vector<Probe> probes;
+    if (directional) {
+      // Forward along the line, or backward where that leaves the bounds.
+      for (double h : {options_.finite_difference_step, -options_.finite_difference_step}) {
+        Probe p{u, h, -1};
+        bool inside = true;
+        for (int k = 0; k < n; ++k) {
+          p.v[k] += h * e[k];
+          inside = inside && p.v[k] >= lower_[k] && p.v[k] <= upper_[k];
+        }
+        if (inside) {
+          probes.push_back(std::move(p));
+          break;
+        }
+      }
+      directional = !probes.empty();
+    }
+    if (want_jacobian && !directional) {
       force_fd_ = false;
       const int count = have_previous ? std::min(n, options_.secant_columns) : n;
-      for (int i = 0; i < count; ++i) columns.push_back(have_previous ? (next_column_ + i) % n : i);
+      for (int i = 0; i < count; ++i) {
+        const int c = have_previous ? (next_column_ + i) % n : i;
+        Probe p{u, options_.finite_difference_step, c};
+        if (p.v[c] + p.h > upper_[c]) p.h = -p.h;  // stay inside the bounds
+        p.v[c] += p.h;
+        probes.push_back(std::move(p));
+      }
       if (have_previous) next_column_ = (next_column_ + count) % n;
     }
-    if (want_jacobian) {
-      if (have_previous)
-        ++secant_evaluations_;
-      else
-        ++jacobian_evaluations_;
-    } else {
+    if (!want_jacobian)
       ++residual_evaluations_;
-    }
-    // Task 0: the point (unless reused); task 1 + i: column columns[i].
+    else if (directional)
+      ++directional_evaluations_;
+    else if (have_previous)
+      ++secant_evaluations_;
+    else
+      ++jacobian_evaluations_;
+    // Task 0: the point (unless reused); task 1 + i: probe i.
     const int first_task = have_r0 ? 1 : 0;
-    const int tasks = static_cast<int>(columns.size()) + 1 - first_task;
-    std::vector<std::vector<double>> rc(columns.size(), std::vector<double>(m));
-    std::vector<double> step(columns.size(), 0.0);
-    std::vector<char> ok(columns.size() + 1, 1);
+    const int tasks = static_cast<int>(probes.size()) + 1 - first_task;
+    std::vector<std::vector<double>> rc(probes.size(), std::vector<double>(m));
+    std::vector<char> ok(probes.size() + 1, 1);
     ParallelFor(tasks, options_.threads, [&](int task) {
       const int k = task + first_task;
-      std::vector<double> v = u;
-      double* out = r0.data();
-      if (k > 0) {
-        const int c = columns[k - 1];
-        double h = options_.finite_difference_step;
-        if (v[c] + h > upper_[c]) h = -h;  // stay inside the bounds
-        v[c] += h;
-        step[k - 1] = h;
-        out = rc[k - 1].data();
-      }
       ParameterVector p = parameters_;
-      p.SetFreeUnknowns(v.data());
+      p.SetFreeUnknowns(k == 0 ? u.data() : probes[k - 1].v.data());
+      double* out = k == 0 ? r0.data() : rc[k - 1].data();
       ok[k] = objective_.Evaluate(p.Tissue(), p.Idisp(), out, nullptr) ? 1 : 0;
     });
     if (!want_jacobian) {
@@ -141,18 +192,32 @@ class SpecimenCost : public ceres::CostFunction {
     std::copy(r0.begin(), r0.end(), residuals);
     if (want_jacobian) {
       Eigen::Map<RowMajorMatrix> J(jacobians[0], m, n);
-      if (have_previous) {
-        std::copy(j_prev.begin(), j_prev.end(), jacobians[0]);
-        BroydenUpdate(u, r0, u_prev, r_prev, jacobians[0]);
+      if (directional) {
+        // J_anchor + (j_d - J_anchor e) e^T is the secant update of J_anchor
+        // along the probe's step s = h e (its secant condition J s = r(u + s)
+        // - r(u) is j_d's definition).
+        std::copy(j_anchor.begin(), j_anchor.end(), jacobians[0]);
+        BroydenUpdate(probes[0].v, rc[0], u, r0, jacobians[0]);
+      } else {
+        if (have_previous) {
+          std::copy(j_prev.begin(), j_prev.end(), jacobians[0]);
+          BroydenUpdate(u, r0, u_prev, r_prev, jacobians[0]);
+        }
+        for (size_t i = 0; i < probes.size(); ++i)
+          for (int row = 0; row < m; ++row)
+            J(row, probes[i].column) = (rc[i][row] - r0[row]) / probes[i].h;
       }
-      for (size_t i = 0; i < columns.size(); ++i)
-        for (int row = 0; row < m; ++row) J(row, columns[i]) = (rc[i][row] - r0[row]) / step[i];
       std::lock_guard<std::mutex> lock(cache_mutex_);
       cached_ = true;
-      cached_exact_ = !have_previous || static_cast<int>(columns.size()) == n;
+      cached_exact_ = !directional && (!have_previous || static_cast<int>(probes.size()) == n);
       cached_u_ = u;
       cached_r_ = r0;
       cached_j_.assign(jacobians[0], jacobians[0] + static_cast<size_t>(m) * n);
+      if (cached_exact_) {
+        anchor_ = true;
+        anchor_u_ = u;
+        anchor_j_ = cached_j_;
+      }
     }
     return true;
   }
@@ -160,6 +225,7 @@ class SpecimenCost : public ceres::CostFunction {
   long residual_evaluations() const { return residual_evaluations_; }
   long jacobian_evaluations() const { return jacobian_evaluations_; }
   long secant_evaluations() const { return secant_evaluations_; }
+  long directional_evaluations() const { return directional_evaluations_; }
   long jacobian_cache_hits() const { return jacobian_cache_hits_; }
   long residual_cache_hits() const { return residual_cache_hits_; }
 
@@ -180,15 +246,21 @@ class SpecimenCost : public ceres::CostFunction {
   const FitOptions& options_;
   const std::vector<double> lower_, upper_;
   bool secant_ = false;
+  bool directional_ = false;
   mutable bool force_fd_ = false;
   mutable int next_column_ = 0;
   mutable std::mutex cache_mutex_;
   mutable bool cached_ = false, cached_exact_ = false;
   mutable std::vector<double> cached_u_, cached_r_, cached_j_;
+  mutable bool anchor_ = false;
+  mutable std::vector<double> anchor_u_, anchor_j_;
+  mutable bool previous_cost_only_ = false;
+  mutable std::vector<double> previous_u_;
   mutable bool last_residual_ok_ = false;
   mutable std::vector<double> last_residual_u_, last_residual_;
   mutable std::atomic<long> residual_evaluations_{0}, jacobian_evaluations_{0},
-      secant_evaluations_{0}, jacobian_cache_hits_{0}, residual_cache_hits_{0};
+      secant_evaluations_{0}, directional_evaluations_{0}, jacobian_cache_hits_{0},
+      residual_cache_hits_{0};
 };
 
 std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev, const std::string& role) {
@@ -295,6 +367,8 @@ bool FitOptions::IsValid(std::string* error) const {
   if (threads < 1) return fail("threads must be >= 1");
   if (multistart < 1) return fail("multistart must be >= 1");
   if (!(multistart_spread >= 0)) return fail("multistart_spread must be >= 0");
+  if (line_search_gradient != "directional" && line_search_gradient != "full")
+    return fail("line_search_gradient must be directional or full, got '" + line_search_gradient + "'");
   if (jacobian != "finite_differences" && jacobian != "secant")
     return fail("jacobian must be finite_differences or secant, got '" + jacobian + "'");
   if (secant_columns < 0) return fail("secant_columns must be >= 0");
@@ -324,6 +398,8 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   FitSummary summary(initial);
   summary.seed = options.seed;
   summary.jacobian = options.jacobian;
+  summary.line_search_gradient = options.line_search_gradient;
+  summary.time_step = options.rig.time_step;
   summary.fit_residuals = fit.num_residuals();
 
   auto evaluate_all = [&](const ParameterVector& p, std::vector<TrialFit>* out, double* cost) {
@@ -416,6 +492,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       so.max_num_iterations = options.max_iterations - iterations;
       if (so.max_num_iterations <= 0) break;
       cost->set_secant(secant_phase);
+      cost->set_directional_line_search(options.line_search_gradient == "directional");
       cost->RequireFiniteDifferenceJacobian();
       // A secant pass's line search interpolates costs only (a trial
       // point's Jacobian would cost simulations for a gradient that is
@@ -454,7 +531,9 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       if (ss.termination_type != ceres::CONVERGENCE) break;
       if (fd_passes > options.restarts || (fd_passes > 1 && !gained)) break;
     }
-    cost->set_secant(false);  // the covariance's Jacobian: finite differences
+    // The covariance's Jacobian: finite differences.
+    cost->set_secant(false);
+    cost->set_directional_line_search(false);
     r.iterations = iterations;
     r.passes = passes;
     r.successful_steps = successful;
@@ -462,6 +541,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     r.residual_evaluations = cost->residual_evaluations();
     r.jacobian_evaluations = cost->jacobian_evaluations();
     r.secant_evaluations = cost->secant_evaluations();
+    r.directional_evaluations = cost->directional_evaluations();
     r.jacobian_cache_hits = cost->jacobian_cache_hits();
     r.residual_cache_hits = cost->residual_cache_hits();
     r.simulations = fit.simulations() - sims_before;

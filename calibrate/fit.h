@@ -7,7 +7,10 @@
 //
 // Method: bounded trust-region Levenberg-Marquardt (ceres::Solve) on the
 // scaled unknowns of ParameterVector; the Jacobian by forward differences,
-// its columns simulated in parallel (one ODE world per thread). A failed or
+// its columns simulated in parallel (one ODE world per thread); the trial
+// points of Ceres's projected line search get directional Jacobians (exact
+// along the line: one simulation instead of n), the points it accepts full
+// ones; one restart from the end point (fresh trust region). A failed or
 // unstable simulation makes the evaluation fail, which Ceres treats as an
 // unsuccessful step (it shrinks the trust region): a clean cost signal.
 // Seeded multi-start: the first start is the given set, the others draw each
@@ -44,13 +47,24 @@ struct FitOptions {
   // at every trial point; "quadratic" and "bisection" need only its cost (one
   // simulation).
   std::string line_search_interpolation = "cubic";
+  // What the cubic line search's trial points get as their Jacobian: the
+  // line search uses only the slope along its line, phi'(a) = g . d.
+  // "directional": the accepted point's Jacobian corrected along the line by
+  // one simulation (exact along d, 2 simulations per trial point with its
+  // own); the point Ceres then accepts gets a full Jacobian. "full": every
+  // trial point a full finite-difference Jacobian (n + 1 simulations).
+  std::string line_search_gradient = "directional";
   // A start that Ceres ends on a tolerance is solved again from its end
   // point (fresh trust region) while that lowers its cost by more than
   // restart_min_gain (relative), at most `restarts` times; max_iterations
-  // bounds all passes together. Off by default: measured, restarts lowered
-  // 11L's cost by 1.3 % (h = 20 ms, quadratic line search) and 2R wide's by
-  // nothing for 260 simulations (h = 10 ms, cubic: the default).
-  int restarts = 0;
+  // bounds all passes together. One by default (session 5, with
+  // directional line-search slopes): on 2R lateral wide the first pass
+  // ended on the function tolerance at 0.18 mm^2 after a line search had
+  // shrunk its step to nothing, the restart went on to 0.0095 (748
+  // simulations in all, 157 without it); on 14L, 2R narrow and 2R medial it
+  // gained nothing for 35-52 simulations (7-10 %). (Session 3, full
+  // line-search Jacobians: 11L -1.3 % at h = 20 ms, 2R wide nothing.)
+  int restarts = 1;
   double restart_min_gain = 0.01;
   // Ceres stops when |new_cost - old_cost| < function_tolerance * old_cost.
   // 1e-4 (Ceres's default: 1e-6): with m ~ 2000-4000 residuals of variance
@@ -133,6 +147,7 @@ struct StartResult {
   long residual_evaluations = 0;
   long jacobian_evaluations = 0;
   long secant_evaluations = 0;    // secant Jacobians (secant_columns columns each)
+  long directional_evaluations = 0;  // line-search trial points' directional Jacobians (1 each)
   long jacobian_cache_hits = 0;
   long residual_cache_hits = 0;   // cost evaluations answered from the cache
   long simulations = 0;           // of this start (each simulates every fit trial)
@@ -159,6 +174,8 @@ struct FitSummary {
   double wall_time = 0.0;          // s
   std::uint64_t seed = 0;
   std::string jacobian;            // FitOptions::jacobian used
+  std::string line_search_gradient;  // FitOptions::line_search_gradient used
+  double time_step = 0.0;          // s, of every simulation (FitOptions::rig)
   std::vector<TrialFit> trials;    // fit and validation trials, final set
   std::vector<TrialFit> initial_trials;  // the same with the start set
   std::vector<StartResult> starts;

@@ -59,6 +59,8 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("wall_time_s", s.wall_time);
   j.Set("seed", static_cast<double>(s.seed));
   j.Set("jacobian", s.jacobian);
+  j.Set("line_search_gradient", s.line_search_gradient);
+  j.Set("time_step_s", s.time_step);
   j.Set("initial_cost_mm2", s.initial_cost);
   j.Set("final_cost_mm2", s.final_cost);
   const auto& specs = s.final_parameters.specs();
@@ -153,6 +155,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
     st.Set("residual_evaluations", static_cast<double>(r.residual_evaluations));
     st.Set("jacobian_evaluations", static_cast<double>(r.jacobian_evaluations));
     st.Set("secant_evaluations", static_cast<double>(r.secant_evaluations));
+    st.Set("directional_evaluations", static_cast<double>(r.directional_evaluations));
     st.Set("jacobian_cache_hits", static_cast<double>(r.jacobian_cache_hits));
     st.Set("residual_cache_hits", static_cast<double>(r.residual_cache_hits));
     st.Set("simulations", static_cast<double>(r.simulations));

@@ -63,6 +63,7 @@ const char kUsage[] =
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
     "           [--restarts N] [--multistart-from initial|best]\n"
     "           [--jacobian finite_differences|secant] [--secant-columns N]\n"
+    "           [--line-search-gradient directional|full]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
     "      trials, validates on its ramps; DIR/<specimen>/fit.json and\n"
     "      DIR/summary.{csv,md}. Resumes: finished specimens are skipped.\n"
@@ -250,6 +251,10 @@ int RunCalibrate(int argc, char** argv) {
       o.fit.line_search_interpolation = value();
       std::string error;
       if (!o.fit.IsValid(&error)) throw UsageError(error);
+    } else if (arg == "--line-search-gradient") {
+      o.fit.line_search_gradient = value();
+      std::string error;
+      if (!o.fit.IsValid(&error)) throw UsageError(error);
     } else if (arg == "--freeze") {
       std::stringstream ss(value());
       std::string name;
@@ -262,6 +267,7 @@ int RunCalibrate(int argc, char** argv) {
   if (o.out_dir.empty()) throw UsageError("calibrate: --out DIR is required");
   // The machine's cores are shared between parallel specimens.
   o.fit.threads = threads > 0 ? threads : std::max(1, o.fit.threads / o.jobs);
+  if (std::string error; !o.fit.IsValid(&error)) throw UsageError(error);
   const bool tty = ::isatty(2) != 0;
   o.log = [tty](const std::string& line, bool transient) {
     if (tty && transient) {

@@ -121,10 +121,11 @@ class FitTest : public TwinFitTest {
     // Five starts: the K_theta-T_z trade-off shows here as separate
     // near-optimal solutions (the thesis's 5.2.1) of about equal cost, which
     // one start's local covariance cannot see; the starts' spread flags
-    // them. Measured: four starts end near K_theta 549 / T_z 153 N/mm,
-    // N*mm/deg (cost 0.00227-0.00229 mm^2), one near 570 / 134; the truth
-    // 600 / 114 costs 0.00236 (1.04 x the best). Three starts all found the
-    // first basin.
+    // them. Measured (session 5): three starts end near K_theta 550 / T_z
+    // 152 N/mm, N*mm/deg (cost 0.002262-0.002283 mm^2), one at 565 / 137
+    // (0.002287), one at the truth's 599 / 113 (0.002333); the truth 600 /
+    // 114 costs 0.00236 (1.04 x the best). Three starts all found the first
+    // basin (session 3).
     o.multistart = 5;
     FitTwin("fit_test", o);
   }
@@ -209,16 +210,25 @@ void CheckRunStatistics(const FitSummary* summary_) {
       }
     for (size_t i = 1; i < r.history_simulations.size(); ++i)
       EXPECT_GE(r.history_simulations[i], r.history_simulations[i - 1]);
-    // Restarts are off by default; the secant mode adds its first pass.
-    EXPECT_EQ(r.passes, summary_->jacobian == "secant" ? 2 : 1);
+    // One pass, then at most `restarts` (1 by default) from its end point;
+    // the secant mode adds at least one secant pass before them.
+    const int restarts = FitOptions{}.restarts;
+    if (summary_->jacobian == "secant") {
+      EXPECT_GE(r.passes, 2);
+    } else {
+      EXPECT_GE(r.passes, 1);
+      EXPECT_LE(r.passes, 1 + restarts);
+    }
     // Ceres counts its iteration 0 among the successful steps.
     EXPECT_EQ(r.successful_steps + r.unsuccessful_steps, r.iterations);
-    // A secant Jacobian simulates its secant_columns (2) columns, plus the
-    // point unless its residuals are known.
+    // A secant Jacobian simulates its secant_columns (2) columns, a
+    // directional one its line (1), plus the point unless its residuals
+    // are known.
     const int c = std::min(n, FitOptions{}.secant_columns);
-    EXPECT_GE(r.simulations, r.residual_evaluations + n * r.jacobian_evaluations + c * r.secant_evaluations);
-    EXPECT_LE(r.simulations,
-              r.residual_evaluations + (n + 1) * r.jacobian_evaluations + (c + 1) * r.secant_evaluations);
+    EXPECT_GE(r.simulations, r.residual_evaluations + n * r.jacobian_evaluations +
+                                 c * r.secant_evaluations + r.directional_evaluations);
+    EXPECT_LE(r.simulations, r.residual_evaluations + (n + 1) * r.jacobian_evaluations +
+                                 (c + 1) * r.secant_evaluations + 2 * r.directional_evaluations);
     if (summary_->jacobian != "secant") EXPECT_EQ(r.secant_evaluations, 0);
     simulations += r.simulations;
   }
@@ -229,8 +239,12 @@ void CheckRunStatistics(const FitSummary* summary_) {
 }
 
 TEST_F(FitTest, SyntheticTwin) {
-  for (const StartResult& r : summary_->starts)
-    std::printf("start: %ld simulations, %d iterations, cost %.6g mm^2\n", r.simulations, r.iterations, r.cost);
+  for (const StartResult& r : summary_->starts) {
+    ParameterVector p = summary_->final_parameters;
+    p.SetFreeUnknowns(r.unknowns.data());
+    std::printf("start: %ld simulations, %d iterations, cost %.6g mm^2, K_theta %.1f N/mm, T_z %.1f N*mm/deg\n",
+                r.simulations, r.iterations, r.cost, p.specs()[0].value, p.specs()[8].value);
+  }
   {
     SCOPED_TRACE("converges to the surviving noise");
     CheckConvergesToTheNoise(summary_, noise_);
@@ -254,6 +268,9 @@ class FitSecantTest : public TwinFitTest {
   static void SetUpTestSuite() {
     FitOptions o = TwinFitOptions();
     o.jacobian = "secant";
+    // Without the default restart of the closing finite-difference pass
+    // (measured: 144 simulations; with it 259, to the same cost).
+    o.restarts = 0;
     FitTwin("fit_secant_test", o);
   }
 };
@@ -282,6 +299,49 @@ TEST_F(FitSecantTest, SyntheticTwin) {
   }
 }
 
+// Directional line-search slopes (the default) against full finite-
+// difference Jacobians at every line-search trial point, one start each from
+// the same initial set: both reach the noise, to near-optimal costs, and the
+// directional fit simulates less (each trial point costs 2 simulations
+// instead of n + 1 = 5; measured: 70 against 120 simulations).
+class FitDirectionalTest : public TwinFitTest {
+ protected:
+  static void SetUpTestSuite() {
+    FitOptions o = TwinFitOptions();
+    o.line_search_gradient = "full";
+    FitTwin("fit_directional_test", o);
+  }
+};
+
+TEST_F(FitDirectionalTest, ReachesTheNoiseWithFewerSimulations) {
+  const FitSummary& full = *summary_;
+  const FitSummary directional = FitSpecimen(*prepared_, TwinFitOptions());
+  ASSERT_EQ(full.starts.size(), 1u);
+  ASSERT_EQ(directional.starts.size(), 1u);
+  const StartResult &f = full.starts[0], &d = directional.starts[0];
+  std::printf("full: %ld simulations, %d iterations, cost %.6g; directional: %ld, %d, %.6g "
+              "(%ld directional Jacobians)\n",
+              f.simulations, f.iterations, f.cost, d.simulations, d.iterations, d.cost,
+              d.directional_evaluations);
+  {
+    SCOPED_TRACE("full");
+    CheckConvergesToTheNoise(&full, noise_);
+    CheckRunStatistics(&full);
+  }
+  {
+    SCOPED_TRACE("directional");
+    CheckConvergesToTheNoise(&directional, noise_);
+    CheckRunStatistics(&directional);
+  }
+  EXPECT_EQ(f.directional_evaluations, 0);
+  EXPECT_GT(d.directional_evaluations, 0);
+  EXPECT_LT(d.simulations, f.simulations);
+  // Either end point is near-optimal for the other's basin (the twin's
+  // starts spread by 3 % in cost: FitTest).
+  EXPECT_LT(d.cost, FitOptions{}.near_optimal_factor * f.cost);
+  EXPECT_LT(f.cost, FitOptions{}.near_optimal_factor * d.cost);
+}
+
 TEST(FitOptionsTest, RejectsBadOptions) {
   FitOptions o;
   std::string error;
@@ -293,6 +353,10 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   o.restarts = -1;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("restarts"), std::string::npos);
+  o = FitOptions();
+  o.line_search_gradient = "exact";
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("line_search_gradient"), std::string::npos);
   o = FitOptions();
   o.line_search_interpolation = "spline";
   EXPECT_FALSE(o.IsValid(&error));
