@@ -458,6 +458,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     so.function_tolerance = options.function_tolerance;
     so.gradient_tolerance = options.gradient_tolerance;
     so.parameter_tolerance = options.parameter_tolerance;
+    so.use_nonmonotonic_steps = options.nonmonotonic_steps;
     so.logging_type = ceres::SILENT;
     // Ceres's projected line search on the bounds evaluates a Jacobian (n
     // simulations) at every trial point, but its steps reach far better

@@ -66,6 +66,14 @@ struct FitOptions {
   // line-search Jacobians: 11L -1.3 % at h = 20 ms, 2R wide nothing.)
   int restarts = 1;
   double restart_min_gain = 0.01;
+  // Ceres's non-monotonic trust-region steps (Solver::Options::
+  // use_nonmonotonic_steps): a step is judged against the cost of the last
+  // few iterations, not only the last one, so the trust region does not
+  // collapse in a curved valley on one step the model mispredicts. On by
+  // default (session 5; docs/benchmarks.md): on the shipped batch every fit
+  // ended at 0.18-1.00 x the cost of the monotonic fit (sine RMSE 0.92-1.12
+  // x the noise against 0.92-2.38), for 0.99-1.57 x its simulations.
+  bool nonmonotonic_steps = true;
   // Ceres stops when |new_cost - old_cost| < function_tolerance * old_cost.
   // 1e-4 (Ceres's default: 1e-6): with m ~ 2000-4000 residuals of variance
   // s^2, cost ~ m s^2 / 2, so a step that gains less changes the cost by

@@ -63,7 +63,7 @@ const char kUsage[] =
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
     "           [--restarts N] [--multistart-from initial|best]\n"
     "           [--jacobian finite_differences|secant] [--secant-columns N]\n"
-    "           [--line-search-gradient directional|full]\n"
+    "           [--line-search-gradient directional|full] [--monotonic-steps]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
     "      trials, validates on its ramps; DIR/<specimen>/fit.json and\n"
     "      DIR/summary.{csv,md}. Resumes: finished specimens are skipped.\n"
@@ -251,6 +251,8 @@ int RunCalibrate(int argc, char** argv) {
       o.fit.line_search_interpolation = value();
       std::string error;
       if (!o.fit.IsValid(&error)) throw UsageError(error);
+    } else if (arg == "--monotonic-steps") {
+      o.fit.nonmonotonic_steps = false;
     } else if (arg == "--line-search-gradient") {
       o.fit.line_search_gradient = value();
       std::string error;

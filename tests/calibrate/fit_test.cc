@@ -121,11 +121,10 @@ class FitTest : public TwinFitTest {
     // Five starts: the K_theta-T_z trade-off shows here as separate
     // near-optimal solutions (the thesis's 5.2.1) of about equal cost, which
     // one start's local covariance cannot see; the starts' spread flags
-    // them. Measured (session 5): three starts end near K_theta 550 / T_z
-    // 152 N/mm, N*mm/deg (cost 0.002262-0.002283 mm^2), one at 565 / 137
-    // (0.002287), one at the truth's 599 / 113 (0.002333); the truth 600 /
-    // 114 costs 0.00236 (1.04 x the best). Three starts all found the first
-    // basin (session 3).
+    // them. Measured (session 5's defaults): four starts end near K_theta
+    // 547 / T_z 155 N/mm, N*mm/deg (cost 0.002278-0.002281 mm^2), one at
+    // 586 / 121 (0.002308); the truth 600 / 114 costs 0.00236 (1.04 x the
+    // best). Three starts all found the first basin (session 3).
     o.multistart = 5;
     FitTwin("fit_test", o);
   }
@@ -202,12 +201,12 @@ void CheckRunStatistics(const FitSummary* summary_) {
     ASSERT_EQ(r.history_cost.size(), static_cast<size_t>(r.iterations));
     ASSERT_EQ(r.history_simulations.size(), r.history_cost.size());
     ASSERT_EQ(r.history_accepted.size(), r.history_cost.size());
-    // The last accepted point is where the start ended.
-    for (size_t i = r.history_cost.size(); i-- > 0;)
-      if (r.history_accepted[i]) {
-        EXPECT_DOUBLE_EQ(r.history_cost[i], r.cost);
-        break;
-      }
+    // The start ended at its best accepted point (Ceres returns the
+    // minimum; with non-monotonic steps later accepted ones may be higher).
+    double best_accepted = INFINITY;
+    for (size_t i = 0; i < r.history_cost.size(); ++i)
+      if (r.history_accepted[i]) best_accepted = std::min(best_accepted, r.history_cost[i]);
+    EXPECT_DOUBLE_EQ(best_accepted, r.cost);
     for (size_t i = 1; i < r.history_simulations.size(); ++i)
       EXPECT_GE(r.history_simulations[i], r.history_simulations[i - 1]);
     // One pass, then at most `restarts` (1 by default) from its end point;
@@ -269,7 +268,7 @@ class FitSecantTest : public TwinFitTest {
     FitOptions o = TwinFitOptions();
     o.jacobian = "secant";
     // Without the default restart of the closing finite-difference pass
-    // (measured: 144 simulations; with it 259, to the same cost).
+    // (measured: 63 simulations).
     o.restarts = 0;
     FitTwin("fit_secant_test", o);
   }
@@ -303,7 +302,7 @@ TEST_F(FitSecantTest, SyntheticTwin) {
 // difference Jacobians at every line-search trial point, one start each from
 // the same initial set: both reach the noise, to near-optimal costs, and the
 // directional fit simulates less (each trial point costs 2 simulations
-// instead of n + 1 = 5; measured: 70 against 120 simulations).
+// instead of n + 1 = 5; measured: 50 against 65 simulations).
 class FitDirectionalTest : public TwinFitTest {
  protected:
   static void SetUpTestSuite() {
