@@ -105,7 +105,11 @@ class SpecimenCost : public ceres::CostFunction {
         r_prev = cached_r_;
         j_prev = cached_j_;
       }
-      if (want_jacobian && directional_ && !secant_ && !accepting && anchor_ && u != anchor_u_) {
+      // A pass's first Jacobian (force_fd_) is a full one: a restart begins
+      // at the pass's best point, which with non-monotonic steps need not be
+      // the last accepted one (the anchor).
+      if (want_jacobian && directional_ && !secant_ && !force_fd_ && !accepting && anchor_ &&
+          u != anchor_u_) {
         e.resize(n);
         double norm = 0.0;
         for (int k = 0; k < n; ++k) {

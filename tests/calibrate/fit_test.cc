@@ -122,7 +122,7 @@ class FitTest : public TwinFitTest {
     // near-optimal solutions (the thesis's 5.2.1) of about equal cost, which
     // one start's local covariance cannot see; the starts' spread flags
     // them. Measured (session 5's defaults): four starts end near K_theta
-    // 547 / T_z 155 N/mm, N*mm/deg (cost 0.002278-0.002281 mm^2), one at
+    // 547 / T_z 155 N/mm, N*mm/deg (cost 0.002278-0.002282 mm^2), one at
     // 586 / 121 (0.002308); the truth 600 / 114 costs 0.00236 (1.04 x the
     // best). Three starts all found the first basin (session 3).
     o.multistart = 5;
@@ -169,8 +169,18 @@ void CheckDeterminedParametersHoldTheTruth(const FitSummary* summary_, const Pre
       EXPECT_LE(std::abs(truth_value - p.value), 1.96 * se) << p.name << " " << p.value;
     }
   }
-  // DR and iDisp are always determined on this twin.
-  EXPECT_GE(determined, 2);
+  for (size_t k = 0; k < free.size(); ++k)
+    std::printf("%s: %.6g, se %.3g, near-optimal %.6g - %.6g\n", specs[free[k]].name.c_str(),
+                specs[free[k]].value, summary_->standard_error[k], summary_->near_optimal_min[k],
+                summary_->near_optimal_max[k]);
+  // iDisp is always determined on this twin (the report is not vacuous).
+  // DR was too until session 5; since then the five starts' DR spreads by
+  // 1.1 % (0.2243-0.2267, truth 0.225) against a local 95 % interval of
+  // +-0.2 %, and the spread flags it.
+  EXPECT_GE(determined, 1);
+  EXPECT_EQ(std::count(summary_->undetermined.begin(), summary_->undetermined.end(),
+                       std::string("initial_displacement:twin-sine")),
+            0);
   // The truth itself is near-optimal: within near_optimal_factor (1.1) of
   // the best cost (measured 1.04; its noise-only cost is the floor the fit
   // reaches, up to the fit's own use of the noise).
