@@ -72,7 +72,8 @@ struct FitOptions {
   // collapse in a curved valley on one step the model mispredicts. On by
   // default (session 5; docs/benchmarks.md): on the shipped batch every fit
   // ended at 0.18-1.00 x the cost of the monotonic fit (sine RMSE 0.92-1.12
-  // x the noise against 0.92-2.38), for 0.99-1.57 x its simulations.
+  // x the noise against 0.92-2.38), for 0.99-1.57 x its simulations; on
+  // the noise-only twins it moved the final costs both ways (0.67-3.8 x).
   bool nonmonotonic_steps = true;
   // Ceres stops when |new_cost - old_cost| < function_tolerance * old_cost.
   // 1e-4 (Ceres's default: 1e-6): with m ~ 2000-4000 residuals of variance
