@@ -238,25 +238,17 @@ int RunCalibrate(int argc, char** argv) {
       o.fit.bounds_line_search_steps = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--multistart-from") {
       o.fit.multistart_from = value();
-      std::string error;
-      if (!o.fit.IsValid(&error)) throw UsageError(error);
     } else if (arg == "--restarts") o.fit.restarts = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--jacobian") {
       o.fit.jacobian = value();
-      std::string error;
-      if (!o.fit.IsValid(&error)) throw UsageError(error);
     } else if (arg == "--secant-columns")
       o.fit.secant_columns = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--line-search") {
       o.fit.line_search_interpolation = value();
-      std::string error;
-      if (!o.fit.IsValid(&error)) throw UsageError(error);
     } else if (arg == "--monotonic-steps") {
       o.fit.nonmonotonic_steps = false;
     } else if (arg == "--line-search-gradient") {
       o.fit.line_search_gradient = value();
-      std::string error;
-      if (!o.fit.IsValid(&error)) throw UsageError(error);
     } else if (arg == "--freeze") {
       std::stringstream ss(value());
       std::string name;
