@@ -74,7 +74,7 @@ TruthDescription LoadTruthYaml(const std::string& path) {
     throw SpecimenYamlError(path, e.mark.line + 1, e.mark.column + 1, "(root)", e.msg);
   }
   r.CheckKeys(root, "", {"schema_version", "truth", "specimen", "parameter_set", "seed",
-                         "time_step_s", "trials", "recording", "noise", "effects",
+                         "time_step_s", "rest_s", "trials", "recording", "noise", "effects",
                          "skip_after_trigger_s", "ramp_stop_fraction"});
   if (r.Number(root, "schema_version", "", 0, 0, false) != 1.0)
     r.Fail(root["schema_version"] ? root["schema_version"] : root, "schema_version",
@@ -94,6 +94,7 @@ TruthDescription LoadTruthYaml(const std::string& path) {
     t.seed = v;
   }
   t.time_step = r.Number(root, "time_step_s", "", t.time_step, 0.0, true);
+  t.rest = r.Number(root, "rest_s", "", t.rest, 0.0, false);
   t.skip_after_trigger = r.Number(root, "skip_after_trigger_s", "", t.skip_after_trigger, 0.0, false);
   if (root["ramp_stop_fraction"]) {
     const double f = r.Number(root, "ramp_stop_fraction", "", 1.0, 0.0, true);
@@ -240,6 +241,7 @@ SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& ou
   const PreparedSpecimen prepared = PrepareSpecimen(base);
   RigOptions options;
   options.time_step = truth.time_step;
+  options.rest_duration = truth.rest;
   options.output_period = 1.0 / truth.recording.sample_rate;
   const AlignmentSummary aligned =
       AlignInVBlock(prepared.rig, SelectParameterSet(base, "initial").tissue, options);
@@ -264,6 +266,7 @@ SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& ou
   manifest.Set("parameters", ParameterSetToJson(params));
   manifest.Set("seed", static_cast<double>(truth.seed));
   manifest.Set("time_step_s", truth.time_step);
+  manifest.Set("rest_s", truth.rest);
   JsonValue eff = JsonValue::Array();
   for (const EffectEntry& e : effects.ToEntries()) {
     JsonValue j = JsonValue::Object();

@@ -62,6 +62,9 @@ struct TruthDescription {
   std::string parameter_set = "optimized";
   std::uint64_t seed = 1;
   double time_step = 0.01;         // s, engine step of the truth's simulation
+  // s, the truth's rest at the initial force after iDisp (RigOptions::
+  // rest_duration): the specimen is at rest when the recording starts.
+  double rest = 8.0;
   std::vector<std::string> trials; // empty: all of the base specimen's trials
   RecordingOptions recording;
   NoiseOptions noise;
