@@ -11,6 +11,7 @@
 
 #include <ceres/ceres.h>
 
+#include "calibrate/noise_floor.h"
 #include "calibrate/parallel_for.h"
 #include "calibrate/secant_update.h"
 
@@ -267,9 +268,67 @@ class SpecimenCost : public ceres::CostFunction {
       residual_cache_hits_{0};
 };
 
-std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev, const std::string& role) {
+// A cost function that returns given residuals and Jacobian (those of the
+// optimum, for ceres::Covariance).
+class FixedJacobianCost : public ceres::CostFunction {
+ public:
+  FixedJacobianCost(std::vector<double> r, std::vector<double> j, int n)
+      : r_(std::move(r)), j_(std::move(j)) {
+    set_num_residuals(static_cast<int>(r_.size()));
+    mutable_parameter_block_sizes()->push_back(n);
+  }
+  bool Evaluate(double const* const*, double* residuals, double** jacobians) const override {
+    std::copy(r_.begin(), r_.end(), residuals);
+    if (jacobians != nullptr && jacobians[0] != nullptr) std::copy(j_.begin(), j_.end(), jacobians[0]);
+    return true;
+  }
+
+ private:
+  const std::vector<double> r_, j_;
+};
+
+// Residuals at u and their Jacobian by central differences of step h (scaled
+// unknowns): column k is (r(u + h e_k) - r(u - h e_k)) / 2h, one-sided with
+// the full step 2h where a bound leaves no room; 2n + 1 simulations in
+// parallel. False if one fails.
+bool CentralJacobian(const SpecimenObjective& objective, const ParameterVector& parameters,
+                     const std::vector<double>& u, const std::vector<double>& lower,
+                     const std::vector<double>& upper, double h, int threads,
+                     std::vector<double>* r, std::vector<double>* jac) {
+  const int n = static_cast<int>(u.size()), m = objective.num_residuals();
+  std::vector<std::vector<double>> points(2 * n + 1, u);
+  for (int k = 0; k < n; ++k) {
+    double lo = u[k] - h, hi = u[k] + h;
+    if (hi > upper[k]) hi = u[k], lo = u[k] - 2.0 * h;
+    if (lo < lower[k]) lo = u[k], hi = u[k] + 2.0 * h;
+    points[1 + 2 * k][k] = hi;
+    points[2 + 2 * k][k] = lo;
+  }
+  std::vector<std::vector<double>> out(points.size(), std::vector<double>(m));
+  std::vector<char> ok(points.size(), 0);
+  ParallelFor(static_cast<int>(points.size()), threads, [&](int i) {
+    ParameterVector p = parameters;
+    p.SetFreeUnknowns(points[i].data());
+    ok[i] = objective.Evaluate(p.Tissue(), p.Idisp(), out[i].data(), nullptr) ? 1 : 0;
+  });
+  for (char o : ok)
+    if (!o) return false;
+  *r = out[0];
+  jac->assign(static_cast<size_t>(m) * n, 0.0);
+  for (int k = 0; k < n; ++k) {
+    const double* rp = out[1 + 2 * k].data();
+    const double* rm = out[2 + 2 * k].data();
+    const double span = points[1 + 2 * k][k] - points[2 + 2 * k][k];
+    for (int i = 0; i < m; ++i) (*jac)[static_cast<size_t>(i) * n + k] = (rp[i] - rm[i]) / span;
+  }
+  return true;
+}
+
+std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev,
+                                const SpecimenObjective& objective, const std::string& role) {
   std::vector<TrialFit> out;
-  for (const TrialEvaluation& e : ev) {
+  for (size_t i = 0; i < ev.size(); ++i) {
+    const TrialEvaluation& e = ev[i];
     TrialFit t;
     t.trial = e.trial;
     t.role = role;
@@ -279,6 +338,13 @@ std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev, const st
     t.nrms = e.errors.nrms;
     t.max_measured = e.errors.max_measured;
     t.max_simulated = e.errors.max_simulated;
+    if (e.ok && i < objective.trials().size()) {
+      std::vector<double> r(e.errors.simulated.size());
+      for (size_t k = 0; k < r.size(); ++k) r[k] = e.errors.simulated[k] - e.errors.measured[k];
+      t.noise_floor = EstimateNoiseFloor(r.data(), static_cast<int>(r.size()),
+                                         objective.trials()[i].measured.trial.summary.filter);
+      t.samples = static_cast<int>(r.size());
+    }
     out.push_back(t);
   }
   return out;
@@ -368,8 +434,11 @@ bool FitOptions::IsValid(std::string* error) const {
     return fail("line_search_interpolation must be cubic, quadratic or bisection, got '" +
                 line_search_interpolation + "'");
   if (!(finite_difference_step > 0)) return fail("finite_difference_step must be > 0");
+  if (!(covariance_step >= 0 && covariance_step <= 1)) return fail("covariance_step must be in [0, 1]");
   if (threads < 1) return fail("threads must be >= 1");
   if (multistart < 1) return fail("multistart must be >= 1");
+  if (extra_starts < 0) return fail("extra_starts must be >= 0");
+  if (!(extra_start_noise_ratio >= 1)) return fail("extra_start_noise_ratio must be >= 1");
   if (!(multistart_spread >= 0)) return fail("multistart_spread must be >= 0");
   if (line_search_gradient != "directional" && line_search_gradient != "full")
     return fail("line_search_gradient must be directional or full, got '" + line_search_gradient + "'");
@@ -404,24 +473,37 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   summary.jacobian = options.jacobian;
   summary.line_search_gradient = options.line_search_gradient;
   summary.time_step = options.rig.time_step;
+  summary.rest = options.rig.rest_duration;
   summary.fit_residuals = fit.num_residuals();
 
   auto evaluate_all = [&](const ParameterVector& p, std::vector<TrialFit>* out, double* cost) {
     std::vector<TrialEvaluation> ev;
     std::vector<double> r(fit.num_residuals());
     fit.Evaluate(p.Tissue(), p.Idisp(), r.data(), &ev);
-    *out = TrialFits(ev, "fit");
+    *out = TrialFits(ev, fit, "fit");
     if (cost) *cost = HalfSumOfSquares(r);
     if (validate) {
       std::vector<double> idisp;
       for (const ObjectiveTrial& t : validate->trials())
         idisp.push_back(t.description->initial_displacement.value_or(p.Idisp().front()));
       validate->Evaluate(p.Tissue(), idisp, nullptr, &ev);
-      const std::vector<TrialFit> v = TrialFits(ev, "validate");
+      const std::vector<TrialFit> v = TrialFits(ev, *validate, "validate");
       out->insert(out->end(), v.begin(), v.end());
     }
   };
   evaluate_all(initial, &summary.initial_trials, &summary.initial_cost);
+  {
+    // The fit trials' noise floor, pooled over their samples (estimated at
+    // the start set: the estimate does not depend on the misfit).
+    double sum = 0.0;
+    long count = 0;
+    for (const TrialFit& t : summary.initial_trials)
+      if (t.role == "fit" && std::isfinite(t.noise_floor)) {
+        sum += t.samples * t.noise_floor * t.noise_floor;
+        count += t.samples;
+      }
+    summary.noise_floor = count > 0 ? std::sqrt(sum / count) : NAN;
+  }
 
   const int n = initial.num_free();
   if (n == 0) {
@@ -439,7 +521,16 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   // The cost functions outlive their problems: the best start's holds the
   // Jacobian at its optimum, which the covariance below reuses.
   std::vector<std::unique_ptr<SpecimenCost>> costs;
-  for (int s = 0; s < options.multistart; ++s) {
+  // The best start's fit RMSE (m) against the noise floor: above
+  // extra_start_noise_ratio, one more start (at most extra_starts).
+  auto wants_extra_start = [&]() {
+    if (summary.extra_starts >= options.extra_starts || !std::isfinite(summary.noise_floor)) return false;
+    if (best < 0) return true;
+    const double rmse = units::MmToM(std::sqrt(2.0 * summary.starts[best].cost / fit.num_residuals()));
+    return rmse > options.extra_start_noise_ratio * summary.noise_floor;
+  };
+  for (int s = 0; s < options.multistart || wants_extra_start(); ++s) {
+    if (s >= options.multistart) ++summary.extra_starts;
     std::vector<double> u = initial.FreeUnknowns();
     if (s > 0 && options.multistart_from == "best" && best >= 0) u = summary.starts[best].unknowns;
     if (s > 0)
@@ -599,18 +690,28 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   evaluate_all(summary.final_parameters, &summary.trials, &summary.final_cost);
 
   if (options.compute_covariance) {
-    // Jacobian at the optimum: the best start's last one (Ceres evaluates
-    // it at every accepted point), else simulated again.
+    // Jacobian at the optimum: central differences of covariance_step, or
+    // (covariance_step = 0) the best start's last forward-difference one.
     ceres::Problem::Options po;
     po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     ceres::Problem problem(po);
-    SpecimenCost* cost = costs[best].get();
-    problem.AddResidualBlock(cost, nullptr, u_best.data());
     const int m = fit.num_residuals();
     std::vector<double> r(m), jac(static_cast<size_t>(m) * n);
-    const double* x[] = {u_best.data()};
-    double* jp[] = {jac.data()};
-    if (!cost->Evaluate(x, r.data(), jp)) {
+    bool jacobian_ok = false;
+    std::unique_ptr<FixedJacobianCost> fixed;
+    if (options.covariance_step > 0.0) {
+      jacobian_ok = CentralJacobian(fit, summary.final_parameters, u_best, lower, upper,
+                                    options.covariance_step, options.threads, &r, &jac);
+      fixed = std::make_unique<FixedJacobianCost>(r, jac, n);
+      problem.AddResidualBlock(fixed.get(), nullptr, u_best.data());
+    } else {
+      SpecimenCost* cost = costs[best].get();
+      problem.AddResidualBlock(cost, nullptr, u_best.data());
+      const double* x[] = {u_best.data()};
+      double* jp[] = {jac.data()};
+      jacobian_ok = cost->Evaluate(x, r.data(), jp);
+    }
+    if (!jacobian_ok) {
       summary.covariance_message = "the simulation failed at the optimum's finite differences";
     } else {
       const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>

@@ -16,10 +16,12 @@
 // Seeded multi-start: the first start is the given set, the others draw each
 // free unknown uniformly in +-multistart_spread around it (mt19937_64), or
 // around the best optimum so far (multistart_from = "best").
-// Uncertainty: ceres::Covariance with the rank-deficient-safe dense SVD,
+// Uncertainty: ceres::Covariance with the rank-deficient-safe dense SVD of
+// a central-difference Jacobian at the optimum (FitOptions::covariance_step),
 // scaled by the residual variance s^2 = 2 cost / (m - n) and by the
 // residuals' autocorrelation (the preprocessing filter correlates them; on
 // synthetic twins the factor is about 6).
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -91,6 +93,20 @@ struct FitOptions {
   // (on synthetic twins a 1e-3 step overstated the K_theta-T_z valley's
   // curvature tenfold).
   double finite_difference_step = 1e-2;
+  // The covariance's Jacobian at the optimum: central differences of this
+  // step (scaled unknowns: +-10 % of a stiffness, +-0.1 mm of iDisp; 2n + 1
+  // simulations), or 0: the fit's last forward-difference Jacobian (step
+  // finite_difference_step). The fit's 1 % steps resolve contact and
+  // friction switching, which adds spurious slope to some columns and makes
+  // the interval too narrow; a step of the order of the intervals
+  // themselves measures the slope the data see. Measured on 16 noise seeds
+  // of the CI twin (docs/benchmarks.md): the truth inside the 95 % interval
+  // for K_theta / T_z / DR / iDisp in 11 / 12 / 13 / 15 of 16 with the
+  // fit's Jacobian, 13 / 14 / 15 / 14 with central 0.05, 13 / 14 / 14 / 16
+  // with central 0.1; two fits ending at the same point (K_theta 533 N/mm)
+  // got K_theta intervals of +-0.2 % and +-9 % from the fit's Jacobian, of
+  // +-9 % and +-8 % from central 0.1.
+  double covariance_step = 0.1;
   // "finite_differences": every Jacobian by forward differences (n
   // simulations). "secant": after a pass's first, each Jacobian is the last
   // one updated by Broyden's secant formula along the step (and along every
@@ -113,6 +129,14 @@ struct FitOptions {
   double secant_min_gain = 0.1;
   int threads = 2;                        // parallel Jacobian columns
   int multistart = 1;                     // number of starts (>= 1)
+  // Extra starts, drawn as multistart's, while the best start's fit RMSE
+  // is above extra_start_noise_ratio times the fit trials' noise floor
+  // (estimated from the residuals, calibrate/noise_floor.h): a start that
+  // ends there has stopped in a local minimum or on a stall, unless the
+  // model itself misses the data (real data: every fit then gets its extra
+  // starts; 0 turns them off). At most extra_starts more.
+  int extra_starts = 2;
+  double extra_start_noise_ratio = 1.5;
   double multistart_spread = 0.7;         // half-width, scaled unknowns (x/ 2 for log)
   // Where the later starts are drawn around: "initial" (the start set, to
   // escape local minima) or "best" (the best optimum found so far: hops
@@ -141,6 +165,10 @@ struct TrialFit {
   double nrms = 0.0;
   double max_measured = 0.0;      // m
   double max_simulated = 0.0;     // m
+  // The measurement noise in this trial's residuals (EstimateNoiseFloor,
+  // calibrate/noise_floor.h), m; NAN when the simulation failed.
+  double noise_floor = NAN;
+  int samples = 0;                // compared samples
 };
 
 struct StartResult {
@@ -185,6 +213,11 @@ struct FitSummary {
   std::string jacobian;            // FitOptions::jacobian used
   std::string line_search_gradient;  // FitOptions::line_search_gradient used
   double time_step = 0.0;          // s, of every simulation (FitOptions::rig)
+  // The fit trials' noise floor (pooled, m; NAN if unknown) and the extra
+  // starts it called for (FitOptions::extra_starts).
+  double noise_floor = NAN;
+  int extra_starts = 0;
+  double rest = 0.0;               // s, RigOptions::rest_duration of every simulation
   std::vector<TrialFit> trials;    // fit and validation trials, final set
   std::vector<TrialFit> initial_trials;  // the same with the start set
   std::vector<StartResult> starts;

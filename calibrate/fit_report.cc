@@ -33,6 +33,10 @@ JsonValue Trials(const std::vector<TrialFit>& trials) {
     j.Set("nrms", t.nrms);
     j.Set("max_measured_displacement_mm", units::MToMm(t.max_measured));
     j.Set("max_simulated_displacement_mm", units::MToMm(t.max_simulated));
+    // The residuals' own noise (calibrate/noise_floor.h) and the RMSE over
+    // it: about 1 where only noise is left.
+    j.Set("noise_floor_mm", units::MToMm(t.noise_floor));
+    j.Set("rmse_over_noise_floor", t.noise_floor > 0 ? t.rmse / t.noise_floor : NAN);
     a.Append(j);
   }
   return a;
@@ -61,6 +65,9 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("jacobian", s.jacobian);
   j.Set("line_search_gradient", s.line_search_gradient);
   j.Set("time_step_s", s.time_step);
+  j.Set("rest_s", s.rest);
+  j.Set("noise_floor_mm", units::MToMm(s.noise_floor));
+  j.Set("extra_starts", s.extra_starts);
   j.Set("initial_cost_mm2", s.initial_cost);
   j.Set("final_cost_mm2", s.final_cost);
   const auto& specs = s.final_parameters.specs();
@@ -192,6 +199,8 @@ FitTableColumn MakeFitTableColumn(const std::string& specimen, const FitSummary&
     add(name + " max disp. (mm)", Fmt(units::MToMm(s.initial_trials[t].max_simulated)),
         Fmt(units::MToMm(s.trials[t].max_simulated)));
     add(name + " NRMS", Fmt(s.initial_trials[t].nrms), Fmt(s.trials[t].nrms));
+    const double floor = s.trials[t].noise_floor;
+    add(name + " RMSE / noise floor", "", floor > 0 ? Fmt(s.trials[t].rmse / floor) : "");
   }
   return c;
 }

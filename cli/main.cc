@@ -49,7 +49,7 @@ const char kUsage[] =
     "           [--trial NAME] [--params initial|optimized|nominal_mean|...]\n"
     "           (default: optimized where the specimen has it, else\n"
     "           nominal_average, else initial)\n"
-    "           [--time-step S] [--poses]\n"
+    "           [--time-step S] [--rest S] [--poses]\n"
     "      Aligns each specimen in its v-block (initial parameters, thesis 3.3)\n"
     "      and runs its trials; writes DIR/<trial>.csv and DIR/<trial>.json.\n"
     "  synthesize TRUTH.yaml --out DIR\n"
@@ -58,8 +58,9 @@ const char kUsage[] =
     "      truth's manifest (DIR/manifests/).\n"
     "  calibrate SPECIMEN.yaml [...] --out DIR [--jobs N] [--force]\n"
     "           [--freeze NAME,NAME] [--start SET] [--multistart N] [--seed S]\n"
-    "           [--max-iterations N] [--threads N] [--time-step S] [--fd-step U]\n"
-    "           [--function-tolerance F]\n"
+    "           [--extra-starts N] [--extra-start-ratio R]\n"
+    "           [--max-iterations N] [--threads N] [--time-step S] [--rest S]\n"
+    "           [--fd-step U] [--covariance-step U] [--function-tolerance F]\n"
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
     "           [--restarts N] [--multistart-from initial|best]\n"
     "           [--jacobian finite_differences|secant] [--secant-columns N]\n"
@@ -68,12 +69,15 @@ const char kUsage[] =
     "      trials, validates on its ramps; DIR/<specimen>/fit.json and\n"
     "      DIR/summary.{csv,md}. Resumes: finished specimens are skipped.\n"
     "  doe SPECIMEN.yaml [...] --out DIR [--threads N] [--time-step S] [--max-rounds N]\n"
-    "           [--variant thesis|lean]\n"
+    "           [--rest S] [--variant thesis|lean]\n"
     "      The thesis's design of experiments (3.4) from the initial set: 2-level\n"
     "      resolution IV screening, a 155-run CCD on the 9 stiffnesses and DR\n"
     "      (--variant lean: skipped), central composite designs on the significant\n"
     "      factors, until the RMS improves by < 5 %; DIR/<specimen>/doe.json and\n"
     "      DIR/doe_vs_ceres.md beside a calibrate run in the same DIR.\n"
+    "  --rest S (simulate, calibrate, doe): seconds the block rests at the\n"
+    "      profile's initial force after iDisp, before the profile (default 8;\n"
+    "      0: the thesis's sequence, the profile right after iDisp).\n"
     "  help     this text\n";
 
 struct SimulateArgs {
@@ -82,6 +86,7 @@ struct SimulateArgs {
   std::string trial;
   std::string params;  // empty: optimized, else nominal_average, else initial
   double time_step = 0.01;
+  double rest = tessera::RigOptions{}.rest_duration;
   bool poses = false;
 };
 
@@ -102,6 +107,12 @@ SimulateArgs ParseSimulate(int argc, char** argv) {
       a.time_step = std::strtod(v.c_str(), &end);
       if (end == v.c_str() || *end != '\0' || !(a.time_step > 0) || a.time_step > 0.1)
         throw UsageError("--time-step must be a number in (0, 0.1] seconds, got '" + v + "'");
+    } else if (arg == "--rest") {
+      const std::string v = value("--rest");
+      char* end = nullptr;
+      a.rest = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(a.rest >= 0) || a.rest > 600)
+        throw UsageError("--rest must be a number in [0, 600] seconds, got '" + v + "'");
     } else if (arg == "--poses") {
       a.poses = true;
     } else if (!arg.empty() && arg[0] == '-') {
@@ -147,6 +158,7 @@ int RunSimulate(const SimulateArgs& args) {
   }
   RigOptions options;
   options.time_step = args.time_step;
+  options.rest_duration = args.rest;
   options.record_poses = args.poses;
   int failures = 0, runs = 0;
   for (const SpecimenDescription& d : descriptions) {
@@ -227,11 +239,15 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--force") o.force = true;
     else if (arg == "--start") o.fit.start_set = value();
     else if (arg == "--multistart") o.fit.multistart = static_cast<int>(ParseNumber(arg, value(), 1, 100));
+    else if (arg == "--extra-starts") o.fit.extra_starts = static_cast<int>(ParseNumber(arg, value(), 0, 100));
+    else if (arg == "--extra-start-ratio") o.fit.extra_start_noise_ratio = ParseNumber(arg, value(), 1, 1e6);
     else if (arg == "--seed") o.fit.seed = static_cast<std::uint64_t>(ParseNumber(arg, value(), 0, 9e15));
     else if (arg == "--max-iterations") o.fit.max_iterations = static_cast<int>(ParseNumber(arg, value(), 1, 1000));
     else if (arg == "--threads") threads = static_cast<int>(ParseNumber(arg, value(), 1, 64));
     else if (arg == "--time-step") o.fit.rig.time_step = ParseNumber(arg, value(), 1e-5, 0.1);
+    else if (arg == "--rest") o.fit.rig.rest_duration = ParseNumber(arg, value(), 0, 600);
     else if (arg == "--fd-step") o.fit.finite_difference_step = ParseNumber(arg, value(), 1e-8, 0.5);
+    else if (arg == "--covariance-step") o.fit.covariance_step = ParseNumber(arg, value(), 0, 1);
     else if (arg == "--function-tolerance")
       o.fit.function_tolerance = ParseNumber(arg, value(), 1e-12, 0.1);
     else if (arg == "--line-search-steps")
@@ -289,6 +305,7 @@ int RunDoe(int argc, char** argv) {
     if (arg == "--out") o.out_dir = value();
     else if (arg == "--threads") o.doe.threads = static_cast<int>(ParseNumber(arg, value(), 1, 64));
     else if (arg == "--time-step") o.rig.time_step = ParseNumber(arg, value(), 1e-5, 0.1);
+    else if (arg == "--rest") o.rig.rest_duration = ParseNumber(arg, value(), 0, 600);
     else if (arg == "--max-rounds") o.doe.max_rounds = static_cast<int>(ParseNumber(arg, value(), 1, 100));
     else if (arg == "--variant") {
       const std::string v = value();

@@ -3,6 +3,10 @@ include(GoogleTest)
 
 # One test executable per source folder; every *_test.cc in it mirrors a source file.
 function(tessera_test_folder folder)
+  set(label ci)
+  if(ARGC GREATER 1)
+    set(label ${ARGV1})
+  endif()
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cc)
   if(NOT srcs)
     return()
@@ -14,7 +18,11 @@ function(tessera_test_folder folder)
     TESSERA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     TESSERA_CLI="$<TARGET_FILE:tessera>")
   add_dependencies(${target} tessera)
-  gtest_discover_tests(${target} PROPERTIES LABELS "ci" DISCOVERY_TIMEOUT 60)
+  if(label STREQUAL "nightly")
+    gtest_discover_tests(${target} PROPERTIES LABELS "${label}" TIMEOUT 3600 DISCOVERY_TIMEOUT 60)
+  else()
+    gtest_discover_tests(${target} PROPERTIES LABELS "${label}" DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
 tessera_test_folder(engine)
@@ -22,6 +30,8 @@ tessera_test_folder(fixtures)
 tessera_test_folder(io)
 tessera_test_folder(calibrate)
 tessera_test_folder(cli)
+# nightly: statistical checks too long for the CI tier (minutes each).
+tessera_test_folder(nightly nightly)
 
 # nightly: the full batch calibration of specimens/ against stored golden
 # results (tests/golden/calibration). Long (tens of minutes): not in the CI tier.

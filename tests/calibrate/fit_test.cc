@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -19,59 +20,19 @@ namespace tessera {
 namespace fs = std::filesystem;
 namespace {
 
-// A synthetic twin small enough for the CI tier: a coarse meniscus (30 deg
-// cells, 9 segments) with one 10 s sine (the fit trial) and one ramp (the
-// validation trial). The truth is the "optimized" set; "initial" differs from
-// it in the four freed parameters only (factors 0.6-1.6, iDisp off by
-// 0.15 mm), so the fit has to find them.
-const char kBase[] = R"(schema_version: 1
-specimen: twin-base
-knee: T
-side: lateral
-geometry:
-  parametric: {}
-segmentation:
-  cell_angle_deg: 30
-parameter_sets:
-  optimized: &truth
-    k_theta_N_per_mm: 600
-    k_theta_r_N_per_mm: 2.25
-    k_theta_z_N_per_mm: 2.5
-    k_r_N_per_mm: 55.6
-    k_rz_N_per_mm: 3.75
-    k_z_N_per_mm: 167
-    t_theta_Nmm_per_deg: 33.8
-    t_r_Nmm_per_deg: 18.7
-    t_z_Nmm_per_deg: 114
-    damping_ratio_s: 0.225
-    toe_half_length_mm: 0.00675
-    initial_displacement_mm: 0.05
-  initial:
-    k_theta_N_per_mm: 960
-    k_theta_r_N_per_mm: 2.25
-    k_theta_z_N_per_mm: 2.5
-    k_r_N_per_mm: 55.6
-    k_rz_N_per_mm: 3.75
-    k_z_N_per_mm: 167
-    t_theta_Nmm_per_deg: 33.8
-    t_r_Nmm_per_deg: 18.7
-    t_z_Nmm_per_deg: 70
-    damping_ratio_s: 0.36
-    toe_half_length_mm: 0.00675
-    initial_displacement_mm: -0.1
-trials:
-  - name: twin-sine
-    role: fit
-    load: {shape: sine, frequency_Hz: 0.2, force_min_N: 4, force_max_N: 40, duration_s: 10}
-  - name: twin-ramp
-    role: validate
-    load: {shape: ramp, rate_N_per_s: 8, preload_N: 0.1, force_max_N: 0, duration_s: 4}
-)";
+// The twin's base specimen (tests/data/twin-base.yaml): a coarse meniscus
+// (9 segments), one 10 s sine to fit and one ramp to validate; its truth is
+// the "optimized" set, its "initial" set differs in the four freed
+// parameters only.
+std::string TwinBaseYaml() {
+  std::ifstream in(std::string(TESSERA_SOURCE_DIR) + "/tests/data/twin-base.yaml");
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
 
 // Writes and synthesizes the twin under `root`; its surviving noise in *noise.
 PreparedSpecimen* MakeTwin(const fs::path& root, double* noise) {
   fs::create_directories(root);
-  std::ofstream(root / "base.yaml") << kBase;
+  std::ofstream(root / "base.yaml") << TwinBaseYaml();
   std::ofstream(root / "twin.truth.yaml") << "schema_version: 1\ntruth: twin\nspecimen: base.yaml\nseed: 11\n";
   const SynthesisSummary s =
       Synthesize(LoadTruthYaml((root / "twin.truth.yaml").string()), (root / "out").string());
@@ -121,10 +82,14 @@ class FitTest : public TwinFitTest {
     // Five starts: the K_theta-T_z trade-off shows here as separate
     // near-optimal solutions (the thesis's 5.2.1) of about equal cost, which
     // one start's local covariance cannot see; the starts' spread flags
-    // them. Measured (session 5's defaults): four starts end near K_theta
-    // 547 / T_z 155 N/mm, N*mm/deg (cost 0.002278-0.002282 mm^2), one at
-    // 586 / 121 (0.002308); the truth 600 / 114 costs 0.00236 (1.04 x the
-    // best). Three starts all found the first basin (session 3).
+    // them, and so does the pair's correlation in a covariance whose
+    // Jacobian sees the slope over the interval (FitOptions::
+    // covariance_step). Measured (session 6, with the rest before the
+    // profile): the five starts end at K_theta 533-549 N/mm, T_z 154-174
+    // N*mm/deg (cost 0.0022809-0.0022862 mm^2; truth 600 / 114), their
+    // spread inside the 95 % interval (K_theta +-9 %); the pair's
+    // correlation flags both. Session 5 (no rest, the fit's own Jacobian):
+    // four near 547 / 155, one at 586 / 121, which alone flagged them.
     o.multistart = 5;
     FitTwin("fit_test", o);
   }
@@ -141,6 +106,12 @@ void CheckConvergesToTheNoise(const FitSummary* summary_, double noise_) {
   EXPECT_LT(summary_->trials[0].rmse, 1.10 * noise_) << summary_->trials[0].rmse;
   EXPECT_LT(summary_->trials[1].rmse, 1.25 * noise_) << summary_->trials[1].rmse;
   EXPECT_LT(summary_->final_cost, summary_->initial_cost);
+  // The noise floor estimated from the residuals alone is the surviving
+  // noise the synthesizer states (within the estimator's scatter, a few %
+  // at 1000 samples), and a fit at the noise asks for no extra start.
+  EXPECT_NEAR(summary_->noise_floor, noise_, 0.1 * noise_);
+  EXPECT_EQ(summary_->extra_starts, 0);
+  for (const TrialFit& t : summary_->trials) EXPECT_NEAR(t.noise_floor, noise_, 0.15 * noise_) << t.trial;
 }
 
 void CheckDeterminedParametersHoldTheTruth(const FitSummary* summary_, const PreparedSpecimen* prepared_) {
@@ -174,9 +145,8 @@ void CheckDeterminedParametersHoldTheTruth(const FitSummary* summary_, const Pre
                 specs[free[k]].value, summary_->standard_error[k], summary_->near_optimal_min[k],
                 summary_->near_optimal_max[k]);
   // iDisp is always determined on this twin (the report is not vacuous).
-  // DR was too until session 5; since then the five starts' DR spreads by
-  // 1.1 % (0.2243-0.2267, truth 0.225) against a local 95 % interval of
-  // +-0.2 %, and the spread flags it.
+  // So is DR here (session 6: 0.2266, +-1.5 %, truth 0.225; session 5's
+  // fit-step Jacobian gave +-0.2 % and the starts' spread flagged it).
   EXPECT_GE(determined, 1);
   EXPECT_EQ(std::count(summary_->undetermined.begin(), summary_->undetermined.end(),
                        std::string("initial_displacement:twin-sine")),
@@ -351,6 +321,34 @@ TEST_F(FitDirectionalTest, ReachesTheNoiseWithFewerSimulations) {
   EXPECT_LT(f.cost, FitOptions{}.near_optimal_factor * d.cost);
 }
 
+// A start cut short (1 iteration) ends above the noise floor (measured:
+// 1.28 x): with the ratio at 1 the fit draws extra starts, each also cut
+// short, up to extra_starts (2), and reports them. (At the default ratio,
+// 1.5, the fits at the noise of FitTest draw none.)
+class FitExtraStartsTest : public TwinFitTest {
+ protected:
+  static void SetUpTestSuite() {
+    FitOptions o = TwinFitOptions();
+    o.max_iterations = 1;
+    o.restarts = 0;
+    o.extra_start_noise_ratio = 1.0;
+    o.profile_points = 0;
+    o.compute_covariance = false;
+    FitTwin("fit_extra_starts_test", o);
+  }
+};
+
+TEST_F(FitExtraStartsTest, ExtraStartsWhileAboveTheNoise) {
+  ASSERT_TRUE(summary_->IsSolutionUsable()) << summary_->message;
+  const double rmse = std::sqrt(2.0 * summary_->final_cost / summary_->fit_residuals);  // mm
+  EXPECT_GT(units::MmToM(rmse), summary_->noise_floor);
+  EXPECT_EQ(summary_->extra_starts, FitOptions{}.extra_starts);
+  EXPECT_EQ(summary_->starts.size(), 1u + FitOptions{}.extra_starts);
+  // The extra starts are drawn (seeded) around the initial set: not the
+  // first start again.
+  EXPECT_NE(summary_->starts[1].unknowns, summary_->starts[0].unknowns);
+}
+
 TEST(FitOptionsTest, RejectsBadOptions) {
   FitOptions o;
   std::string error;
@@ -362,6 +360,20 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   o.restarts = -1;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("restarts"), std::string::npos);
+  o = FitOptions();
+  o.extra_starts = -1;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("extra_starts"), std::string::npos);
+  o = FitOptions();
+  o.extra_start_noise_ratio = 0.9;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("extra_start_noise_ratio"), std::string::npos);
+  o = FitOptions();
+  o.covariance_step = -0.1;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("covariance_step"), std::string::npos);
+  o.covariance_step = 0.0;  // the fit's own Jacobian
+  EXPECT_TRUE(o.IsValid(&error));
   o = FitOptions();
   o.line_search_gradient = "exact";
   EXPECT_FALSE(o.IsValid(&error));

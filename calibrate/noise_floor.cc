@@ -1,0 +1,53 @@
+#include "calibrate/noise_floor.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace tessera {
+namespace {
+
+constexpr int kOrder = 3;
+
+double Median(std::vector<double> v) {
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  double m = *mid;
+  if (v.size() % 2 == 0) m = 0.5 * (m + *std::max_element(v.begin(), mid));
+  return m;
+}
+
+std::vector<double> Difference(std::vector<double> x, int order) {
+  for (int k = 0; k < order && x.size() > 1; ++k) {
+    for (size_t i = 0; i + 1 < x.size(); ++i) x[i] = x[i + 1] - x[i];
+    x.pop_back();
+  }
+  return x;
+}
+
+}  // namespace
+
+double DifferencedNoiseGain(const FilterCoefficients& filter, int order) {
+  // The impulse response of the zero-phase filter; it decays within a few
+  // hundred samples for the cutoffs the preprocessing allows, so 2 x 2000
+  // samples leave no truncation.
+  constexpr int kHalf = 2000;
+  std::vector<double> h(2 * kHalf + 1, 0.0);
+  h[kHalf] = 1.0;
+  if (!filter.b.empty()) h = FiltFilt(filter, h);
+  double s = 0.0;
+  for (double v : h) s += v * v;
+  double d = 0.0;
+  for (double v : Difference(h, order)) d += v * v;
+  return s > 0.0 ? std::sqrt(d / s) : NAN;
+}
+
+double EstimateNoiseFloor(const double* r, int n, const FilterCoefficients& filter) {
+  if (n < 10) return NAN;
+  std::vector<double> d = Difference(std::vector<double>(r, r + n), kOrder);
+  const double med = Median(d);
+  for (double& v : d) v = std::abs(v - med);
+  const double g = DifferencedNoiseGain(filter, kOrder);
+  return g > 0.0 ? 1.4826 * Median(d) / g : NAN;
+}
+
+}  // namespace tessera

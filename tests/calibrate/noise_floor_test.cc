@@ -1,0 +1,84 @@
+#include "calibrate/noise_floor.h"
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+namespace tessera {
+namespace {
+
+std::vector<double> WhiteNoise(int n, double sd, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, sd);
+  std::vector<double> x(n);
+  for (double& v : x) v = g(rng);
+  return x;
+}
+
+double Rms(const std::vector<double>& x) {
+  double s = 0.0;
+  for (double v : x) s += v * v;
+  return std::sqrt(s / x.size());
+}
+
+// The MAD-based standard deviation of n Gaussian samples scatters by about
+// 1.1 / sqrt(2 n) relative (0.6 % at n = 20000; correlated second
+// differences scatter more): 3 % is several of those.
+constexpr double kRelativeTolerance = 0.03;
+
+TEST(NoiseFloorTest, WhiteNoiseWithoutFilter) {
+  // No filter: third differences of white noise have variance
+  // C(6, 3) sigma^2 = 20 sigma^2.
+  const std::vector<double> x = WhiteNoise(20000, 2.0, 1);
+  EXPECT_NEAR(DifferencedNoiseGain(FilterCoefficients{}, 3), std::sqrt(20.0), 1e-12);
+  EXPECT_NEAR(DifferencedNoiseGain(FilterCoefficients{}, 2), std::sqrt(6.0), 1e-12);
+  EXPECT_NEAR(EstimateNoiseFloor(x.data(), static_cast<int>(x.size()), FilterCoefficients{}), 2.0,
+              kRelativeTolerance * 2.0);
+}
+
+TEST(NoiseFloorTest, FilteredNoiseUnderALargeSlowMisfit) {
+  // The preprocessing's filter (2nd-order Butterworth, 10 Hz at 100 Hz,
+  // zero phase) applied to white noise; the estimate must give the filtered
+  // noise's standard deviation (its RMS), also under a misfit 1000 times
+  // larger: a 0.2 Hz sine and a slow drift, as a fit's residual far from
+  // the optimum.
+  const FilterCoefficients f = DesignButterworthLowPass(10.0, 100.0, 2);
+  const std::vector<double> e = FiltFilt(f, WhiteNoise(20000, 1.0, 2));
+  const double sigma = Rms(e);
+  std::vector<double> r = e;
+  for (size_t i = 0; i < r.size(); ++i) {
+    const double t = 0.01 * i;
+    r[i] += 1000.0 * sigma * std::sin(2.0 * M_PI * 0.2 * t) + 50.0 * sigma * t / 200.0;
+  }
+  const int n = static_cast<int>(r.size());
+  EXPECT_NEAR(EstimateNoiseFloor(e.data(), n, f), sigma, kRelativeTolerance * sigma);
+  EXPECT_NEAR(EstimateNoiseFloor(r.data(), n, f), sigma, kRelativeTolerance * sigma);
+  // Ignoring the filter would understate the noise (the filtered noise's
+  // third differences are far smaller than white noise's).
+  EXPECT_LT(EstimateNoiseFloor(r.data(), n, FilterCoefficients{}), 0.5 * sigma);
+}
+
+TEST(NoiseFloorTest, GainMatchesTheFilteredSeries) {
+  // G_3 from the impulse response against the ratio of standard deviations
+  // of a long filtered series and its third differences (sampling scatter
+  // well under 1 % at n = 50000).
+  const FilterCoefficients f = DesignButterworthLowPass(10.0, 100.0, 2);
+  const std::vector<double> e = FiltFilt(f, WhiteNoise(50000, 1.0, 3));
+  std::vector<double> d(e.size() - 3);
+  for (size_t i = 0; i < d.size(); ++i) d[i] = e[i + 3] - 3.0 * e[i + 2] + 3.0 * e[i + 1] - e[i];
+  const double g = DifferencedNoiseGain(f, 3);
+  EXPECT_NEAR(g, Rms(d) / Rms(e), 0.02 * g);
+  // The filter makes the noise smooth: its third differences are far
+  // smaller than white noise's.
+  EXPECT_LT(g, 0.2 * std::sqrt(20.0));
+}
+
+TEST(NoiseFloorTest, TooFewSamplesIsNan) {
+  const double r[9] = {0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0};
+  EXPECT_TRUE(std::isnan(EstimateNoiseFloor(r, 9, FilterCoefficients{})));
+}
+
+}  // namespace
+}  // namespace tessera
