@@ -15,7 +15,10 @@
 // unsuccessful step (it shrinks the trust region): a clean cost signal.
 // Seeded multi-start: the first start is the given set, the others draw each
 // free unknown uniformly in +-multistart_spread around it (mt19937_64), or
-// around the best optimum so far (multistart_from = "best").
+// around the best optimum so far (multistart_from = "best"); then, while the
+// best start's fit RMSE is above extra_start_noise_ratio times the noise
+// floor of the fit trials' residuals (calibrate/noise_floor.h), up to
+// extra_starts more, drawn the same way.
 // Uncertainty: ceres::Covariance with the rank-deficient-safe dense SVD of
 // a central-difference Jacobian at the optimum (FitOptions::covariance_step),
 // scaled by the residual variance s^2 = 2 cost / (m - n) and by the
@@ -134,9 +137,11 @@ struct FitOptions {
   // (estimated from the residuals, calibrate/noise_floor.h): a start that
   // ends there has stopped in a local minimum or on a stall, unless the
   // model itself misses the data (real data: every fit then gets its extra
-  // starts; 0 turns them off). At most extra_starts more.
+  // starts; 0 turns them off). At most extra_starts more. 1.2: the shipped
+  // twins, which carry withheld effects, ended at 0.92-1.12 x the noise
+  // when their fits succeeded (session 5); session 6's 11L stopped at 1.43.
   int extra_starts = 2;
-  double extra_start_noise_ratio = 1.5;
+  double extra_start_noise_ratio = 1.2;
   double multistart_spread = 0.7;         // half-width, scaled unknowns (x/ 2 for log)
   // Where the later starts are drawn around: "initial" (the start set, to
   // escape local minima) or "best" (the best optimum found so far: hops

@@ -324,7 +324,7 @@ TEST_F(FitDirectionalTest, ReachesTheNoiseWithFewerSimulations) {
 // A start cut short (1 iteration) ends above the noise floor (measured:
 // 1.28 x): with the ratio at 1 the fit draws extra starts, each also cut
 // short, up to extra_starts (2), and reports them. (At the default ratio,
-// 1.5, the fits at the noise of FitTest draw none.)
+// 1.2, the fits at the noise of FitTest draw none.)
 class FitExtraStartsTest : public TwinFitTest {
  protected:
   static void SetUpTestSuite() {
