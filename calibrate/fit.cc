@@ -518,8 +518,8 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   int best = -1;
   ceres::Solver::Summary best_solver;
-  // The cost functions outlive their problems: the best start's holds the
-  // Jacobian at its optimum, which the covariance below reuses.
+  // The cost functions outlive their problems: with covariance_step = 0 the
+  // covariance below reuses the best start's last Jacobian.
   std::vector<std::unique_ptr<SpecimenCost>> costs;
   // The best start's fit RMSE (m) against the noise floor: above
   // extra_start_noise_ratio, one more start (at most extra_starts).

@@ -248,7 +248,7 @@ class FitSecantTest : public TwinFitTest {
     FitOptions o = TwinFitOptions();
     o.jacobian = "secant";
     // Without the default restart of the closing finite-difference pass
-    // (measured: 63 simulations).
+    // (measured: 63 simulations in session 5, 53 in session 6 with the rest).
     o.restarts = 0;
     FitTwin("fit_secant_test", o);
   }
