@@ -98,6 +98,22 @@ TEST(CliTest, SimulateWritesCurvesAndSummary) {
   const std::string text((std::istreambuf_iterator<char>(json)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("\"status\": \"completed\""), std::string::npos) << text;
   EXPECT_NE(text.find("\"max_equilibrium_error\""), std::string::npos);
+  // The rest before the profile is recorded (default 8 s).
+  EXPECT_NE(text.find("\"rest_s\": 8"), std::string::npos) << text;
+}
+
+TEST(CliTest, BadRestAndNewFitOptionsAreBadInput) {
+  const std::string good = TempYaml("good.yaml", kGood);
+  for (const std::string& bad :
+       {"simulate " + good + " --out /tmp/x --rest -1", "simulate " + good + " --out /tmp/x --rest abc",
+        "calibrate " + good + " --out /tmp/x --rest -1",
+        "calibrate " + good + " --out /tmp/x --covariance-step 2",
+        "calibrate " + good + " --out /tmp/x --extra-starts -1",
+        "calibrate " + good + " --out /tmp/x --extra-start-ratio 0.5",
+        "doe " + good + " --out /tmp/x --rest -1"}) {
+    const CliRun r = Tessera(bad);
+    EXPECT_EQ(r.status, 2) << bad << ": " << r.output;
+  }
 }
 
 }  // namespace
