@@ -90,6 +90,15 @@ struct SimulateArgs {
   bool poses = false;
 };
 
+double ParseNumber(const std::string& flag, const std::string& v, double lo, double hi) {
+  char* end = nullptr;
+  const double x = std::strtod(v.c_str(), &end);
+  if (end == v.c_str() || *end != '\0' || !(x >= lo && x <= hi))
+    throw UsageError(flag + " must be a number in [" + std::to_string(lo) + ", " +
+                     std::to_string(hi) + "], got '" + v + "'");
+  return x;
+}
+
 SimulateArgs ParseSimulate(int argc, char** argv) {
   SimulateArgs a;
   for (int i = 2; i < argc; ++i) {
@@ -108,11 +117,7 @@ SimulateArgs ParseSimulate(int argc, char** argv) {
       if (end == v.c_str() || *end != '\0' || !(a.time_step > 0) || a.time_step > 0.1)
         throw UsageError("--time-step must be a number in (0, 0.1] seconds, got '" + v + "'");
     } else if (arg == "--rest") {
-      const std::string v = value("--rest");
-      char* end = nullptr;
-      a.rest = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(a.rest >= 0) || a.rest > 600)
-        throw UsageError("--rest must be a number in [0, 600] seconds, got '" + v + "'");
+      a.rest = ParseNumber(arg, value("--rest"), 0, 600);
     } else if (arg == "--poses") {
       a.poses = true;
     } else if (!arg.empty() && arg[0] == '-') {
@@ -216,14 +221,6 @@ int RunSimulate(const SimulateArgs& args) {
   return failures ? kExitFailedRun : kExitOk;
 }
 
-double ParseNumber(const std::string& flag, const std::string& v, double lo, double hi) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (end == v.c_str() || *end != '\0' || !(x >= lo && x <= hi))
-    throw UsageError(flag + " must be a number in [" + std::to_string(lo) + ", " +
-                     std::to_string(hi) + "], got '" + v + "'");
-  return x;
-}
 
 int RunCalibrate(int argc, char** argv) {
   using namespace tessera;

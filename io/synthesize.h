@@ -37,6 +37,7 @@
 #include <vector>
 
 #include "fixtures/effects.h"
+#include "fixtures/vblock_rig.h"
 
 namespace tessera {
 
@@ -64,7 +65,7 @@ struct TruthDescription {
   double time_step = 0.01;         // s, engine step of the truth's simulation
   // s, the truth's rest at the initial force after iDisp (RigOptions::
   // rest_duration): the specimen is at rest when the recording starts.
-  double rest = 8.0;
+  double rest = RigOptions{}.rest_duration;
   std::vector<std::string> trials; // empty: all of the base specimen's trials
   RecordingOptions recording;
   NoiseOptions noise;
