@@ -28,21 +28,17 @@ void WriteNominalTables(const std::vector<SpecimenDescription>& specimens, const
                         Log& log) {
   struct Fitted {
     const SpecimenDescription* d;
-    FieldElementParameters tissue;
-    std::vector<std::string> trials;
-    std::vector<double> idisp;
+    ParameterSetFile set;
   };
   std::vector<Fitted> fitted;
   for (const SpecimenDescription& d : specimens) {
-    const fs::path f = fs::path(o.out_dir) / d.name / "optimized_set.txt";
+    const fs::path f = fs::path(o.out_dir) / d.name / "optimized_set.yaml";
     if (!fs::exists(f) || !fs::exists(fs::path(o.out_dir) / d.name / "fit.json")) continue;
-    Fitted x{&d, FieldElementParameters{}, {}, {}};
-    FittedSetFromText(ReadFileText(f.string()), &x.tissue, &x.trials, &x.idisp);
-    fitted.push_back(std::move(x));
+    fitted.push_back({&d, LoadParameterSetYaml(f.string(), d)});
   }
   if (fitted.size() < 2) return;
   std::vector<FieldElementParameters> sets;
-  for (const Fitted& f : fitted) sets.push_back(f.tissue);
+  for (const Fitted& f : fitted) sets.push_back(f.set.set.tissue);
   const NominalSets nominal = ComputeNominalSets(sets);
   const std::vector<std::pair<std::string, FieldElementParameters>> named = {
       {"Mean", nominal.mean}, {"Median", nominal.median}, {"Average", nominal.average}};
@@ -61,15 +57,10 @@ void WriteNominalTables(const std::vector<SpecimenDescription>& specimens, const
     const PreparedSpecimen p = PrepareSpecimen(*f.d);
     const SpecimenObjective all(p, "", o.fit.rig);
     std::vector<double> idisp;
-    for (const ObjectiveTrial& t : all.trials()) {
-      double v = f.idisp.empty() ? 0.0 : f.idisp.front();
-      for (size_t k = 0; k < f.trials.size(); ++k)
-        if (f.trials[k] == t.description->name) v = f.idisp[k];
-      idisp.push_back(v);
-    }
+    for (const ObjectiveTrial& t : all.trials()) idisp.push_back(f.set.InitialDisplacement(*t.description));
     std::vector<std::vector<TrialEvaluation>> ev(named.size());
     for (size_t s = 0; s < named.size(); ++s)
-      all.Evaluate(WithOwnToe(named[s].second, f.tissue), idisp, nullptr, &ev[s]);
+      all.Evaluate(WithOwnToe(named[s].second, f.set.set.tissue), idisp, nullptr, &ev[s]);
     for (int t = 0; t < all.num_trials(); ++t) {
       const std::string trial = all.trials()[t].description->name;
       md += "| " + f.d->name + " | " + trial + " (" + all.trials()[t].description->role + ") |";
@@ -177,9 +168,13 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
         std::vector<std::string> fitted_trials;
         for (const TrialFit& t : fit.trials)
           if (t.role == "fit") fitted_trials.push_back(t.trial);
-        WriteFileAtomically((dir / "optimized_set.txt").string(),
-                            FittedSetToText(fit.final_parameters.Tissue(), fitted_trials,
-                                            fit.final_parameters.Idisp()));
+        WriteFileAtomically(
+            (dir / "optimized_set.yaml").string(),
+            ParameterSetToYaml(d.name, fit.FittedSet(0), fitted_trials, fit.final_parameters.Idisp(),
+                               "Written by `tessera calibrate`: the optimized set of " + d.name +
+                                   " (the fit's end point; fit.json has its errors and intervals).\n"
+                                   "Rerun it: tessera simulate " + d.source_file +
+                                   " --params <this file> --out DIR"));
         WriteFileAtomically((dir / "history.tsv").string(), FitHistoryTsv(fit));
         WriteFileAtomically((dir / "fit.json").string(), FitSummaryToJson(d.name, fit).Dump());
         fs::remove(dir / "error.txt");

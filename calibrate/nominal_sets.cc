@@ -1,8 +1,6 @@
 #include "calibrate/nominal_sets.h"
 
 #include <algorithm>
-#include <cstdio>
-#include <sstream>
 #include <stdexcept>
 
 namespace tessera {
@@ -35,46 +33,6 @@ FieldElementParameters WithOwnToe(const FieldElementParameters& nominal,
   FieldElementParameters p = nominal;
   p.toe_half_length = own.toe_half_length;
   return p;
-}
-
-std::string FittedSetToText(const FieldElementParameters& tissue,
-                            const std::vector<std::string>& trials,
-                            const std::vector<double>& idisp) {
-  std::string out;
-  char buf[128];
-  const auto a = tissue.ToArray();
-  for (int i = 0; i < FieldElementParameters::kCount; ++i) {
-    std::snprintf(buf, sizeof(buf), "%s %.17g\n", FieldElementParameters::Names()[i], a[i]);
-    out += buf;
-  }
-  for (size_t t = 0; t < trials.size() && t < idisp.size(); ++t) {
-    std::snprintf(buf, sizeof(buf), " %.17g\n", idisp[t]);
-    out += "initial_displacement:" + trials[t] + buf;
-  }
-  return out;
-}
-
-void FittedSetFromText(const std::string& text, FieldElementParameters* tissue,
-                       std::vector<std::string>* trials, std::vector<double>* idisp) {
-  std::array<double, FieldElementParameters::kCount> a = tissue->ToArray();
-  std::istringstream in(text);
-  std::string name;
-  double v;
-  while (in >> name >> v) {
-    bool found = false;
-    for (int i = 0; i < FieldElementParameters::kCount; ++i)
-      if (name == FieldElementParameters::Names()[i]) {
-        a[i] = v;
-        found = true;
-      }
-    if (!found && name.rfind("initial_displacement:", 0) == 0) {
-      trials->push_back(name.substr(21));
-      idisp->push_back(v);
-      found = true;
-    }
-    if (!found) throw std::invalid_argument("fitted set: unknown name '" + name + "'");
-  }
-  *tissue = FieldElementParameters::FromArray(a);
 }
 
 }  // namespace tessera

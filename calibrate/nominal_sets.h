@@ -23,12 +23,4 @@ NominalSets ComputeNominalSets(const std::vector<FieldElementParameters>& optimi
 FieldElementParameters WithOwnToe(const FieldElementParameters& nominal,
                                   const FieldElementParameters& own);
 
-// A fitted set as text ("name value" per line, SI; iDisp per fitted trial as
-// "initial_displacement:<trial> value") and back, for resumed batches.
-std::string FittedSetToText(const FieldElementParameters& tissue,
-                            const std::vector<std::string>& trials,
-                            const std::vector<double>& idisp);
-void FittedSetFromText(const std::string& text, FieldElementParameters* tissue,
-                       std::vector<std::string>* trials, std::vector<double>* idisp);
-
 }  // namespace tessera

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <unistd.h>
 #include <exception>
+#include <filesystem>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -46,9 +47,10 @@ const char kUsage[] =
     "\n"
     "commands:\n"
     "  simulate SPECIMEN.yaml [SPECIMEN.yaml ...] --out DIR\n"
-    "           [--trial NAME] [--params initial|optimized|nominal_mean|...]\n"
+    "           [--trial NAME] [--params initial|optimized|nominal_mean|...|FILE]\n"
     "           (default: optimized where the specimen has it, else\n"
-    "           nominal_average, else initial)\n"
+    "           nominal_average, else initial; FILE: a parameter-set file,\n"
+    "           e.g. calibrate's DIR/<specimen>/optimized_set.yaml)\n"
     "           [--time-step S] [--rest S] [--poses]\n"
     "      Aligns each specimen in its v-block (initial parameters, thesis 3.3)\n"
     "      and runs its trials; writes DIR/<trial>.csv and DIR/<trial>.json.\n"
@@ -139,6 +141,23 @@ std::string ParameterSetName(const tessera::SpecimenDescription& d, const std::s
   return "initial";
 }
 
+// What --params selects for a specimen: one of its sets, or (a value that
+// names none of them but an existing file) a parameter-set file such as
+// calibrate's <specimen>/optimized_set.yaml, with its iDisp per trial.
+// Throws (bad input) for an unknown set or a bad file.
+tessera::ParameterSetFile ChooseParameterSet(const tessera::SpecimenDescription& d,
+                                             const std::string& requested) {
+  namespace fs = std::filesystem;
+  const std::string name = ParameterSetName(d, requested);
+  std::error_code ec;
+  if (!d.parameter_sets.count(name) && fs::is_regular_file(name, ec))
+    return tessera::LoadParameterSetYaml(name, d);
+  tessera::ParameterSetFile chosen;
+  chosen.source_file = name;
+  chosen.set = tessera::SelectParameterSet(d, name);
+  return chosen;
+}
+
 int RunSimulate(const SimulateArgs& args) {
   using namespace tessera;
   // Load and check every input (YAML, parameter sets, trial data) before
@@ -147,7 +166,7 @@ int RunSimulate(const SimulateArgs& args) {
   for (const std::string& path : args.specimens) descriptions.push_back(LoadSpecimenYaml(path));
   std::map<const TrialDescription*, MeasuredTrial> measured_trials;
   for (const SpecimenDescription& d : descriptions) {
-    SelectParameterSet(d, ParameterSetName(d, args.params));
+    ChooseParameterSet(d, args.params);
     bool found = args.trial.empty();
     for (const TrialDescription& t : d.trials) {
       if (!args.trial.empty() && t.name != args.trial) continue;
@@ -169,8 +188,7 @@ int RunSimulate(const SimulateArgs& args) {
   for (const SpecimenDescription& d : descriptions) {
     const PreparedSpecimen prepared = PrepareSpecimen(d);
     const ParameterSet initial = SelectParameterSet(d, "initial");
-    const std::string set_name = ParameterSetName(d, args.params);
-    const ParameterSet chosen = SelectParameterSet(d, set_name);
+    const ParameterSetFile chosen = ChooseParameterSet(d, args.params);
     const AlignmentSummary aligned = AlignInVBlock(prepared.rig, initial.tissue, options);
     if (!aligned.ok) {
       std::fprintf(stderr, "tessera: %s: %s\n", d.name.c_str(), aligned.message.c_str());
@@ -182,9 +200,9 @@ int RunSimulate(const SimulateArgs& args) {
       TrialExport e;
       e.specimen = d.name;
       e.trial = t.name;
-      e.parameter_set = set_name;
-      e.parameters = chosen;
-      if (t.initial_displacement) e.parameters.initial_displacement = *t.initial_displacement;
+      e.parameter_set = chosen.source_file;
+      e.parameters = chosen.set;
+      e.parameters.initial_displacement = chosen.InitialDisplacement(t);
       e.alignment = aligned;
       e.synthetic = d.synthetic;
       LoadProfile drive = t.load;

@@ -778,15 +778,22 @@ std::string GuessKeyPath(const std::string& text, int error_line) {
   return path.empty() ? "(root)" : path;
 }
 
-}  // namespace
-
-SpecimenDescription ParseSpecimenYaml(const std::string& text, const std::string& source_name,
-                                      const std::string& base_dir) {
-  Context c;
-  c.source = source_name;
+std::string ReadWholeFile(const std::string& path) {
   std::error_code ec;
-  c.base_dir = fs::absolute(base_dir.empty() ? fs::path(".") : fs::path(base_dir), ec).lexically_normal();
+  if (fs::is_directory(path, ec)) {
+    throw SpecimenYamlError(path, 1, 1, "(root)", "cannot read file: is a directory");
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    throw SpecimenYamlError(path, 1, 1, "(root)", std::string("cannot read file: ") + std::strerror(errno));
+  }
+  std::ostringstream buf;
+  buf << in.rdbuf();
+  if (in.bad()) throw SpecimenYamlError(path, 1, 1, "(root)", "cannot read file: read error");
+  return buf.str();
+}
 
+YAML::Node LoadRoot(const Context& c, const std::string& text) {
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -797,10 +804,10 @@ SpecimenDescription ParseSpecimenYaml(const std::string& text, const std::string
   if (!root.IsMap()) {
     Fail(c, MapReader::Mark(root, YAML::Mark()), "", "wrong type: the document must be a mapping, got " + DescribeNode(root));
   }
+  return root;
+}
 
-  const MapReader top(c, root, MapReader::Mark(root, YAML::Mark()), "",
-                      {"schema_version", "specimen", "knee", "side", "synthetic", "manifest", "geometry", "segmentation",
-                       "contact", "vblock", "vise", "alignment", "parameter_sets", "trials"});
+void RequireSchemaVersion(const MapReader& top) {
   if (!top.Has("schema_version")) top.Missing("schema_version", " (this tessera reads schema_version: 1)");
   const int version =
       top.Integer("schema_version", 0, std::numeric_limits<int>::min(), std::numeric_limits<int>::max());
@@ -808,6 +815,23 @@ SpecimenDescription ParseSpecimenYaml(const std::string& text, const std::string
     top.OutOfRange("schema_version", "unsupported schema_version " + std::to_string(version) + " (this tessera reads " +
                                          std::to_string(kSchemaVersion) + ")");
   }
+}
+
+
+}  // namespace
+
+SpecimenDescription ParseSpecimenYaml(const std::string& text, const std::string& source_name,
+                                      const std::string& base_dir) {
+  Context c;
+  c.source = source_name;
+  std::error_code ec;
+  c.base_dir = fs::absolute(base_dir.empty() ? fs::path(".") : fs::path(base_dir), ec).lexically_normal();
+
+  const YAML::Node root = LoadRoot(c, text);
+  const MapReader top(c, root, MapReader::Mark(root, YAML::Mark()), "",
+                      {"schema_version", "specimen", "knee", "side", "synthetic", "manifest", "geometry", "segmentation",
+                       "contact", "vblock", "vise", "alignment", "parameter_sets", "trials"});
+  RequireSchemaVersion(top);
 
   SpecimenDescription out;
   out.source_file = source_name;
@@ -837,20 +861,81 @@ SpecimenDescription ParseSpecimenYaml(const std::string& text, const std::string
   return out;
 }
 
+
+ParameterSetFile ParseParameterSetYaml(const std::string& text, const std::string& source_name,
+                                       const SpecimenDescription& specimen) {
+  Context c;
+  c.source = source_name;
+  const YAML::Node root = LoadRoot(c, text);
+  const MapReader top(c, root, MapReader::Mark(root, YAML::Mark()), "",
+                      {"schema_version", "specimen", "parameters", "trials"});
+  RequireSchemaVersion(top);
+  ParameterSetFile out;
+  out.source_file = source_name;
+  if (auto name = top.OptionalString("specimen")) out.specimen = *name;
+  if (!top.Has("parameters")) top.Missing("parameters", " (a parameter set in the parameter_sets keys)");
+  const auto base = specimen.parameter_sets.find("initial");
+  out.set = ReadParameterSet(c, top, "parameters",
+                             base == specimen.parameter_sets.end() ? ThesisInitialSet() : base->second);
+  if (top.Has("trials")) {
+    std::vector<std::string> names;
+    for (const TrialDescription& t : specimen.trials) names.push_back(t.name);
+    // Every trial listed must be one of the specimen's (a misspelt name
+    // would otherwise silently fall back to the set's iDisp).
+    const MapReader trials = top.Sub("trials", names);
+    for (const std::string& n : names) {
+      if (!trials.Has(n)) continue;
+      const MapReader t = trials.Sub(n, {"initial_displacement_mm"});
+      out.trial_initial_displacement[n] = u::MmToM(t.Number("initial_displacement_mm", AnyFinite(), "mm"));
+    }
+  }
+  return out;
+}
+
+ParameterSetFile LoadParameterSetYaml(const std::string& path, const SpecimenDescription& specimen) {
+  return ParseParameterSetYaml(ReadWholeFile(path), path, specimen);
+}
+
+std::string ParameterSetToYaml(const std::string& specimen, const ParameterSet& set,
+                               const std::vector<std::string>& trials,
+                               const std::vector<double>& trial_initial_displacement,
+                               const std::string& comment) {
+  std::ostringstream s;
+  char buf[160];
+  for (size_t start = 0; start < comment.size();) {
+    const size_t end = comment.find('\n', start);
+    s << "# " << comment.substr(start, end == std::string::npos ? std::string::npos : end - start) << "\n";
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  s << "schema_version: " << kSchemaVersion << "\n";
+  if (!specimen.empty()) s << "specimen: " << specimen << "\n";
+  s << "parameters:\n";
+  const auto a = set.tissue.ToArray();
+  // %.17g in the file's units: reading back multiplies by the same factor
+  // (SI values round-trip to within an ulp).
+  for (int i = 0; i < FieldElementParameters::kCount; ++i) {
+    std::snprintf(buf, sizeof(buf), "  %s: %.17g\n", ParameterKeys()[i].key.c_str(),
+                  a[i] / ParameterKeys()[i].si_per_file_unit);
+    s << buf;
+  }
+  std::snprintf(buf, sizeof(buf), "  initial_displacement_mm: %.17g\n", u::MToMm(set.initial_displacement));
+  s << buf;
+  if (!trials.empty()) {
+    s << "trials:\n";
+    for (size_t t = 0; t < trials.size() && t < trial_initial_displacement.size(); ++t) {
+      std::snprintf(buf, sizeof(buf), "    initial_displacement_mm: %.17g\n",
+                    u::MToMm(trial_initial_displacement[t]));
+      s << "  " << trials[t] << ":\n" << buf;
+    }
+  }
+  return s.str();
+}
+
 SpecimenDescription LoadSpecimenYaml(const std::string& path) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) {
-    throw SpecimenYamlError(path, 1, 1, "(root)", "cannot read file: is a directory");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw SpecimenYamlError(path, 1, 1, "(root)", std::string("cannot read file: ") + std::strerror(errno));
-  }
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  if (in.bad()) throw SpecimenYamlError(path, 1, 1, "(root)", "cannot read file: read error");
+  const std::string text = ReadWholeFile(path);
   const fs::path parent = fs::path(path).parent_path();
-  return ParseSpecimenYaml(buf.str(), path, parent.string());
+  return ParseSpecimenYaml(text, path, parent.string());
 }
 
 }  // namespace tessera

@@ -12,8 +12,10 @@
 // that belong to no key (unreadable file, a document that is not a mapping)
 // use the key '(root)'; a syntax error uses the key path the text's
 // indentation suggests at the error line.
+#include <map>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "fixtures/specimen.h"
 
@@ -46,5 +48,50 @@ SpecimenDescription LoadSpecimenYaml(const std::string& path);
 // directory when empty).
 SpecimenDescription ParseSpecimenYaml(const std::string& text, const std::string& source_name,
                                       const std::string& base_dir);
+
+// A parameter-set file: one parameter set in the keys of a specimen's
+// parameter_sets entries, the file `tessera calibrate` writes as
+// <specimen>/optimized_set.yaml and `tessera simulate --params FILE` reads
+// (specimens/SCHEMA.md, "Parameter-set files"):
+//   schema_version: 1
+//   specimen: 14L-lateral-narrow        # optional: the specimen it came from
+//   parameters:                         # as a parameter_sets entry; missing
+//     k_theta_N_per_mm: 307             # keys inherit from the specimen's
+//     ...                               # "initial" set
+//     initial_displacement_mm: 0.287
+//   trials:                             # optional: iDisp per trial
+//     14Llateralnsine02:
+//       initial_displacement_mm: 0.287
+// Errors throw SpecimenYamlError (file, line, key) as the specimen loader's;
+// a trial not in `specimen` is an unknown key.
+struct ParameterSetFile {
+  std::string source_file;
+  std::string specimen;  // as given in the file (empty: not given)
+  ParameterSet set;      // SI
+  std::map<std::string, double> trial_initial_displacement;  // m, by trial name
+
+  // The iDisp of `trial`: the file's per-trial value, else the trial's own
+  // initial_displacement_mm in the specimen, else the set's.
+  double InitialDisplacement(const TrialDescription& trial) const {
+    const auto it = trial_initial_displacement.find(trial.name);
+    if (it != trial_initial_displacement.end()) return it->second;
+    return trial.initial_displacement.value_or(set.initial_displacement);
+  }
+};
+
+// Reads a parameter-set file for `specimen` (its initial set is the base of
+// missing keys, its trials the allowed trial names).
+ParameterSetFile LoadParameterSetYaml(const std::string& path, const SpecimenDescription& specimen);
+ParameterSetFile ParseParameterSetYaml(const std::string& text, const std::string& source_name,
+                                       const SpecimenDescription& specimen);
+
+// The text of a parameter-set file: `set` (SI) in the file's units at 17
+// significant digits (reading it back gives `set` to within an ulp), with
+// the iDisp of each of `trials`; `comment` (may hold newlines) as leading
+// '#' lines; `specimen` may be empty.
+std::string ParameterSetToYaml(const std::string& specimen, const ParameterSet& set,
+                               const std::vector<std::string>& trials,
+                               const std::vector<double>& trial_initial_displacement,
+                               const std::string& comment);
 
 }  // namespace tessera

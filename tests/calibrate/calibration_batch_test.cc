@@ -64,7 +64,7 @@ TEST_F(CalibrationBatchTest, WritesResultsResumesAndRefitsOnForce) {
   EXPECT_EQ(s.fitted, 1);
   EXPECT_EQ(s.skipped, 1);  // ramp-only: nothing to calibrate
   EXPECT_EQ(s.failed, 0);
-  for (const char* f : {"a/fit.json", "a/table_column.tsv", "a/optimized_set.txt", "summary.csv", "summary.md"})
+  for (const char* f : {"a/fit.json", "a/table_column.tsv", "a/optimized_set.yaml", "summary.csv", "summary.md"})
     EXPECT_TRUE(fs::exists(root_ / "out" / f)) << f;
   // No temporary file is left behind by the atomic writes.
   for (const auto& e : fs::recursive_directory_iterator(root_ / "out"))

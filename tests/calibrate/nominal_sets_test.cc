@@ -32,22 +32,5 @@ TEST(NominalSetsTest, OwnToeIsKept) {
   EXPECT_EQ(WithOwnToe(nominal, own).toe_half_length, 9.22e-5);
 }
 
-TEST(NominalSetsTest, FittedSetTextRoundTripsExactly) {
-  FieldElementParameters p;
-  p.k_theta = 1093e3 / 3.0;  // not representable in few digits
-  p.damping_ratio = 0.225;
-  const std::string text = FittedSetToText(p, {"a", "b"}, {6.9e-4, -1.0 / 3.0});
-  FieldElementParameters q;
-  std::vector<std::string> trials;
-  std::vector<double> idisp;
-  FittedSetFromText(text, &q, &trials, &idisp);
-  EXPECT_EQ(q.k_theta, p.k_theta);
-  EXPECT_EQ(q.damping_ratio, p.damping_ratio);
-  ASSERT_EQ(trials.size(), 2u);
-  EXPECT_EQ(trials[1], "b");
-  EXPECT_EQ(idisp[1], -1.0 / 3.0);
-  EXPECT_THROW(FittedSetFromText("bogus 1\n", &q, &trials, &idisp), std::invalid_argument);
-}
-
 }  // namespace
 }  // namespace tessera

@@ -102,6 +102,50 @@ TEST(CliTest, SimulateWritesCurvesAndSummary) {
   EXPECT_NE(text.find("\"rest_s\": 8"), std::string::npos) << text;
 }
 
+std::string ReadText(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+TEST(CliTest, SimulateReadsAParameterSetFile) {
+  const std::string good = TempYaml("good.yaml", kGood);
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("tessera_cli_test." + std::to_string(::getpid()));
+  // The thesis's initial K_theta (kGood's initial set): the same curves as
+  // --params initial, byte for byte below the header line (which names the
+  // set).
+  const std::string same = TempYaml("same.yaml", "schema_version: 1\nparameters:\n  k_theta_N_per_mm: 408\n");
+  const std::string stiff = TempYaml("stiff.yaml",
+                                     "schema_version: 1\nspecimen: cli\nparameters:\n"
+                                     "  k_theta_N_per_mm: 4080\n"
+                                     "trials:\n  cli-ramp:\n    initial_displacement_mm: 0\n");
+  for (const auto& [params, out] : {std::pair<std::string, std::string>{"initial", "p_initial"},
+                                    {same, "p_same"}, {stiff, "p_stiff"}}) {
+    std::filesystem::remove_all(dir / out);
+    const CliRun r = Tessera("simulate " + good + " --params " + params + " --out " + (dir / out).string());
+    ASSERT_EQ(r.status, 0) << r.output;
+  }
+  auto curves = [&](const char* out) {
+    const std::string text = ReadText(dir / out / "cli-ramp.csv");
+    return text.substr(std::min(text.size(), text.find('\n')));
+  };
+  const std::string initial_csv = curves("p_initial");
+  ASSERT_GT(initial_csv.size(), 100u);
+  EXPECT_EQ(curves("p_same"), initial_csv);
+  EXPECT_NE(curves("p_stiff"), initial_csv);
+  // The export names the file and the per-trial iDisp it gave.
+  const std::string json = ReadText(dir / "p_stiff" / "cli-ramp.json");
+  EXPECT_NE(json.find(stiff), std::string::npos) << json;
+  EXPECT_NE(json.find("\"initial_displacement_mm\": 0"), std::string::npos) << json;
+
+  // A bad file is bad input with its file, line and key.
+  const std::string bad = TempYaml("bad_set.yaml", "schema_version: 1\nparameters:\n  k_theta: 408\n");
+  const CliRun r = Tessera("simulate " + good + " --params " + bad + " --out " + (dir / "p_bad").string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find(bad + ":3:3: key 'parameters.k_theta': unknown key"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "p_bad" / "cli-ramp.csv"));
+}
+
 TEST(CliTest, BadRestAndNewFitOptionsAreBadInput) {
   const std::string good = TempYaml("good.yaml", kGood);
   for (const std::string& bad :

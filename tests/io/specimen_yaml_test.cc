@@ -522,5 +522,114 @@ TEST(SpecimenYaml, ErrorIsInvalidArgument) {
   EXPECT_THROW(ParseSpecimenYaml("- a\n- b\n", "x.yaml", ""), SpecimenYamlError);
 }
 
+// ---------------------------------------------------------------------------
+// Parameter-set files (calibrate's optimized_set.yaml, simulate --params).
+
+// kMinimal with two trials, "sine" and "ramp", and an initial set.
+std::string WithTrials() {
+  return std::string(kMinimal) +
+         "parameter_sets:\n"
+         "  initial:\n"
+         "    k_r_N_per_mm: 100\n"
+         "trials:\n"
+         "  - name: sine\n"
+         "    role: fit\n"
+         "    load: {shape: sine}\n"
+         "  - name: ramp\n"
+         "    role: validate\n"
+         "    initial_displacement_mm: 0.25\n"
+         "    load: {shape: ramp}\n";
+}
+
+std::string ParameterFileErrorOf(const std::string& text) {
+  const SpecimenDescription d = ParseSpecimenYaml(WithTrials(), "s.yaml", "");
+  try {
+    ParseParameterSetYaml(text, "set.yaml", d);
+  } catch (const SpecimenYamlError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "no SpecimenYamlError for:\n" << text;
+  return "";
+}
+
+TEST(ParameterSetFile, RoundTripsToWithinAnUlp) {
+  const SpecimenDescription d = ParseSpecimenYaml(WithTrials(), "s.yaml", "");
+  ParameterSet p;
+  p.tissue.k_theta = 1093e3 / 3.0;  // not representable in few digits
+  p.tissue.t_z = 0.8 / 7.0;
+  p.tissue.toe_half_length = 9.22e-5;
+  p.tissue.damping_ratio = 0.225;
+  p.initial_displacement = 6.9e-4;
+  const std::string text =
+      ParameterSetToYaml("test", p, {"sine"}, {-1.0 / 3.0 * 1e-3}, "a comment\nover two lines");
+  EXPECT_CONTAINS(text, "# a comment\n# over two lines\n");
+  const ParameterSetFile f = ParseParameterSetYaml(text, "set.yaml", d);
+  EXPECT_EQ(f.specimen, "test");
+  // 17 significant digits in the file's units, times the unit factor on
+  // reading: within a relative 2 ulp (one rounding each way).
+  const auto a = p.tissue.ToArray(), b = f.set.tissue.ToArray();
+  for (int i = 0; i < FieldElementParameters::kCount; ++i) ExpectRel(b[i], a[i], 4.5e-16);
+  ExpectRel(f.set.initial_displacement, 6.9e-4, 4.5e-16);
+  ASSERT_EQ(f.trial_initial_displacement.size(), 1u);
+  ExpectRel(f.trial_initial_displacement.at("sine"), -1.0 / 3.0 * 1e-3, 4.5e-16);
+  // iDisp per trial: the file's, else the trial's own, else the set's.
+  ExpectRel(f.InitialDisplacement(d.trials[0]), -1.0 / 3.0 * 1e-3, 4.5e-16);
+  ExpectRel(f.InitialDisplacement(d.trials[1]), 0.25e-3);
+  TrialDescription other;
+  other.name = "other";
+  ExpectRel(f.InitialDisplacement(other), 6.9e-4, 4.5e-16);
+}
+
+TEST(ParameterSetFile, MissingKeysInheritFromTheSpecimensInitialSet) {
+  const SpecimenDescription d = ParseSpecimenYaml(WithTrials(), "s.yaml", "");
+  const ParameterSetFile f = ParseParameterSetYaml(
+      "schema_version: 1\nparameters:\n  k_theta_N_per_mm: 2000\n", "set.yaml", d);
+  ExpectRel(f.set.tissue.k_theta, 2e6);           // the file's
+  ExpectRel(f.set.tissue.k_r, 1e5);               // the specimen's initial
+  ExpectRel(f.set.tissue.k_z, 330e3);             // the thesis's initial, via initial
+  ExpectRel(f.set.initial_displacement, -1e-4);   // likewise
+  EXPECT_TRUE(f.specimen.empty());
+  EXPECT_TRUE(f.trial_initial_displacement.empty());
+}
+
+TEST(ParameterSetFile, BadInputNamesFileLineAndKey) {
+  EXPECT_CONTAINS(ParameterFileErrorOf("schema_version: 1\n"
+                                       "parameters:\n"
+                                       "  k_theta: 408\n"),
+                  "set.yaml:3:3: key 'parameters.k_theta': unknown key (did you mean 'k_theta_N_per_mm'?)");
+  EXPECT_CONTAINS(ParameterFileErrorOf("schema_version: 1\n"
+                                       "specimen: test\n"),
+                  "set.yaml:1:1: key 'parameters': missing required key");
+  EXPECT_CONTAINS(ParameterFileErrorOf("parameters: {}\n"), "key 'schema_version': missing required key");
+  EXPECT_CONTAINS(ParameterFileErrorOf("schema_version: 1\n"
+                                       "parameters:\n"
+                                       "  k_r_N_per_mm: -3\n"),
+                  "set.yaml:3:17: key 'parameters.k_r_N_per_mm': out of range");
+  EXPECT_CONTAINS(ParameterFileErrorOf("schema_version: 1\n"
+                                       "parameters: {}\n"
+                                       "trials:\n"
+                                       "  sin:\n"
+                                       "    initial_displacement_mm: 0.1\n"),
+                  "set.yaml:4:3: key 'trials.sin': unknown key (did you mean 'sine'?)");
+  EXPECT_CONTAINS(ParameterFileErrorOf("schema_version: 1\n"
+                                       "parameters: {}\n"
+                                       "trials:\n"
+                                       "  sine:\n"
+                                       "    initial_displacement_mm: [1]\n"),
+                  "set.yaml:5:");
+  EXPECT_CONTAINS(ParameterFileErrorOf("schema_version: 1\n"
+                                       "parameters: {}\n"
+                                       "trials:\n"
+                                       "  sine: {}\n"),
+                  "key 'trials.sine.initial_displacement_mm': missing required key");
+  EXPECT_CONTAINS(ParameterFileErrorOf("schema_version: 1\nparameters: [1, 2]\n"),
+                  "set.yaml:2:13: key 'parameters': wrong type");
+}
+
+TEST(ParameterSetFile, UnreadableFileIsAnError) {
+  const SpecimenDescription d = ParseSpecimenYaml(WithTrials(), "s.yaml", "");
+  EXPECT_THROW(LoadParameterSetYaml("/no/such/set.yaml", d), SpecimenYamlError);
+}
+
 }  // namespace
 }  // namespace tessera
