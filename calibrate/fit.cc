@@ -287,15 +287,16 @@ class FixedJacobianCost : public ceres::CostFunction {
   const std::vector<double> r_, j_;
 };
 
-// Residuals at u and their Jacobian by central differences of step h (scaled
-// unknowns): column k is (r(u + h e_k) - r(u - h e_k)) / 2h, one-sided with
-// the full step 2h where a bound leaves no room; 2n + 1 simulations in
-// parallel. False if one fails.
-bool CentralJacobian(const SpecimenObjective& objective, const ParameterVector& parameters,
-                     const std::vector<double>& u, const std::vector<double>& lower,
+// Residuals (m of them) at u and their Jacobian by central differences of
+// step h (scaled unknowns): column k is (r(u + h e_k) - r(u - h e_k)) / 2h,
+// one-sided with the full step 2h where a bound leaves no room; 2n + 1
+// evaluations of `residuals` (one simulation of each trial) in parallel.
+// False if one fails.
+bool CentralJacobian(const std::function<bool(const std::vector<double>&, double*)>& residuals,
+                     int m, const std::vector<double>& u, const std::vector<double>& lower,
                      const std::vector<double>& upper, double h, int threads,
                      std::vector<double>* r, std::vector<double>* jac) {
-  const int n = static_cast<int>(u.size()), m = objective.num_residuals();
+  const int n = static_cast<int>(u.size());
   std::vector<std::vector<double>> points(2 * n + 1, u);
   for (int k = 0; k < n; ++k) {
     double lo = u[k] - h, hi = u[k] + h;
@@ -306,11 +307,8 @@ bool CentralJacobian(const SpecimenObjective& objective, const ParameterVector& 
   }
   std::vector<std::vector<double>> out(points.size(), std::vector<double>(m));
   std::vector<char> ok(points.size(), 0);
-  ParallelFor(static_cast<int>(points.size()), threads, [&](int i) {
-    ParameterVector p = parameters;
-    p.SetFreeUnknowns(points[i].data());
-    ok[i] = objective.Evaluate(p.Tissue(), p.Idisp(), out[i].data(), nullptr) ? 1 : 0;
-  });
+  ParallelFor(static_cast<int>(points.size()), threads,
+              [&](int i) { ok[i] = residuals(points[i], out[i].data()) ? 1 : 0; });
   for (char o : ok)
     if (!o) return false;
   *r = out[0];
@@ -322,6 +320,16 @@ bool CentralJacobian(const SpecimenObjective& objective, const ParameterVector& 
     for (int i = 0; i < m; ++i) (*jac)[static_cast<size_t>(i) * n + k] = (rp[i] - rm[i]) / span;
   }
   return true;
+}
+
+// The iDisp of each of `validate`'s trials for the fitted unknowns in p: the
+// trial's own, else the first fit trial's (the thesis ran its ramps with the
+// sine's optimum).
+std::vector<double> ValidationIdisp(const SpecimenObjective& validate, const ParameterVector& p) {
+  std::vector<double> idisp;
+  for (const ObjectiveTrial& t : validate.trials())
+    idisp.push_back(t.description->initial_displacement.value_or(p.Idisp().front()));
+  return idisp;
 }
 
 std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev,
@@ -439,6 +447,7 @@ bool FitOptions::IsValid(std::string* error) const {
   if (multistart < 1) return fail("multistart must be >= 1");
   if (extra_starts < 0) return fail("extra_starts must be >= 0");
   if (!(extra_start_noise_ratio >= 1)) return fail("extra_start_noise_ratio must be >= 1");
+  if (!(validation_noise_ratio >= 1)) return fail("validation_noise_ratio must be >= 1");
   if (!(multistart_spread >= 0)) return fail("multistart_spread must be >= 0");
   if (line_search_gradient != "directional" && line_search_gradient != "full")
     return fail("line_search_gradient must be directional or full, got '" + line_search_gradient + "'");
@@ -483,10 +492,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     *out = TrialFits(ev, fit, "fit");
     if (cost) *cost = HalfSumOfSquares(r);
     if (validate) {
-      std::vector<double> idisp;
-      for (const ObjectiveTrial& t : validate->trials())
-        idisp.push_back(t.description->initial_displacement.value_or(p.Idisp().front()));
-      validate->Evaluate(p.Tissue(), idisp, nullptr, &ev);
+      validate->Evaluate(p.Tissue(), ValidationIdisp(*validate, p), nullptr, &ev);
       const std::vector<TrialFit> v = TrialFits(ev, *validate, "validate");
       out->insert(out->end(), v.begin(), v.end());
     }
@@ -688,6 +694,29 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     summary.at_bound.push_back(!s.frozen && (s.value - s.lower < tol || s.upper - s.value < tol));
   }
   evaluate_all(summary.final_parameters, &summary.trials, &summary.final_cost);
+  // The validation check. The intervals below are local (the curvature at
+  // the fit's minimum). A set that fits its trials at the noise but misses
+  // the validation trials by far more sits in one of several minima of the
+  // fit trials' cost (the thesis's "several near-optimal solutions", 5.2.1),
+  // which the curvature cannot show: then no parameter is determined by the
+  // fit trials alone.
+  {
+    double fit_ratio = 0.0, validation_ratio = 0.0;
+    bool any_validation = false;
+    for (const TrialFit& t : summary.trials) {
+      const double q = t.ok && t.noise_floor > 0 ? t.rmse / t.noise_floor : INFINITY;
+      double& worst = t.role == "fit" ? fit_ratio : validation_ratio;
+      worst = std::max(worst, q);
+      any_validation |= t.role == "validate";
+    }
+    summary.fit_noise_ratio = fit_ratio;
+    summary.validation_ratio_limit = options.validation_noise_ratio;
+    if (any_validation) {
+      summary.validation_noise_ratio = validation_ratio;
+      summary.validation_consistent =
+          !(validation_ratio > options.validation_noise_ratio * std::max(1.0, fit_ratio));
+    }
+  }
 
   if (options.compute_covariance) {
     // Jacobian at the optimum: central differences of covariance_step, or
@@ -700,8 +729,13 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     bool jacobian_ok = false;
     std::unique_ptr<FixedJacobianCost> fixed;
     if (options.covariance_step > 0.0) {
-      jacobian_ok = CentralJacobian(fit, summary.final_parameters, u_best, lower, upper,
-                                    options.covariance_step, options.threads, &r, &jac);
+      auto residuals = [&](const std::vector<double>& v, double* out) {
+        ParameterVector p = summary.final_parameters;
+        p.SetFreeUnknowns(v.data());
+        return fit.Evaluate(p.Tissue(), p.Idisp(), out, nullptr);
+      };
+      jacobian_ok = CentralJacobian(residuals, m, u_best, lower, upper, options.covariance_step,
+                                    options.threads, &r, &jac);
       fixed = std::make_unique<FixedJacobianCost>(r, jac, n);
       problem.AddResidualBlock(fixed.get(), nullptr, u_best.data());
     } else {
@@ -773,12 +807,13 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
               summary.correlated_pairs.push_back(buf);
             }
         // Undetermined: sigma_u > 1, i.e. a 95 % interval wider than a factor
-        // e^(+-1.96) ~ 7 on a log-scaled parameter or +-1.96 mm on an iDisp;
-        // or one of a pair with |corr| > 0.95 (the data fix a combination,
-        // not each: the thesis's K_theta-T_z trade-off); or near-optimal
-        // starts farther apart than the interval; or
-        // a large share of a flat direction (whose variance the pseudo-
-        // inverse drops).
+        // e^(+-1.96) ~ 7 on a log-scaled parameter or +-1.96 mm on an iDisp
+        // ("wide"); or one of a pair with |corr| > 0.95 (the data fix a
+        // combination, not each: the thesis's K_theta-T_z trade-off;
+        // "correlated"); or near-optimal starts farther apart than the
+        // interval ("near-optimal spread"); or a large share of a flat
+        // direction, whose variance the pseudo-inverse drops ("flat"); or
+        // every parameter when the validation check fails ("validation").
         for (int i = 0; i < n; ++i) {
           bool flat = false;
           for (int k = 0; k < n; ++k)
@@ -795,8 +830,17 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
             const double width = specs[free[i]].log_scaled ? std::log(hi / lo) : hi - lo;
             spread = width > 2.0 * 1.96 * summary.standard_error[i];
           }
-          if (flat || paired || spread || summary.standard_error[i] > 1.0)
+          std::string why;
+          for (const auto& [on, reason] : {std::pair<bool, const char*>{flat, "flat"},
+                                           {paired, "correlated"},
+                                           {spread, "near-optimal spread"},
+                                           {summary.standard_error[i] > 1.0, "wide"},
+                                           {!summary.validation_consistent, "validation"}})
+            if (on) why += std::string(why.empty() ? "" : ", ") + reason;
+          if (!why.empty()) {
             summary.undetermined.push_back(specs[free[i]].name);
+            summary.undetermined_reason.push_back(why);
+          }
         }
       } else {
         summary.covariance_message = "ceres::Covariance could not be computed";

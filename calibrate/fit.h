@@ -142,6 +142,17 @@ struct FitOptions {
   // when their fits succeeded (session 5); session 6's 11L stopped at 1.43.
   int extra_starts = 2;
   double extra_start_noise_ratio = 1.2;
+  // The validation check: the validation trials are inconsistent with the
+  // fit when their largest RMSE / noise floor exceeds this times the fit
+  // trials' (taken as at least 1). 1.5: simulated with the truth's own
+  // parameters, the shipped synthetic trials are at 0.93-1.37 x the
+  // surviving noise (docs/benchmarks.md, "Trials"). A fit at the noise
+  // whose validation is not has found one of several minima of the fit
+  // trials' cost; its intervals, from the local curvature, then bound
+  // nothing (session 7: the noise-only twins' fits at 0.98-1.12 x the
+  // noise with validation at 2.98-6.25 x held 2 to 25-fold wrong values
+  // with narrow intervals).
+  double validation_noise_ratio = 1.5;
   double multistart_spread = 0.7;         // half-width, scaled unknowns (x/ 2 for log)
   // Where the later starts are drawn around: "initial" (the start set, to
   // escape local minima) or "best" (the best optimum found so far: hops
@@ -237,6 +248,14 @@ struct FitSummary {
   std::vector<std::string> flat_directions;      // described
   std::vector<std::string> correlated_pairs;     // |corr| > 0.95
   std::vector<std::string> undetermined;         // names
+  std::vector<std::string> undetermined_reason;  // why, per entry of undetermined
+  // The validation check (FitOptions::validation_noise_ratio): the largest
+  // RMSE / noise floor among the fit trials and among the validation trials
+  // (NAN: none), and whether the validation trials are consistent with the
+  // fit; when not, every free parameter is undetermined ("validation").
+  double fit_noise_ratio = NAN, validation_noise_ratio = NAN;
+  double validation_ratio_limit = NAN;  // FitOptions::validation_noise_ratio used
+  bool validation_consistent = true;
   // Spread of the near-optimal set: the starts whose final cost is within
   // near_optimal_factor of the best; per free parameter (unknown order) the
   // smallest and largest value among them, in the thesis's units.

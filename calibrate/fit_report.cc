@@ -134,6 +134,24 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   JsonValue und = JsonValue::Array();
   for (const std::string& u : s.undetermined) und.Append(u);
   idf.Set("undetermined", und);
+  JsonValue reasons = JsonValue::Object();
+  for (size_t k = 0; k < s.undetermined.size() && k < s.undetermined_reason.size(); ++k)
+    reasons.Set(s.undetermined[k], s.undetermined_reason[k]);
+  idf.Set("undetermined_reasons", reasons);
+  {
+    JsonValue v = JsonValue::Object();
+    v.Set("fit_rmse_over_noise_floor", s.fit_noise_ratio);
+    v.Set("validation_rmse_over_noise_floor", s.validation_noise_ratio);
+    v.Set("limit", s.validation_ratio_limit);
+    v.Set("consistent", s.validation_consistent);
+    if (!s.validation_consistent)
+      v.Set("finding",
+            "the validation trials' RMSE / noise floor exceeds limit x the fit trials' (at least "
+            "1): the fitted set is one of several minima of the fit trials' cost, so the "
+            "intervals (local curvature) bound no parameter; fit the validation trials too, or "
+            "compare starts (--multistart)");
+    idf.Set("validation", v);
+  }
   if (s.covariance_ok) {
     JsonValue corr = JsonValue::Array();
     for (int r = 0; r < s.correlation.rows(); ++r) {
@@ -191,6 +209,10 @@ FitTableColumn MakeFitTableColumn(const std::string& specimen, const FitSummary&
                                   : "iDisp " + fin[i].name.substr(fin[i].name.find(':') + 1) + " (mm)";
     add(label, Fmt(init[i].value), Fmt(fin[i].value) + (bound ? "*" : ""));
   }
+  if (std::isfinite(s.validation_noise_ratio))
+    add("validation check (RMSE / noise floor: validation vs fit)", "",
+        Fmt(s.validation_noise_ratio) + " vs " + Fmt(s.fit_noise_ratio) +
+            (s.validation_consistent ? ": consistent" : ": inconsistent, no parameter determined"));
   add("simulations", "", std::to_string(s.simulations));
   add("wall time (s)", "", Fmt(s.wall_time));
   for (size_t t = 0; t < s.trials.size(); ++t) {

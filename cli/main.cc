@@ -60,7 +60,7 @@ const char kUsage[] =
     "      truth's manifest (DIR/manifests/).\n"
     "  calibrate SPECIMEN.yaml [...] --out DIR [--jobs N] [--force]\n"
     "           [--freeze NAME,NAME] [--start SET] [--multistart N] [--seed S]\n"
-    "           [--extra-starts N] [--extra-start-ratio R]\n"
+    "           [--extra-starts N] [--extra-start-ratio R] [--validation-ratio R]\n"
     "           [--max-iterations N] [--threads N] [--time-step S] [--rest S]\n"
     "           [--fd-step U] [--covariance-step U] [--function-tolerance F]\n"
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
@@ -256,6 +256,7 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--multistart") o.fit.multistart = static_cast<int>(ParseNumber(arg, value(), 1, 100));
     else if (arg == "--extra-starts") o.fit.extra_starts = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--extra-start-ratio") o.fit.extra_start_noise_ratio = ParseNumber(arg, value(), 1, 1e6);
+    else if (arg == "--validation-ratio") o.fit.validation_noise_ratio = ParseNumber(arg, value(), 1, 1e6);
     else if (arg == "--seed") o.fit.seed = static_cast<std::uint64_t>(ParseNumber(arg, value(), 0, 9e15));
     else if (arg == "--max-iterations") o.fit.max_iterations = static_cast<int>(ParseNumber(arg, value(), 1, 1000));
     else if (arg == "--threads") threads = static_cast<int>(ParseNumber(arg, value(), 1, 64));

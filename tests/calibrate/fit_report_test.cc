@@ -50,5 +50,29 @@ TEST(FitReport, SimulationsToReachIsTheFirstIterationAtOrBelowTheTarget) {
   EXPECT_EQ(SimulationsToReach("header\nnot a row\n", 1.0), -1);
 }
 
+TEST(FitReport, JsonAndTableCarryTheValidationCheckAndTheReasons) {
+  FitSummary s = TwoStartSummary();
+  s.termination = FitTermination::kConverged;
+  s.fit_noise_ratio = 0.98;
+  s.validation_noise_ratio = 8.5;
+  s.validation_ratio_limit = 1.5;
+  s.validation_consistent = false;
+  s.undetermined = {"k_theta"};
+  s.undetermined_reason = {"correlated, validation"};
+  const std::string json = FitSummaryToJson("x", s).Dump();
+  const size_t reasons = json.find("\"undetermined_reasons\": {");
+  ASSERT_NE(reasons, std::string::npos) << json;
+  EXPECT_NE(json.find("\"k_theta\": \"correlated, validation\"", reasons), std::string::npos) << json;
+  EXPECT_NE(json.find("\"validation_rmse_over_noise_floor\": 8.5"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"consistent\": false"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"finding\""), std::string::npos) << json;
+  const std::string table = FitTableColumnToText(MakeFitTableColumn("x", s));
+  EXPECT_NE(table.find("8.5 vs 0.98: inconsistent, no parameter determined"), std::string::npos) << table;
+  // Without validation trials the check has nothing to say: no row.
+  s.validation_noise_ratio = NAN;
+  s.validation_consistent = true;
+  EXPECT_EQ(FitTableColumnToText(MakeFitTableColumn("x", s)).find("validation check"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace tessera

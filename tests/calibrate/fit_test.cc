@@ -30,7 +30,11 @@ std::string TwinBaseYaml() {
 }
 
 // Writes and synthesizes the twin under `root`; its surviving noise in *noise.
-PreparedSpecimen* MakeTwin(const fs::path& root, double* noise) {
+// With foreign_ramp_k_theta (N/mm) > 0 the validation ramp's recording is
+// replaced by one of the same base with that K_theta in the truth (600): a
+// ramp recorded on another specimen, which the fit of the sine cannot
+// predict.
+PreparedSpecimen* MakeTwin(const fs::path& root, double* noise, double foreign_ramp_k_theta = 0.0) {
   fs::create_directories(root);
   std::ofstream(root / "base.yaml") << TwinBaseYaml();
   std::ofstream(root / "twin.truth.yaml") << "schema_version: 1\ntruth: twin\nspecimen: base.yaml\nseed: 11\n";
@@ -38,6 +42,23 @@ PreparedSpecimen* MakeTwin(const fs::path& root, double* noise) {
       Synthesize(LoadTruthYaml((root / "twin.truth.yaml").string()), (root / "out").string());
   if (!s.ok) return nullptr;
   *noise = s.surviving_displacement_noise;
+  if (foreign_ramp_k_theta > 0.0) {
+    std::string base = TwinBaseYaml();
+    const std::string truth_k = "k_theta_N_per_mm: 600";  // the optimized set's (the truth)
+    const size_t at = base.find(truth_k);
+    if (at == std::string::npos) return nullptr;
+    base.replace(at, truth_k.size(), "k_theta_N_per_mm: " + std::to_string(foreign_ramp_k_theta));
+    fs::create_directories(root / "other");
+    std::ofstream(root / "other" / "base.yaml") << base;
+    std::ofstream(root / "other" / "twin.truth.yaml")
+        << "schema_version: 1\ntruth: twin\nspecimen: base.yaml\nseed: 12\n";
+    if (!Synthesize(LoadTruthYaml((root / "other" / "twin.truth.yaml").string()),
+                    (root / "other" / "out").string())
+             .ok)
+      return nullptr;
+    fs::copy_file(root / "other" / "out" / "data" / "twin-ramp.csv", root / "out" / "data" / "twin-ramp.csv",
+                  fs::copy_options::overwrite_existing);
+  }
   return new PreparedSpecimen(PrepareSpecimen(LoadSpecimenYaml((root / "out" / "twin.yaml").string())));
 }
 
@@ -53,9 +74,9 @@ FitOptions TwinFitOptions() {
 // SetUpTestSuite (ctest runs each TEST in its own process).
 class TwinFitTest : public ::testing::Test {
  protected:
-  static void FitTwin(const std::string& tag, const FitOptions& o) {
+  static void FitTwin(const std::string& tag, const FitOptions& o, double foreign_ramp_k_theta = 0.0) {
     root_ = new fs::path(fs::temp_directory_path() / ("tessera_" + tag + "." + std::to_string(::getpid())));
-    prepared_ = MakeTwin(*root_, &noise_);
+    prepared_ = MakeTwin(*root_, &noise_, foreign_ramp_k_theta);
     ASSERT_NE(prepared_, nullptr);
     summary_ = new FitSummary(FitSpecimen(*prepared_, o));
   }
@@ -112,6 +133,10 @@ void CheckConvergesToTheNoise(const FitSummary* summary_, double noise_) {
   EXPECT_NEAR(summary_->noise_floor, noise_, 0.1 * noise_);
   EXPECT_EQ(summary_->extra_starts, 0);
   for (const TrialFit& t : summary_->trials) EXPECT_NEAR(t.noise_floor, noise_, 0.15 * noise_) << t.trial;
+  // Both trials at the noise: the validation check passes.
+  EXPECT_TRUE(summary_->validation_consistent) << summary_->validation_noise_ratio;
+  EXPECT_LT(summary_->validation_noise_ratio, 1.25 * 1.15);
+  EXPECT_LT(summary_->fit_noise_ratio, 1.10 * 1.15);
 }
 
 void CheckDeterminedParametersHoldTheTruth(const FitSummary* summary_, const PreparedSpecimen* prepared_) {
@@ -208,7 +233,9 @@ void CheckRunStatistics(const FitSummary* summary_) {
                                  c * r.secant_evaluations + r.directional_evaluations);
     EXPECT_LE(r.simulations, r.residual_evaluations + (n + 1) * r.jacobian_evaluations +
                                  (c + 1) * r.secant_evaluations + 2 * r.directional_evaluations);
-    if (summary_->jacobian != "secant") EXPECT_EQ(r.secant_evaluations, 0);
+    if (summary_->jacobian != "secant") {
+      EXPECT_EQ(r.secant_evaluations, 0);
+    }
     simulations += r.simulations;
   }
   EXPECT_EQ(summary_->fit_residuals > 0, true);
@@ -349,6 +376,48 @@ TEST_F(FitExtraStartsTest, ExtraStartsWhileAboveTheNoise) {
   EXPECT_NE(summary_->starts[1].unknowns, summary_->starts[0].unknowns);
 }
 
+// The validation check. The ramp was recorded on a stiffer specimen
+// (K_theta 900 N/mm against the sine's 600): the sine's fit reaches its
+// noise, the ramp stays far above its own (measured, session 7: RMSE /
+// noise floor 0.98 for the sine, 8.5 for the ramp), so the fit's local
+// intervals bound nothing and the report calls every free parameter
+// undetermined, saying why.
+class FitValidationCheckTest : public TwinFitTest {
+ protected:
+  static void SetUpTestSuite() {
+    FitOptions o = TwinFitOptions();
+    o.profile_points = 0;
+    FitTwin("fit_validation_check_test", o, 900.0);
+  }
+};
+
+TEST_F(FitValidationCheckTest, AValidationFarAboveItsNoiseLeavesNothingDetermined) {
+  ASSERT_TRUE(summary_->IsSolutionUsable()) << summary_->message;
+  ASSERT_EQ(summary_->trials.size(), 2u);
+  // The sine is fitted to its noise (as FitTest's), the ramp is not.
+  EXPECT_LT(summary_->trials[0].rmse, 1.10 * noise_) << summary_->trials[0].rmse;
+  EXPECT_LT(summary_->fit_noise_ratio, 1.10 * 1.15);
+  EXPECT_GT(summary_->validation_noise_ratio,
+            FitOptions{}.validation_noise_ratio * std::max(1.0, summary_->fit_noise_ratio));
+  std::printf("RMSE / noise floor: fit %.3f, validation %.3f\n", summary_->fit_noise_ratio,
+              summary_->validation_noise_ratio);
+  EXPECT_FALSE(summary_->validation_consistent);
+  EXPECT_EQ(summary_->validation_ratio_limit, FitOptions{}.validation_noise_ratio);
+  // Every free parameter is undetermined, each with "validation" among its
+  // reasons; the local intervals are still reported.
+  ASSERT_TRUE(summary_->covariance_ok) << summary_->covariance_message;
+  const auto& specs = summary_->final_parameters.specs();
+  const auto& free = summary_->final_parameters.free_indices();
+  ASSERT_EQ(summary_->undetermined.size(), free.size());
+  ASSERT_EQ(summary_->undetermined_reason.size(), free.size());
+  for (size_t k = 0; k < free.size(); ++k) {
+    EXPECT_EQ(summary_->undetermined[k], specs[free[k]].name);
+    EXPECT_NE(summary_->undetermined_reason[k].find("validation"), std::string::npos)
+        << summary_->undetermined_reason[k];
+    EXPECT_GT(summary_->standard_error[k], 0.0);
+  }
+}
+
 TEST(FitOptionsTest, RejectsBadOptions) {
   FitOptions o;
   std::string error;
@@ -368,6 +437,10 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   o.extra_start_noise_ratio = 0.9;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("extra_start_noise_ratio"), std::string::npos);
+  o = FitOptions();
+  o.validation_noise_ratio = 0.9;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("validation_noise_ratio"), std::string::npos);
   o = FitOptions();
   o.covariance_step = -0.1;
   EXPECT_FALSE(o.IsValid(&error));

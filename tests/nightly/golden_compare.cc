@@ -5,7 +5,9 @@
 //  - every fitted trial's RMSE within max(10 %, 0.5 um) of the golden one;
 //  - every optimized parameter the golden report calls determined within
 //    max(10 %, its golden 95 % half-interval) of the golden value; iDisp
-//    within 0.02 mm. Undetermined parameters move freely along their valley.
+//    within 0.02 mm. Parameters undetermined for a local reason move freely
+//    along their valley (those undetermined only by the validation check
+//    are compared).
 // Usage: tessera_golden_compare RESULTS_DIR GOLDEN_DIR
 // Exit: 0 all match, 1 a mismatch (each printed), 2 bad arguments or files.
 #include <cmath>
@@ -55,8 +57,17 @@ int main(int argc, char** argv) {
         fail(gt[i]["trial"].as<std::string>() + " RMSE " + std::to_string(b) + " mm, golden " +
              std::to_string(a) + " mm");
     }
+    // Exempt: parameters the golden report calls undetermined for a local
+    // reason (flat, correlated, wide, near-optimal spread). One undetermined
+    // only because the validation check failed ("validation": the fit is
+    // one of several minima) still has to come back to the same minimum:
+    // the batch is deterministic.
     std::set<std::string> undetermined;
-    for (const YAML::Node& u : g["identifiability"]["undetermined"]) undetermined.insert(u.as<std::string>());
+    const YAML::Node reasons = g["identifiability"]["undetermined_reasons"];
+    for (const YAML::Node& u : g["identifiability"]["undetermined"]) {
+      const std::string p = u.as<std::string>();
+      if (!reasons || !reasons[p] || reasons[p].as<std::string>() != "validation") undetermined.insert(p);
+    }
     const YAML::Node gp = g["parameters"], rp = r["parameters"];
     for (size_t i = 0; i < gp.size() && i < rp.size(); ++i) {
       const std::string p = gp[i]["name"].as<std::string>();
