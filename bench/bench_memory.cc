@@ -57,7 +57,8 @@ int main(int argc, char** argv) {
     if (k == 9) after_warmup = ResidentKiB();
   }
   const long end = ResidentKiB();
-  std::printf("simulations %d (each: 1 s iDisp + 1 s ramp, %zu segments)\n", n, p.tissue.segments.size());
+  std::printf("simulations %d (each: 1 s iDisp, %.0f s rest, 1 s ramp; %zu segments)\n", n,
+              options.rest_duration, p.tissue.segments.size());
   std::printf("VmRSS after 10: %ld KiB, after %d: %ld KiB, growth %ld KiB (%.2f MB)\n", after_warmup, n,
               end, end - after_warmup, (end - after_warmup) / 1024.0);
   return 0;

@@ -371,6 +371,17 @@ class ProgressCallback : public ceres::IterationCallback {
     stall_min_gain_ = min_gain;
     pass_start_ = objective_.simulations();
   }
+  // The pass converges (Ceres's USER_SUCCESS, converged() true) once the
+  // lowest accepted cost improved by less than the fraction `tolerance` over
+  // the last `window` accepted steps (FitOptions::function_tolerance).
+  void ConvergeOnWindow(int window, double tolerance) {
+    window_ = window;
+    tolerance_ = tolerance;
+  }
+  bool converged() const { return !message_.empty(); }
+  // The lowest cost of an accepted step (iteration 0 included) so far.
+  double lowest_accepted() const { return lowest_accepted_; }
+  const std::string& message() const { return message_; }
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
     const bool accepted = s.iteration == 0 || s.step_is_successful;
     const long sims = objective_.simulations();
@@ -378,6 +389,23 @@ class ProgressCallback : public ceres::IterationCallback {
     record_->history_accepted.push_back(accepted ? 1 : 0);
     record_->history_simulations.push_back(sims);
     if (f_) f_(start_, offset_ + s.iteration, s.cost, sims);
+    if (accepted) lowest_accepted_ = std::min(lowest_accepted_, s.cost);
+    if (accepted && window_ > 0) {
+      lowest_.push_back(lowest_.empty() ? s.cost : std::min(lowest_.back(), s.cost));
+      const size_t k = lowest_.size();
+      if (k > static_cast<size_t>(window_)) {
+        const double before = lowest_[k - 1 - window_], now = lowest_[k - 1];
+        if (before - now <= tolerance_ * before) {
+          char buf[200];
+          std::snprintf(buf, sizeof(buf),
+                        "Function tolerance reached over the last %d accepted steps: "
+                        "lowest cost %.6g -> %.6g, gain %.2e <= %.2e",
+                        window_, before, now, (before - now) / before, tolerance_);
+          message_ = buf;
+          return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+        }
+      }
+    }
     if (stall_window_ <= 0 || !accepted) return ceres::SOLVER_CONTINUE;
     trace_.push_back({sims, s.cost});
     if (sims - pass_start_ < 2 * stall_window_) return ceres::SOLVER_CONTINUE;
@@ -390,6 +418,11 @@ class ProgressCallback : public ceres::IterationCallback {
   }
 
  private:
+  int window_ = 0;
+  double tolerance_ = 0.0;
+  double lowest_accepted_ = INFINITY;
+  std::vector<double> lowest_;  // the lowest accepted cost after each accepted step
+  std::string message_;         // why the window ended the pass
   long stall_window_ = 0, pass_start_ = 0;
   double stall_min_gain_ = 0.0;
   std::vector<std::pair<long, double>> trace_;
@@ -436,6 +469,7 @@ bool FitOptions::IsValid(std::string* error) const {
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
   if (bounds_line_search_steps < 0) return fail("bounds_line_search_steps must be >= 0");
   if (restarts < 0) return fail("restarts must be >= 0");
+  if (function_tolerance_window < 0) return fail("function_tolerance_window must be >= 0");
   if (!(restart_min_gain >= 0)) return fail("restart_min_gain must be >= 0");
   if (line_search_interpolation != "cubic" && line_search_interpolation != "quadratic" &&
       line_search_interpolation != "bisection")
@@ -523,7 +557,6 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   std::mt19937_64 rng(options.seed);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   int best = -1;
-  ceres::Solver::Summary best_solver;
   // The cost functions outlive their problems: with covariance_step = 0 the
   // covariance below reuses the best start's last Jacobian.
   std::vector<std::unique_ptr<SpecimenCost>> costs;
@@ -556,9 +589,19 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     so.linear_solver_type = ceres::DENSE_QR;
     so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
     so.max_num_iterations = options.max_iterations;
-    so.function_tolerance = options.function_tolerance;
+    // Ceres applies its function and parameter tolerances to every
+    // candidate step, accepted or not: a step its projected line search on
+    // the bounds has shrunk to nothing (small change, small step) ends the
+    // solve far from the minimum (session 7: 2R lateral wide's first start
+    // stopped at 5.30 mm^2 with the gradient still at 4.1; it went on to
+    // 0.0039). So Ceres's own function tolerance is off (0: only an
+    // exactly unchanged cost stops it), its parameter tolerance far below
+    // any step that matters, and the pass converges on the window of
+    // accepted steps instead (ProgressCallback::ConvergeOnWindow).
+    so.function_tolerance = options.function_tolerance_window > 0 ? 0.0 : options.function_tolerance;
     so.gradient_tolerance = options.gradient_tolerance;
-    so.parameter_tolerance = options.parameter_tolerance;
+    so.parameter_tolerance =
+        options.function_tolerance_window > 0 ? 1e-4 * options.parameter_tolerance : options.parameter_tolerance;
     so.use_nonmonotonic_steps = options.nonmonotonic_steps;
     so.logging_type = ceres::SILENT;
     // Ceres's projected line search on the bounds evaluates a Jacobian (n
@@ -588,7 +631,9 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     // point goes on while it gains more than restart_min_gain, at most
     // `restarts` times.
     bool secant_phase = options.jacobian == "secant";
-    std::string secant_message;
+    bool pass_converged = false;
+    double pass_cost = INFINITY;
+    std::string secant_message, pass_message;
     int fd_passes = 0;
     for (int pass = 0;; ++pass) {
       so.max_num_iterations = options.max_iterations - iterations;
@@ -607,6 +652,8 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       if (secant_phase)
         callback.EndOnStall(static_cast<long>(n) * static_cast<long>(fit.trials().size()),
                             options.secant_min_gain);
+      if (options.function_tolerance_window > 0)
+        callback.ConvergeOnWindow(options.function_tolerance_window, options.function_tolerance);
       so.callbacks.clear();
       so.callbacks.push_back(&callback);
       const std::vector<double> u_before = u;
@@ -620,17 +667,25 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       iterations += static_cast<int>(pass_summary.iterations.size());
       successful += pass_summary.num_successful_steps;
       unsuccessful += pass_summary.num_unsuccessful_steps;
-      const double before = pass == 0 ? pass_summary.initial_cost : ss.final_cost;
+      const double before = pass == 0 ? pass_summary.initial_cost : pass_cost;
       ss = pass_summary;
+      // The cost at the parameters Ceres returns: its lowest accepted one.
+      // (Summary::final_cost is the lowest cost of any iteration, a
+      // rejected candidate's included, which with the function tolerance
+      // off can be a hair below the returned point's.)
+      pass_cost = std::min(before, callback.lowest_accepted());
+      // Converged: on Ceres's tolerances, or on the window of accepted steps.
+      pass_converged = ss.termination_type == ceres::CONVERGENCE || callback.converged();
+      pass_message = callback.converged() ? callback.message() : ss.message;
       if (!ss.IsSolutionUsable()) break;
-      const bool gained = before - ss.final_cost > options.restart_min_gain * before;
+      const bool gained = before - pass_cost > options.restart_min_gain * before;
       if (secant_phase) {
-        secant_message += "secant pass: " + ss.message + "; ";
-        if (!gained || ss.termination_type != ceres::CONVERGENCE) secant_phase = false;
+        secant_message += "secant pass: " + pass_message + "; ";
+        if (!gained || !pass_converged) secant_phase = false;
         continue;
       }
       ++fd_passes;
-      if (ss.termination_type != ceres::CONVERGENCE) break;
+      if (!pass_converged) break;
       if (fd_passes > options.restarts || (fd_passes > 1 && !gained)) break;
     }
     // The covariance's Jacobian: finite differences.
@@ -648,13 +703,12 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     r.residual_cache_hits = cost->residual_cache_hits();
     r.simulations = fit.simulations() - sims_before;
     r.unknowns = u;
-    r.cost = ss.final_cost;
-    r.message = secant_message + ss.message;
+    r.cost = pass_cost;
+    r.message = secant_message + pass_message;
+    r.converged = ss.IsSolutionUsable() && pass_converged;
+    r.usable = ss.IsSolutionUsable();
     summary.starts.push_back(r);
-    if (ss.IsSolutionUsable() && (best < 0 || r.cost < summary.starts[best].cost)) {
-      best = s;
-      best_solver = ss;
-    }
+    if (r.usable && (best < 0 || r.cost < summary.starts[best].cost)) best = s;
   }
   if (best < 0) {
     summary.termination = FitTermination::kFailed;
@@ -664,10 +718,9 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     summary.simulations = fit.simulations() + (validate ? validate->simulations() : 0);
     return summary;
   }
-  summary.termination = best_solver.termination_type == ceres::CONVERGENCE
-                            ? FitTermination::kConverged
-                            : FitTermination::kNoConvergence;
-  summary.message = best_solver.message;
+  summary.termination =
+      summary.starts[best].converged ? FitTermination::kConverged : FitTermination::kNoConvergence;
+  summary.message = summary.starts[best].message;
   summary.iterations = summary.starts[best].iterations;
   {
     // The near-optimal set: every usable start within near_optimal_factor of

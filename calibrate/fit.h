@@ -80,7 +80,16 @@ struct FitOptions {
   // x the noise against 0.92-2.38), for 0.99-1.57 x its simulations; on
   // the noise-only twins it moved the final costs both ways (0.67-3.8 x).
   bool nonmonotonic_steps = true;
-  // Ceres stops when |new_cost - old_cost| < function_tolerance * old_cost.
+  // A pass converges when its lowest accepted cost improved by less than
+  // function_tolerance (relative) over the last function_tolerance_window
+  // accepted steps (0: Ceres's own rule, |new_cost - old_cost| <
+  // function_tolerance * old_cost on every candidate step, with Ceres's
+  // parameter tolerance). 3 (session 7): Ceres's rule also fires on a
+  // candidate that its projected line search on the bounds has shrunk to
+  // nothing, far from the minimum; on 2R lateral wide it ended the first
+  // start at 5.30 mm^2 (gradient 4.1) where the window's rule went on to
+  // 0.0039 mm^2.
+  int function_tolerance_window = 3;
   // 1e-4 (Ceres's default: 1e-6): with m ~ 2000-4000 residuals of variance
   // s^2, cost ~ m s^2 / 2, so a step that gains less changes the cost by
   // less than 0.1-0.2 s^2, far inside the parameters' 95 % confidence region
@@ -208,6 +217,8 @@ struct StartResult {
   // candidate for a rejected step, +inf-like for a failed simulation),
   // whether the step was accepted, and the fit trials' simulations since the
   // fit began (all starts so far).
+  bool usable = false;             // Ceres's solution is usable
+  bool converged = false;          // its last pass converged (FitOptions::function_tolerance)
   std::vector<double> history_cost;
   std::vector<char> history_accepted;
   std::vector<long> history_simulations;

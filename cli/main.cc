@@ -63,6 +63,7 @@ const char kUsage[] =
     "           [--extra-starts N] [--extra-start-ratio R] [--validation-ratio R]\n"
     "           [--max-iterations N] [--threads N] [--time-step S] [--rest S]\n"
     "           [--fd-step U] [--covariance-step U] [--function-tolerance F]\n"
+    "           [--tolerance-window N]\n"
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
     "           [--restarts N] [--multistart-from initial|best]\n"
     "           [--jacobian finite_differences|secant] [--secant-columns N]\n"
@@ -266,6 +267,8 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--covariance-step") o.fit.covariance_step = ParseNumber(arg, value(), 0, 1);
     else if (arg == "--function-tolerance")
       o.fit.function_tolerance = ParseNumber(arg, value(), 1e-12, 0.1);
+    else if (arg == "--tolerance-window")
+      o.fit.function_tolerance_window = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--line-search-steps")
       o.fit.bounds_line_search_steps = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--multistart-from") {
