@@ -10,7 +10,10 @@
 // its columns simulated in parallel (one ODE world per thread); the trial
 // points of Ceres's projected line search get directional Jacobians (exact
 // along the line: one simulation instead of n), the points it accepts full
-// ones; one restart from the end point (fresh trust region). A failed or
+// ones; a pass converges when its lowest accepted cost gains less than
+// function_tolerance over the last function_tolerance_window accepted steps
+// (Ceres's own tolerances, which it applies to rejected candidates too, are
+// off); one restart from the end point (fresh trust region). A failed or
 // unstable simulation makes the evaluation fail, which Ceres treats as an
 // unsuccessful step (it shrinks the trust region): a clean cost signal.
 // Seeded multi-start: the first start is the given set, the others draw each
@@ -23,7 +26,10 @@
 // a central-difference Jacobian at the optimum (FitOptions::covariance_step),
 // scaled by the residual variance s^2 = 2 cost / (m - n) and by the
 // residuals' autocorrelation (the preprocessing filter correlates them; on
-// synthetic twins the factor is about 6).
+// synthetic twins the factor is about 6). Those intervals are local; the
+// validation check (FitOptions::validation_noise_ratio) calls every
+// parameter undetermined when the validation trials miss by far more than
+// the fit trials (the fit is then one of several minima).
 #include <cmath>
 #include <cstdint>
 #include <functional>
