@@ -380,7 +380,7 @@ class ProgressCallback : public ceres::IterationCallback {
   }
   bool converged() const { return !message_.empty(); }
   // The lowest cost of an accepted step (iteration 0 included) so far.
-  double lowest_accepted() const { return lowest_accepted_; }
+  double lowest_accepted() const { return lowest_.empty() ? INFINITY : lowest_.back(); }
   const std::string& message() const { return message_; }
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
     const bool accepted = s.iteration == 0 || s.step_is_successful;
@@ -389,9 +389,8 @@ class ProgressCallback : public ceres::IterationCallback {
     record_->history_accepted.push_back(accepted ? 1 : 0);
     record_->history_simulations.push_back(sims);
     if (f_) f_(start_, offset_ + s.iteration, s.cost, sims);
-    if (accepted) lowest_accepted_ = std::min(lowest_accepted_, s.cost);
+    if (accepted) lowest_.push_back(std::min(lowest_accepted(), s.cost));
     if (accepted && window_ > 0) {
-      lowest_.push_back(lowest_.empty() ? s.cost : std::min(lowest_.back(), s.cost));
       const size_t k = lowest_.size();
       if (k > static_cast<size_t>(window_)) {
         const double before = lowest_[k - 1 - window_], now = lowest_[k - 1];
@@ -420,7 +419,6 @@ class ProgressCallback : public ceres::IterationCallback {
  private:
   int window_ = 0;
   double tolerance_ = 0.0;
-  double lowest_accepted_ = INFINITY;
   std::vector<double> lowest_;  // the lowest accepted cost after each accepted step
   std::string message_;         // why the window ended the pass
   long stall_window_ = 0, pass_start_ = 0;
