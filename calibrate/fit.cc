@@ -11,6 +11,7 @@
 
 #include <ceres/ceres.h>
 
+#include "calibrate/convergence_window.h"
 #include "calibrate/noise_floor.h"
 #include "calibrate/parallel_for.h"
 #include "calibrate/secant_update.h"
@@ -371,12 +372,11 @@ class ProgressCallback : public ceres::IterationCallback {
     stall_min_gain_ = min_gain;
     pass_start_ = objective_.simulations();
   }
-  // The pass converges (Ceres's USER_SUCCESS, converged() true) once the
-  // lowest accepted cost improved by less than the fraction `tolerance` over
-  // the last `window` accepted steps (FitOptions::function_tolerance).
-  void ConvergeOnWindow(int window, double tolerance) {
-    window_ = window;
-    tolerance_ = tolerance;
+  // The pass converges (Ceres's USER_SUCCESS, converged() true) once its
+  // lowest accepted cost stops falling (CheckConvergenceWindow).
+  void ConvergeOnWindow(const ConvergenceWindow& rule) {
+    window_ = rule.window;
+    rule_ = rule;
   }
   bool converged() const { return !message_.empty(); }
   // The lowest cost of an accepted step (iteration 0 included) so far.
@@ -391,18 +391,10 @@ class ProgressCallback : public ceres::IterationCallback {
     if (f_) f_(start_, offset_ + s.iteration, s.cost, sims);
     if (accepted) lowest_.push_back(std::min(lowest_accepted(), s.cost));
     if (accepted && window_ > 0) {
-      const size_t k = lowest_.size();
-      if (k > static_cast<size_t>(window_)) {
-        const double before = lowest_[k - 1 - window_], now = lowest_[k - 1];
-        if (before - now <= tolerance_ * before) {
-          char buf[200];
-          std::snprintf(buf, sizeof(buf),
-                        "Function tolerance reached over the last %d accepted steps: "
-                        "lowest cost %.6g -> %.6g, gain %.2e <= %.2e",
-                        window_, before, now, (before - now) / before, tolerance_);
-          message_ = buf;
-          return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
-        }
+      const WindowVerdict v = CheckConvergenceWindow(lowest_, rule_);
+      if (v.converged) {
+        message_ = v.message;
+        return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
       }
     }
     if (stall_window_ <= 0 || !accepted) return ceres::SOLVER_CONTINUE;
@@ -418,7 +410,7 @@ class ProgressCallback : public ceres::IterationCallback {
 
  private:
   int window_ = 0;
-  double tolerance_ = 0.0;
+  ConvergenceWindow rule_;
   std::vector<double> lowest_;  // the lowest accepted cost after each accepted step
   std::string message_;         // why the window ended the pass
   long stall_window_ = 0, pass_start_ = 0;
@@ -468,6 +460,7 @@ bool FitOptions::IsValid(std::string* error) const {
   if (bounds_line_search_steps < 0) return fail("bounds_line_search_steps must be >= 0");
   if (restarts < 0) return fail("restarts must be >= 0");
   if (function_tolerance_window < 0) return fail("function_tolerance_window must be >= 0");
+  if (!(function_tolerance_variance >= 0)) return fail("function_tolerance_variance must be >= 0");
   if (!(restart_min_gain >= 0)) return fail("restart_min_gain must be >= 0");
   if (line_search_interpolation != "cubic" && line_search_interpolation != "quadratic" &&
       line_search_interpolation != "bisection")
@@ -631,7 +624,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     bool secant_phase = options.jacobian == "secant";
     bool pass_converged = false;
     double pass_cost = INFINITY;
-    std::string secant_message, pass_message;
+    std::string secant_message, pass_message, fd_messages;
     int fd_passes = 0;
     for (int pass = 0;; ++pass) {
       so.max_num_iterations = options.max_iterations - iterations;
@@ -651,7 +644,9 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         callback.EndOnStall(static_cast<long>(n) * static_cast<long>(fit.trials().size()),
                             options.secant_min_gain);
       if (options.function_tolerance_window > 0)
-        callback.ConvergeOnWindow(options.function_tolerance_window, options.function_tolerance);
+        callback.ConvergeOnWindow({options.function_tolerance_window, options.function_tolerance,
+                                   options.function_tolerance_variance,
+                                   std::max(1, fit.num_residuals() - n)});
       so.callbacks.clear();
       so.callbacks.push_back(&callback);
       const std::vector<double> u_before = u;
@@ -683,8 +678,15 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         continue;
       }
       ++fd_passes;
+      fd_messages += (fd_messages.empty() ? "" : "; ") + ("pass " + std::to_string(passes) + ": ") + pass_message;
       if (!pass_converged) break;
       if (fd_passes > options.restarts || (fd_passes > 1 && !gained)) break;
+      // A pass that the window ended at the noise floor has nothing left
+      // to find nearby: no restart (FitOptions::restarts).
+      const double pass_rmse = units::MmToM(std::sqrt(2.0 * pass_cost / fit.num_residuals()));
+      if (options.restart_only_above_noise && callback.converged() && std::isfinite(summary.noise_floor) &&
+          pass_rmse <= options.extra_start_noise_ratio * summary.noise_floor)
+        break;
     }
     // The covariance's Jacobian: finite differences.
     cost->set_secant(false);
@@ -702,7 +704,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     r.simulations = fit.simulations() - sims_before;
     r.unknowns = u;
     r.cost = pass_cost;
-    r.message = secant_message + pass_message;
+    r.message = secant_message + (fd_messages.empty() ? pass_message : fd_messages);
     r.converged = ss.IsSolutionUsable() && pass_converged;
     r.usable = ss.IsSolutionUsable();
     summary.starts.push_back(r);

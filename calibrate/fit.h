@@ -11,9 +11,11 @@
 // points of Ceres's projected line search get directional Jacobians (exact
 // along the line: one simulation instead of n), the points it accepts full
 // ones; a pass converges when its lowest accepted cost gains less than
-// function_tolerance over the last function_tolerance_window accepted steps
-// (Ceres's own tolerances, which it applies to rejected candidates too, are
-// off); one restart from the end point (fresh trust region). A failed or
+// function_tolerance (relative) or function_tolerance_variance residual
+// variances over the last function_tolerance_window accepted steps
+// (calibrate/convergence_window.h; Ceres's own tolerances, which it applies
+// to rejected candidates too, are off); one restart from the end point
+// (fresh trust region) unless the pass ended at the noise floor. A failed or
 // unstable simulation makes the evaluation fail, which Ceres treats as an
 // unsuccessful step (it shrinks the trust region): a clean cost signal.
 // Seeded multi-start: the first start is the given set, the others draw each
@@ -77,6 +79,14 @@ struct FitOptions {
   // line-search Jacobians: 11L -1.3 % at h = 20 ms, 2R wide nothing.)
   int restarts = 1;
   double restart_min_gain = 0.01;
+  // No restart for a pass that the window (function_tolerance_window) ended
+  // with its fit RMSE at most extra_start_noise_ratio times the noise floor:
+  // only noise is left to fit. Passes that Ceres ended (a step shrunk to
+  // nothing: 2R lateral narrow's first pass stopped so at 20 x its final
+  // cost) or that end above the floor (a stall, or real data the model
+  // misses) still get theirs. Session 8: on 14L the restart had cost 338
+  // simulations for a 0.03 % lower cost.
+  bool restart_only_above_noise = true;
   // Ceres's non-monotonic trust-region steps (Solver::Options::
   // use_nonmonotonic_steps): a step is judged against the cost of the last
   // few iterations, not only the last one, so the trust region does not
@@ -104,6 +114,13 @@ struct FitOptions {
   // batch takes 21 % less time, each fit 0-48 % fewer simulations, and
   // ends at 1.000-1.028 times the cost.
   double function_tolerance = 1e-4;
+  // With the window: a pass also converges when its lowest accepted cost
+  // gained less than this many residual variances s^2 = 2 cost / (m - n)
+  // over the window (0: off). A cost change of s^2 is a chi-square change
+  // of 2 (before the residuals' autocorrelation, which shrinks it further),
+  // against chi2_n(0.95) ~ 21 for the 95 % confidence region of n = 12
+  // parameters: no parameter value that matters moves.
+  double function_tolerance_variance = 1.0;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-6;
   // In scaled unknowns: 1 % of a stiffness, 10 um of iDisp. Smaller steps

@@ -63,9 +63,9 @@ const char kUsage[] =
     "           [--extra-starts N] [--extra-start-ratio R] [--validation-ratio R]\n"
     "           [--max-iterations N] [--threads N] [--time-step S] [--rest S]\n"
     "           [--fd-step U] [--covariance-step U] [--function-tolerance F]\n"
-    "           [--tolerance-window N]\n"
+    "           [--tolerance-window N] [--tolerance-variance K]\n"
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
-    "           [--restarts N] [--multistart-from initial|best]\n"
+    "           [--restarts N] [--restart-at-noise] [--multistart-from initial|best]\n"
     "           [--jacobian finite_differences|secant] [--secant-columns N]\n"
     "           [--line-search-gradient directional|full] [--monotonic-steps]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
@@ -267,6 +267,8 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--covariance-step") o.fit.covariance_step = ParseNumber(arg, value(), 0, 1);
     else if (arg == "--function-tolerance")
       o.fit.function_tolerance = ParseNumber(arg, value(), 1e-12, 0.1);
+    else if (arg == "--tolerance-variance")
+      o.fit.function_tolerance_variance = ParseNumber(arg, value(), 0, 1e6);
     else if (arg == "--tolerance-window")
       o.fit.function_tolerance_window = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--line-search-steps")
@@ -274,6 +276,7 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--multistart-from") {
       o.fit.multistart_from = value();
     } else if (arg == "--restarts") o.fit.restarts = static_cast<int>(ParseNumber(arg, value(), 0, 100));
+    else if (arg == "--restart-at-noise") o.fit.restart_only_above_noise = false;
     else if (arg == "--jacobian") {
       o.fit.jacobian = value();
     } else if (arg == "--secant-columns")
