@@ -492,11 +492,18 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument("FitOptions: " + error);
   const SpecimenDescription& d = specimen.description;
-  const SpecimenObjective fit(specimen, "fit", options.rig);
+  // Without fit trials with data there is nothing to fit, even jointly.
+  bool has_fit = false, has_validation = false;
+  for (const TrialDescription& t : d.trials) {
+    has_fit |= t.role == "fit" && t.data.has_value();
+    has_validation |= t.role == "validate" && t.data.has_value();
+  }
+  if (!has_fit) throw std::invalid_argument(d.source_file + ": no trial with role 'fit' has measured data");
+  // Joint: every trial with data (role ""), none held out.
+  const SpecimenObjective fit(specimen, options.fit_validation_trials ? "" : "fit", options.rig);
   std::unique_ptr<SpecimenObjective> validate;
-  bool has_validation = false;
-  for (const TrialDescription& t : d.trials) has_validation |= t.role == "validate" && t.data.has_value();
-  if (has_validation) validate = std::make_unique<SpecimenObjective>(specimen, "validate", options.rig);
+  if (has_validation && !options.fit_validation_trials)
+    validate = std::make_unique<SpecimenObjective>(specimen, "validate", options.rig);
 
   std::vector<std::string> fit_names;
   for (const ObjectiveTrial& t : fit.trials()) fit_names.push_back(t.description->name);
@@ -509,6 +516,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   summary.time_step = options.rig.time_step;
   summary.rest = options.rig.rest_duration;
   summary.fit_residuals = fit.num_residuals();
+  summary.held_out_trials = validate != nullptr;
 
   auto evaluate_all = [&](const ParameterVector& p, std::vector<TrialFit>* out, double* cost) {
     std::vector<TrialEvaluation> ev;

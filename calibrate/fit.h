@@ -48,6 +48,13 @@ namespace tessera {
 struct FitOptions {
   std::string start_set = "initial";      // the specimen's parameter set to start from
   std::vector<std::string> frozen;        // parameter names held at their start
+  // Fit the validation (ramp) trials together with the fit (sine) trials:
+  // one least squares over every trial with data, the tissue shared, each
+  // trial with its own iDisp. No trial is then held out, so the validation
+  // check does not apply (FitSummary::held_out_trials is false). For data
+  // whose sines alone have several minima at the noise (docs/benchmarks.md,
+  // session 7: the ramps tell them apart).
+  bool fit_validation_trials = false;
   ParameterBounds bounds;
   RigOptions rig;                         // time step etc. of every simulation
   // Per start, Ceres iterations, the rejected trust-region steps included.
@@ -119,7 +126,9 @@ struct FitOptions {
   // over the window (0: off). A cost change of s^2 is a chi-square change
   // of 2 (before the residuals' autocorrelation, which shrinks it further),
   // against chi2_n(0.95) ~ 21 for the 95 % confidence region of n = 12
-  // parameters: no parameter value that matters moves.
+  // parameters: no parameter value that matters moves. Session 8, alone on
+  // four shipped specimens: 0-24 % fewer simulations, each at its previous
+  // cost to within 0.05 % (docs/benchmarks.md).
   double function_tolerance_variance = 1.0;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-6;
@@ -290,6 +299,9 @@ struct FitSummary {
   double fit_noise_ratio = NAN, validation_noise_ratio = NAN;
   double validation_ratio_limit = NAN;  // FitOptions::validation_noise_ratio used
   bool validation_consistent = true;
+  // Whether validation trials were held out of the fit (false for
+  // FitOptions::fit_validation_trials, or a specimen without ramps).
+  bool held_out_trials = false;
   // Spread of the near-optimal set: the starts whose final cost is within
   // near_optimal_factor of the best; per free parameter (unknown order) the
   // smallest and largest value among them, in the thesis's units.

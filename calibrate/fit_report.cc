@@ -144,7 +144,12 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
     v.Set("validation_rmse_over_noise_floor", s.validation_noise_ratio);
     v.Set("limit", s.validation_ratio_limit);
     v.Set("consistent", s.validation_consistent);
-    if (!s.validation_consistent)
+    v.Set("held_out_trials", s.held_out_trials);
+    if (!s.held_out_trials)
+      v.Set("finding",
+            "no validation trial was held out of the fit (none with data, or fitted jointly): "
+            "the check does not apply, and the intervals are the local curvature's alone");
+    else if (!s.validation_consistent)
       v.Set("finding",
             "the validation trials' RMSE / noise floor exceeds limit x the fit trials' (at least "
             "1): the fitted set is one of several minima of the fit trials' cost, so the "

@@ -59,7 +59,7 @@ const char kUsage[] =
     "      (DIR/data/*.csv), a specimen YAML referencing them and, apart, the\n"
     "      truth's manifest (DIR/manifests/).\n"
     "  calibrate SPECIMEN.yaml [...] --out DIR [--jobs N] [--force]\n"
-    "           [--freeze NAME,NAME] [--start SET] [--multistart N] [--seed S]\n"
+    "           [--freeze NAME,NAME] [--start SET] [--multistart N] [--seed S] [--fit-ramps]\n"
     "           [--extra-starts N] [--extra-start-ratio R] [--validation-ratio R]\n"
     "           [--max-iterations N] [--threads N] [--time-step S] [--rest S]\n"
     "           [--fd-step U] [--covariance-step U] [--function-tolerance F]\n"
@@ -69,7 +69,8 @@ const char kUsage[] =
     "           [--jacobian finite_differences|secant] [--secant-columns N]\n"
     "           [--line-search-gradient directional|full] [--monotonic-steps]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
-    "      trials, validates on its ramps; DIR/<specimen>/fit.json and\n"
+    "      trials, validates on its ramps (--fit-ramps: fits them too, holds\n"
+    "      none out); DIR/<specimen>/fit.json and\n"
     "      DIR/summary.{csv,md}. Resumes: finished specimens are skipped.\n"
     "  doe SPECIMEN.yaml [...] --out DIR [--threads N] [--time-step S] [--max-rounds N]\n"
     "           [--rest S] [--variant thesis|lean]\n"
@@ -277,6 +278,7 @@ int RunCalibrate(int argc, char** argv) {
       o.fit.multistart_from = value();
     } else if (arg == "--restarts") o.fit.restarts = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--restart-at-noise") o.fit.restart_only_above_noise = false;
+    else if (arg == "--fit-ramps") o.fit.fit_validation_trials = true;
     else if (arg == "--jacobian") {
       o.fit.jacobian = value();
     } else if (arg == "--secant-columns")

@@ -1,4 +1,5 @@
 #include "calibrate/fit.h"
+#include "calibrate/fit_report.h"
 
 #include <algorithm>
 #include <cmath>
@@ -402,6 +403,7 @@ TEST_F(FitValidationCheckTest, AValidationFarAboveItsNoiseLeavesNothingDetermine
   std::printf("RMSE / noise floor: fit %.3f, validation %.3f\n", summary_->fit_noise_ratio,
               summary_->validation_noise_ratio);
   EXPECT_FALSE(summary_->validation_consistent);
+  EXPECT_TRUE(summary_->held_out_trials);
   EXPECT_EQ(summary_->validation_ratio_limit, FitOptions{}.validation_noise_ratio);
   // Every free parameter is undetermined, each with "validation" among its
   // reasons; the local intervals are still reported.
@@ -416,6 +418,45 @@ TEST_F(FitValidationCheckTest, AValidationFarAboveItsNoiseLeavesNothingDetermine
         << summary_->undetermined_reason[k];
     EXPECT_GT(summary_->standard_error[k], 0.0);
   }
+}
+
+// The twin's sine and ramp fitted together (FitOptions::
+// fit_validation_trials): one least squares, each trial with its own iDisp,
+// nothing held out.
+class FitJointTest : public TwinFitTest {
+ protected:
+  static void SetUpTestSuite() {
+    FitOptions o = TwinFitOptions();
+    o.profile_points = 0;
+    o.fit_validation_trials = true;
+    FitTwin("fit_joint_test", o);
+  }
+};
+
+TEST_F(FitJointTest, FitsTheRampTooWithItsOwnIdisp) {
+  ASSERT_TRUE(summary_->IsSolutionUsable()) << summary_->message;
+  ASSERT_EQ(summary_->trials.size(), 2u);
+  // Both trials are fitted (role "fit") and both reach the noise: the
+  // truth, which made both, is a minimum of the joint cost at the noise.
+  for (const TrialFit& t : summary_->trials) EXPECT_EQ(t.role, "fit") << t.trial;
+  EXPECT_LT(summary_->trials[0].rmse, 1.10 * noise_) << summary_->trials[0].rmse;
+  EXPECT_LT(summary_->trials[1].rmse, 1.25 * noise_) << summary_->trials[1].rmse;
+  // The residuals are the sine's and the ramp's samples together.
+  EXPECT_EQ(summary_->fit_residuals, summary_->trials[0].samples + summary_->trials[1].samples);
+  // One iDisp per trial, the ramp's free like the sine's.
+  bool ramp_idisp = false;
+  for (int i : summary_->final_parameters.free_indices())
+    ramp_idisp |= summary_->final_parameters.specs()[i].name == "initial_displacement:twin-ramp";
+  EXPECT_TRUE(ramp_idisp);
+  ASSERT_EQ(summary_->final_parameters.Idisp().size(), 2u);
+  // Nothing was held out: the validation check does not apply, and the
+  // report says so.
+  EXPECT_FALSE(summary_->held_out_trials);
+  EXPECT_TRUE(std::isnan(summary_->validation_noise_ratio));
+  EXPECT_TRUE(summary_->validation_consistent);
+  const std::string json = FitSummaryToJson("twin", *summary_).Dump();
+  EXPECT_NE(json.find("\"held_out_trials\": false"), std::string::npos);
+  EXPECT_NE(json.find("no validation trial was held out"), std::string::npos);
 }
 
 TEST(FitOptionsTest, RejectsBadOptions) {
