@@ -473,6 +473,7 @@ bool FitOptions::IsValid(std::string* error) const {
   if (extra_starts < 0) return fail("extra_starts must be >= 0");
   if (!(extra_start_noise_ratio >= 1)) return fail("extra_start_noise_ratio must be >= 1");
   if (!(validation_noise_ratio >= 1)) return fail("validation_noise_ratio must be >= 1");
+  if (confirming_starts < 1) return fail("confirming_starts must be >= 1");
   if (!(multistart_spread >= 0)) return fail("multistart_spread must be >= 0");
   if (line_search_gradient != "directional" && line_search_gradient != "full")
     return fail("line_search_gradient must be directional or full, got '" + line_search_gradient + "'");
@@ -517,6 +518,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   summary.rest = options.rig.rest_duration;
   summary.fit_residuals = fit.num_residuals();
   summary.held_out_trials = validate != nullptr;
+  summary.confirming_starts = options.confirming_starts;
 
   auto evaluate_all = [&](const ParameterVector& p, std::vector<TrialFit>* out, double* cost) {
     std::vector<TrialEvaluation> ev;
@@ -874,7 +876,9 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         // "correlated"); or near-optimal starts farther apart than the
         // interval ("near-optimal spread"); or a large share of a flat
         // direction, whose variance the pseudo-inverse drops ("flat"); or
-        // every parameter when the validation check fails ("validation").
+        // every parameter when the validation check fails ("validation"), or
+        // when fewer than confirming_starts starts end near-optimal
+        // ("unconfirmed": other minima at the same cost are not excluded).
         for (int i = 0; i < n; ++i) {
           bool flat = false;
           for (int k = 0; k < n; ++k)
@@ -896,7 +900,9 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
                                            {paired, "correlated"},
                                            {spread, "near-optimal spread"},
                                            {summary.standard_error[i] > 1.0, "wide"},
-                                           {!summary.validation_consistent, "validation"}})
+                                           {!summary.validation_consistent, "validation"},
+                                           {summary.near_optimal_starts < options.confirming_starts,
+                                            "unconfirmed"}})
             if (on) why += std::string(why.empty() ? "" : ", ") + reason;
           if (!why.empty()) {
             summary.undetermined.push_back(specs[free[i]].name);

@@ -194,6 +194,17 @@ struct FitOptions {
   // noise with validation at 2.98-6.25 x held 2 to 25-fold wrong values
   // with narrow intervals).
   double validation_noise_ratio = 1.5;
+  // A parameter is called determined only when at least this many starts
+  // end near-optimal (near_optimal_factor) and agree within its interval
+  // (else its reason is "unconfirmed"; 1: the local curvature alone, as
+  // before session 8). Session 8: the noise-only twins' fits hold minima at
+  // the noise in which a parameter sits 4-18-fold off the truth with an
+  // interval of +-5-30 % (11L: K_rz 110 [105, 115] N/mm, truth 9.14, its
+  // ramps consistent with its sine; fitted with its ramps too, 5 of 6
+  // determined parameters missed the truth). One start cannot see the
+  // other minima; a second that reaches the same cost elsewhere can
+  // (--multistart).
+  int confirming_starts = 2;
   double multistart_spread = 0.7;         // half-width, scaled unknowns (x/ 2 for log)
   // Where the later starts are drawn around: "initial" (the start set, to
   // escape local minima) or "best" (the best optimum found so far: hops
@@ -306,6 +317,7 @@ struct FitSummary {
   // near_optimal_factor of the best; per free parameter (unknown order) the
   // smallest and largest value among them, in the thesis's units.
   int near_optimal_starts = 0;
+  int confirming_starts = 1;       // FitOptions::confirming_starts used
   std::vector<double> near_optimal_min, near_optimal_max;
   // Cost along the K_theta-T_z trade-off (factor on K_theta, T_z moved along
   // their covariance's principal direction), or empty.

@@ -116,7 +116,13 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   idf.Set("algorithm", "ceres::Covariance DENSE_SVD, null_space_rank -1, scaled by 2 cost / (m - n) "
                        "and by the residual autocorrelation factor");
   idf.Set("variance_inflation", s.variance_inflation);
-  if (s.near_optimal_starts < 2)
+  idf.Set("confirming_starts", s.confirming_starts);
+  if (s.near_optimal_starts < s.confirming_starts)
+    idf.Set("caveat",
+            "fewer near-optimal starts than confirming_starts: the intervals come from the local "
+            "curvature, which cannot see other minima at the same cost, so no parameter is called "
+            "determined (\"unconfirmed\"); --multistart N compares starts");
+  else if (s.near_optimal_starts < 2)
     idf.Set("caveat",
             "one start only: the intervals come from the local curvature and can understate "
             "trade-offs between distant near-optimal solutions; --multistart N compares starts");

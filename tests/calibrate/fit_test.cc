@@ -304,6 +304,17 @@ TEST_F(FitSecantTest, SyntheticTwin) {
     ASSERT_TRUE(summary_->covariance_ok) << summary_->covariance_message;
     EXPECT_EQ(summary_->standard_error.size(), 4u);
   }
+  {
+    // One start: nothing is confirmed by a second near-optimal one, so no
+    // parameter is called determined (FitOptions::confirming_starts = 2),
+    // while FitTest's five starts determine iDisp.
+    SCOPED_TRACE("unconfirmed");
+    EXPECT_EQ(summary_->near_optimal_starts, 1);
+    EXPECT_EQ(summary_->confirming_starts, FitOptions{}.confirming_starts);
+    ASSERT_EQ(summary_->undetermined.size(), 4u);
+    for (const std::string& why : summary_->undetermined_reason)
+      EXPECT_NE(why.find("unconfirmed"), std::string::npos) << why;
+  }
 }
 
 // Directional line-search slopes (the default) against full finite-
@@ -470,6 +481,10 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   o.restarts = -1;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("restarts"), std::string::npos);
+  o = FitOptions();
+  o.confirming_starts = 0;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("confirming_starts"), std::string::npos);
   o = FitOptions();
   o.extra_starts = -1;
   EXPECT_FALSE(o.IsValid(&error));

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include <yaml-cpp/yaml.h>
@@ -59,14 +60,23 @@ int main(int argc, char** argv) {
     }
     // Exempt: parameters the golden report calls undetermined for a local
     // reason (flat, correlated, wide, near-optimal spread). One undetermined
-    // only because the validation check failed ("validation": the fit is
-    // one of several minima) still has to come back to the same minimum:
-    // the batch is deterministic.
+    // only because the fit may be one of several minima ("validation": the
+    // validation check failed; "unconfirmed": too few near-optimal starts)
+    // still has to come back to the same minimum: the batch is
+    // deterministic.
     std::set<std::string> undetermined;
     const YAML::Node reasons = g["identifiability"]["undetermined_reasons"];
     for (const YAML::Node& u : g["identifiability"]["undetermined"]) {
       const std::string p = u.as<std::string>();
-      if (!reasons || !reasons[p] || reasons[p].as<std::string>() != "validation") undetermined.insert(p);
+      bool local = !reasons || !reasons[p];
+      if (!local) {
+        std::stringstream list(reasons[p].as<std::string>());
+        for (std::string why; std::getline(list, why, ',');) {
+          while (!why.empty() && why.front() == ' ') why.erase(0, 1);
+          if (why != "validation" && why != "unconfirmed") local = true;
+        }
+      }
+      if (local) undetermined.insert(p);
     }
     const YAML::Node gp = g["parameters"], rp = r["parameters"];
     for (size_t i = 0; i < gp.size() && i < rp.size(); ++i) {
