@@ -198,10 +198,10 @@ struct FitOptions {
   // end near-optimal (near_optimal_factor) and agree within its interval
   // (else its reason is "unconfirmed"; 1: the local curvature alone, as
   // before session 8). Session 8: the noise-only twins' fits hold minima at
-  // the noise in which a parameter sits 4-18-fold off the truth with an
-  // interval of +-5-30 % (11L: K_rz 110 [105, 115] N/mm, truth 9.14, its
-  // ramps consistent with its sine; fitted with its ramps too, 5 of 6
-  // determined parameters missed the truth). One start cannot see the
+  // the noise in which a parameter sits 1.1-18-fold off the truth with an
+  // interval from +-4 % to a factor 2.5 (11L: K_rz 110 [105, 115] N/mm,
+  // truth 9.14, its ramps consistent with its sine; fitted with its ramps
+  // too, 5 of 6 determined parameters missed the truth). One start cannot see the
   // other minima; a second that reaches the same cost elsewhere can
   // (--multistart).
   int confirming_starts = 2;
