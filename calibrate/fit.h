@@ -53,7 +53,10 @@ struct FitOptions {
   // trial with its own iDisp. No trial is then held out, so the validation
   // check does not apply (FitSummary::held_out_trials is false). For data
   // whose sines alone have several minima at the noise (docs/benchmarks.md,
-  // session 7: the ramps tell them apart).
+  // session 7: the ramps tell some apart). Session 8, 11L noise-only twin:
+  // all three trials fitted to 1.01-1.15 x the noise, yet 5 of the 6
+  // parameters the local rule determined missed the truth: several minima
+  // remain.
   bool fit_validation_trials = false;
   ParameterBounds bounds;
   RigOptions rig;                         // time step etc. of every simulation
