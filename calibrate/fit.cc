@@ -6,6 +6,7 @@
 #include <memory>
 #include <cmath>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <thread>
 
@@ -375,7 +376,6 @@ class ProgressCallback : public ceres::IterationCallback {
   // The pass converges (Ceres's USER_SUCCESS, converged() true) once its
   // lowest accepted cost stops falling (CheckConvergenceWindow).
   void ConvergeOnWindow(const ConvergenceWindow& rule) {
-    window_ = rule.window;
     rule_ = rule;
   }
   bool converged() const { return !message_.empty(); }
@@ -390,8 +390,8 @@ class ProgressCallback : public ceres::IterationCallback {
     record_->history_simulations.push_back(sims);
     if (f_) f_(start_, offset_ + s.iteration, s.cost, sims);
     if (accepted) lowest_.push_back(std::min(lowest_accepted(), s.cost));
-    if (accepted && window_ > 0) {
-      const WindowVerdict v = CheckConvergenceWindow(lowest_, rule_);
+    if (accepted && rule_) {
+      const WindowVerdict v = CheckConvergenceWindow(lowest_, *rule_);
       if (v.converged) {
         message_ = v.message;
         return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
@@ -409,8 +409,7 @@ class ProgressCallback : public ceres::IterationCallback {
   }
 
  private:
-  int window_ = 0;
-  ConvergenceWindow rule_;
+  std::optional<ConvergenceWindow> rule_;  // none: Ceres's own tolerances
   std::vector<double> lowest_;  // the lowest accepted cost after each accepted step
   std::string message_;         // why the window ended the pass
   long stall_window_ = 0, pass_start_ = 0;
@@ -563,11 +562,12 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   std::vector<std::unique_ptr<SpecimenCost>> costs;
   // The best start's fit RMSE (m) against the noise floor: above
   // extra_start_noise_ratio, one more start (at most extra_starts).
+  // The fit trials' RMSE (m) at a cost (mm^2).
+  auto FitRmse = [&](double cost) { return units::MmToM(std::sqrt(2.0 * cost / fit.num_residuals())); };
   auto wants_extra_start = [&]() {
     if (summary.extra_starts >= options.extra_starts || !std::isfinite(summary.noise_floor)) return false;
     if (best < 0) return true;
-    const double rmse = units::MmToM(std::sqrt(2.0 * summary.starts[best].cost / fit.num_residuals()));
-    return rmse > options.extra_start_noise_ratio * summary.noise_floor;
+    return FitRmse(summary.starts[best].cost) > options.extra_start_noise_ratio * summary.noise_floor;
   };
   for (int s = 0; s < options.multistart || wants_extra_start(); ++s) {
     if (s >= options.multistart) ++summary.extra_starts;
@@ -693,9 +693,8 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       if (fd_passes > options.restarts || (fd_passes > 1 && !gained)) break;
       // A pass that the window ended at the noise floor has nothing left
       // to find nearby: no restart (FitOptions::restarts).
-      const double pass_rmse = units::MmToM(std::sqrt(2.0 * pass_cost / fit.num_residuals()));
       if (options.restart_only_above_noise && callback.converged() && std::isfinite(summary.noise_floor) &&
-          pass_rmse <= options.extra_start_noise_ratio * summary.noise_floor)
+          FitRmse(pass_cost) <= options.extra_start_noise_ratio * summary.noise_floor)
         break;
     }
     // The covariance's Jacobian: finite differences.
