@@ -150,6 +150,16 @@ class SpecimenCost : public ceres::CostFunction {
       }
       directional = !probes.empty();
     }
+    if (want_jacobian && !directional && tangent_) {
+      if (TangentJacobian(u, residuals, jacobians[0])) {
+        force_fd_ = false;
+        ++jacobian_evaluations_;
+        return true;
+      }
+      // A failed simulation, or tangents beyond any physical slope: this
+      // Jacobian by finite differences.
+      ++tangent_fallbacks_;
+    }
     if (want_jacobian && !directional) {
       force_fd_ = false;
       const int count = have_previous ? std::min(n, options_.secant_columns) : n;
@@ -229,7 +239,12 @@ class SpecimenCost : public ceres::CostFunction {
     return true;
   }
 
+  // Every full Jacobian from forward sensitivities (FitOptions::jacobian
+  // "tangent"): one simulation with tangents per trial instead of n.
+  void set_tangent(bool on) { tangent_ = on; }
+
   long residual_evaluations() const { return residual_evaluations_; }
+  long tangent_fallbacks() const { return tangent_fallbacks_; }
   long jacobian_evaluations() const { return jacobian_evaluations_; }
   long secant_evaluations() const { return secant_evaluations_; }
   long directional_evaluations() const { return directional_evaluations_; }
@@ -237,6 +252,64 @@ class SpecimenCost : public ceres::CostFunction {
   long residual_cache_hits() const { return residual_cache_hits_; }
 
  private:
+  // Residuals and Jacobian at u from one simulation per trial with forward
+  // sensitivities (trials in parallel), cached as an exact Jacobian. False
+  // when a simulation fails or a tangent exceeds kMaxTangentSlope.
+  // kMaxTangentSlope: mm of displacement per unit of a scaled unknown. The
+  // whole curve spans a few mm and a unit of u is a factor e on a stiffness
+  // or 1 mm of iDisp, so 1e3 is no physical slope: the tangents have grown
+  // without bound (an explicit term of the step's linearisation amplifying
+  // round-off), not measured one.
+  static constexpr double kMaxTangentSlope = 1e3;
+  bool TangentJacobian(const std::vector<double>& u, double* residuals, double* jacobian) const {
+    const int n = parameters_.num_free(), m = num_residuals();
+    ParameterVector p = parameters_;
+    p.SetFreeUnknowns(u.data());
+    const FieldElementParameters tissue = p.Tissue();
+    const std::vector<double> idisp = p.Idisp();
+    const int trials = objective_.num_trials();
+    std::vector<TrialTangentRequest> requests(trials);
+    for (int c = 0; c < n; ++c) {
+      const FieldElementParameters rate = p.TissueRate(c);
+      const std::vector<double> idisp_rate = p.IdispRate(c);
+      for (int t = 0; t < trials; ++t) {
+        requests[t].tissue.push_back(rate);
+        requests[t].idisp.push_back(idisp_rate.at(t));
+      }
+    }
+    std::vector<double> r(m);
+    std::vector<std::vector<double>> jt(trials);
+    std::vector<char> ok(trials, 0);
+    ParallelFor(trials, options_.threads, [&](int t) {
+      const ObjectiveTrial& trial = objective_.trials()[t];
+      jt[t].resize(static_cast<size_t>(trial.residual_count) * n);
+      TrialEvaluation ev;
+      ok[t] = objective_.EvaluateTrial(t, tissue, idisp[t], &requests[t],
+                                       r.data() + trial.residual_offset, jt[t].data(), &ev)
+                  ? 1
+                  : 0;
+    });
+    for (char o : ok)
+      if (!o) return false;
+    for (const std::vector<double>& j : jt)
+      for (double v : j)
+        if (!(std::abs(v) <= kMaxTangentSlope)) return false;
+    std::copy(r.begin(), r.end(), residuals);
+    for (int t = 0; t < trials; ++t)
+      std::copy(jt[t].begin(), jt[t].end(),
+                jacobian + static_cast<size_t>(objective_.trials()[t].residual_offset) * n);
+    std::lock_guard<std::mutex> lock(cache_mutex_);
+    cached_ = true;
+    cached_exact_ = true;
+    cached_u_ = u;
+    cached_r_ = r;
+    cached_j_.assign(jacobian, jacobian + static_cast<size_t>(m) * n);
+    anchor_ = true;
+    anchor_u_ = u;
+    anchor_j_ = cached_j_;
+    return true;
+  }
+
   // SecantUpdate of j (row-major m x n, at u0 with residuals r0) along the
   // step from u0 to u (residuals r).
   void BroydenUpdate(const std::vector<double>& u, const std::vector<double>& r,
@@ -253,6 +326,7 @@ class SpecimenCost : public ceres::CostFunction {
   const FitOptions& options_;
   const std::vector<double> lower_, upper_;
   bool secant_ = false;
+  bool tangent_ = false;
   bool directional_ = false;
   mutable bool force_fd_ = false;
   mutable int next_column_ = 0;
@@ -267,7 +341,7 @@ class SpecimenCost : public ceres::CostFunction {
   mutable std::vector<double> last_residual_u_, last_residual_;
   mutable std::atomic<long> residual_evaluations_{0}, jacobian_evaluations_{0},
       secant_evaluations_{0}, directional_evaluations_{0}, jacobian_cache_hits_{0},
-      residual_cache_hits_{0};
+      residual_cache_hits_{0}, tangent_fallbacks_{0};
 };
 
 // A cost function that returns given residuals and Jacobian (those of the
@@ -388,6 +462,7 @@ class ProgressCallback : public ceres::IterationCallback {
     record_->history_cost.push_back(s.cost);
     record_->history_accepted.push_back(accepted ? 1 : 0);
     record_->history_simulations.push_back(sims);
+    record_->history_tangent_simulations.push_back(objective_.tangent_simulations());
     if (f_) f_(start_, offset_ + s.iteration, s.cost, sims);
     if (accepted) lowest_.push_back(std::min(lowest_accepted(), s.cost));
     if (accepted && rule_) {
@@ -476,8 +551,8 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(multistart_spread >= 0)) return fail("multistart_spread must be >= 0");
   if (line_search_gradient != "directional" && line_search_gradient != "full")
     return fail("line_search_gradient must be directional or full, got '" + line_search_gradient + "'");
-  if (jacobian != "finite_differences" && jacobian != "secant")
-    return fail("jacobian must be finite_differences or secant, got '" + jacobian + "'");
+  if (jacobian != "finite_differences" && jacobian != "secant" && jacobian != "tangent")
+    return fail("jacobian must be finite_differences, secant or tangent, got '" + jacobian + "'");
   if (secant_columns < 0) return fail("secant_columns must be >= 0");
   if (!(secant_min_gain >= 0 && secant_min_gain < 1)) return fail("secant_min_gain must be in [0, 1)");
   if (multistart_from != "initial" && multistart_from != "best")
@@ -640,6 +715,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       so.max_num_iterations = options.max_iterations - iterations;
       if (so.max_num_iterations <= 0) break;
       cost->set_secant(secant_phase);
+      cost->set_tangent(options.jacobian == "tangent");
       cost->set_directional_line_search(options.line_search_gradient == "directional");
       cost->RequireFiniteDifferenceJacobian();
       // A secant pass's line search interpolates costs only (a trial
@@ -710,6 +786,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     r.directional_evaluations = cost->directional_evaluations();
     r.jacobian_cache_hits = cost->jacobian_cache_hits();
     r.residual_cache_hits = cost->residual_cache_hits();
+    r.tangent_fallbacks = cost->tangent_fallbacks();
     r.simulations = fit.simulations() - sims_before;
     r.unknowns = u;
     r.cost = pass_cost;
@@ -725,6 +802,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     summary.trials = summary.initial_trials;
     summary.final_cost = summary.initial_cost;
     summary.simulations = fit.simulations() + (validate ? validate->simulations() : 0);
+    summary.tangent_simulations = fit.tangent_simulations();
     return summary;
   }
   summary.termination =
@@ -949,6 +1027,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     }
   }
   summary.simulations = fit.simulations() + (validate ? validate->simulations() : 0);
+  summary.tangent_simulations = fit.tangent_simulations();
   summary.wall_time =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;

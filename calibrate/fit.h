@@ -161,6 +161,11 @@ struct FitOptions {
   // recomputed by forward differences in turn (1 + secant_columns
   // simulations, or secant_columns where the point's residuals are known);
   // the line search of such a pass interpolates costs only (quadratic).
+  // "tangent": every full Jacobian from forward sensitivities, one
+  // simulation with tangents per trial (RunVBlockTrial; about 1.9 times a
+  // plain one) instead of n: the exact derivative of each step with its
+  // contact and friction states held, so it sees none of the switching that
+  // finite differences resolve as noise (docs/integration.md).
   // Secant passes repeat, each from a finite-difference Jacobian, while one
   // lowers the cost by more than restart_min_gain; then finite-difference
   // passes go on from there (restarts as configured), so the end point and
@@ -258,6 +263,9 @@ struct StartResult {
   long directional_evaluations = 0;  // line-search trial points' directional Jacobians (1 each)
   long jacobian_cache_hits = 0;
   long residual_cache_hits = 0;   // cost evaluations answered from the cache
+  // jacobian "tangent": Jacobians whose tangents failed or grew without
+  // bound and were taken by finite differences instead.
+  long tangent_fallbacks = 0;
   long simulations = 0;           // of this start (each simulates every fit trial)
   // After every Ceres iteration (all passes): its cost (mm^2; of the
   // candidate for a rejected step, +inf-like for a failed simulation),
@@ -268,6 +276,7 @@ struct StartResult {
   std::vector<double> history_cost;
   std::vector<char> history_accepted;
   std::vector<long> history_simulations;
+  std::vector<long> history_tangent_simulations;  // of them, with tangents
   std::string message;
 };
 
@@ -281,6 +290,7 @@ struct FitSummary {
   int fit_residuals = 0;           // m: RMSE = sqrt(2 cost / m), mm
   int iterations = 0;              // of the best start
   long simulations = 0;            // all starts, Jacobians, covariance, profile
+  long tangent_simulations = 0;    // of them, with tangents (jacobian "tangent")
   double wall_time = 0.0;          // s
   std::uint64_t seed = 0;
   std::string jacobian;            // FitOptions::jacobian used

@@ -60,6 +60,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("message", s.message);
   j.Set("iterations", s.iterations);
   j.Set("simulations", static_cast<double>(s.simulations));
+  j.Set("tangent_simulations", static_cast<double>(s.tangent_simulations));
   j.Set("wall_time_s", s.wall_time);
   j.Set("seed", static_cast<double>(s.seed));
   j.Set("jacobian", s.jacobian);
@@ -194,6 +195,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
     st.Set("directional_evaluations", static_cast<double>(r.directional_evaluations));
     st.Set("jacobian_cache_hits", static_cast<double>(r.jacobian_cache_hits));
     st.Set("residual_cache_hits", static_cast<double>(r.residual_cache_hits));
+    st.Set("tangent_fallbacks", static_cast<double>(r.tangent_fallbacks));
     st.Set("simulations", static_cast<double>(r.simulations));
     st.Set("message", r.message);
     starts.Append(st);
@@ -324,15 +326,18 @@ std::string FitTableMarkdown(const std::vector<FitTableColumn>& columns) {
 }
 
 std::string FitHistoryTsv(const FitSummary& s) {
-  std::string out = "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\n";
+  std::string out =
+      "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\ttangent_simulations\n";
   char buf[160];
   for (size_t k = 0; k < s.starts.size(); ++k) {
     const StartResult& r = s.starts[k];
     for (size_t i = 0; i < r.history_cost.size(); ++i) {
       const double rmse = s.fit_residuals > 0 ? std::sqrt(2.0 * r.history_cost[i] / s.fit_residuals) : NAN;
       const int accepted = i < r.history_accepted.size() ? r.history_accepted[i] : 1;
-      std::snprintf(buf, sizeof(buf), "%zu\t%zu\t%d\t%.10g\t%.10g\t%ld\n", k + 1, i, accepted,
-                    r.history_cost[i], rmse, r.history_simulations[i]);
+      const long tangent =
+          i < r.history_tangent_simulations.size() ? r.history_tangent_simulations[i] : 0;
+      std::snprintf(buf, sizeof(buf), "%zu\t%zu\t%d\t%.10g\t%.10g\t%ld\t%ld\n", k + 1, i,
+                    accepted, r.history_cost[i], rmse, r.history_simulations[i], tangent);
       out += buf;
     }
   }

@@ -122,6 +122,26 @@ std::vector<double> ParameterVector::Idisp() const {
   return v;
 }
 
+FieldElementParameters ParameterVector::TissueRate(int k) const {
+  const int i = free_.at(k);
+  std::array<double, FieldElementParameters::kCount> a{};
+  if (i < FieldElementParameters::kCount) {
+    const ParameterSpec& s = specs_[i];
+    a[i] = (s.log_scaled ? s.value : 1.0) / ThesisPerSi(i);
+  }
+  return FieldElementParameters::FromArray(a);
+}
+
+std::vector<double> ParameterVector::IdispRate(int k) const {
+  const int i = free_.at(k);
+  std::vector<double> v(specs_.size() - FieldElementParameters::kCount, 0.0);
+  if (i >= FieldElementParameters::kCount) {
+    const ParameterSpec& s = specs_[i];
+    v[i - FieldElementParameters::kCount] = units::MmToM(s.log_scaled ? s.value : 1.0);
+  }
+  return v;
+}
+
 ParameterSet ParameterVector::AsParameterSet(int trial) const {
   ParameterSet p;
   p.tissue = Tissue();

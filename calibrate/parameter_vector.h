@@ -54,6 +54,11 @@ class ParameterVector {
 
   FieldElementParameters Tissue() const;   // SI
   std::vector<double> Idisp() const;       // m, one per trial
+  // Rates of Tissue() and Idisp() along free unknown k (SI per unit of
+  // u_k): the value itself for a log-scaled tissue parameter (p = p_unit
+  // e^u), 1 mm for an iDisp (u = iDisp / 1 mm). The Jacobian's chain rule.
+  FieldElementParameters TissueRate(int k) const;
+  std::vector<double> IdispRate(int k) const;
   ParameterSet AsParameterSet(int trial) const;
 
  private:

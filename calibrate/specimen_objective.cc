@@ -53,40 +53,65 @@ bool SpecimenObjective::Evaluate(const FieldElementParameters& tissue,
   bool all_ok = true;
   if (evaluations) evaluations->clear();
   for (size_t i = 0; i < trials_.size(); ++i) {
-    const ObjectiveTrial& t = trials_[i];
     TrialEvaluation ev;
-    ev.trial = t.description->name;
-    TrialResult r;
-    try {
-      r = RunVBlockTrial(specimen_.rig, *alignment_, tissue, idisp[i], t.drive, options_);
-      ++simulations_;
-    } catch (const std::exception& e) {
-      ++simulations_;
-      ev.message = e.what();
-      all_ok = false;
-      if (evaluations) evaluations->push_back(ev);
-      continue;
-    }
-    ev.wall_time = r.summary.wall_time;
-    ev.ok = r.summary.ok();
-    ev.message = r.summary.message;
-    if (ev.ok) {
-      ev.errors = CompareWithMeasured(r.series, t.measured);
-      if (ev.errors.samples != t.residual_count) {
-        ev.ok = false;
-        ev.message = "simulation ended before the data (" + std::to_string(ev.errors.samples) +
-                     " of " + std::to_string(t.residual_count) + " samples)";
-      }
-    }
-    if (ev.ok && residuals) {
-      for (int k = 0; k < t.residual_count; ++k)
-        residuals[t.residual_offset + k] =
-            units::MToMm(ev.errors.simulated[k] - ev.errors.measured[k]);
-    }
-    all_ok = all_ok && ev.ok;
+    const bool ok = EvaluateTrial(static_cast<int>(i), tissue, idisp[i], nullptr,
+                                  residuals ? residuals + trials_[i].residual_offset : nullptr,
+                                  nullptr, &ev);
+    all_ok = all_ok && ok;
     if (evaluations) evaluations->push_back(std::move(ev));
   }
   return all_ok;
+}
+
+bool SpecimenObjective::EvaluateTrial(int i, const FieldElementParameters& tissue, double idisp,
+                                      const TrialTangentRequest* tangents, double* residuals,
+                                      double* jacobian, TrialEvaluation* evaluation) const {
+  const ObjectiveTrial& t = trials_.at(i);
+  TrialEvaluation& ev = *evaluation;
+  ev = TrialEvaluation{};
+  ev.trial = t.description->name;
+  std::string error;
+  if (!tissue.IsValid(&error)) {
+    ev.message = "invalid parameters: " + error;
+    return false;
+  }
+  TrialResult r;
+  try {
+    r = RunVBlockTrial(specimen_.rig, *alignment_, tissue, idisp, t.drive, options_, tangents);
+    ++simulations_;
+    if (tangents) ++tangent_simulations_;
+  } catch (const std::exception& e) {
+    ++simulations_;
+    if (tangents) ++tangent_simulations_;
+    ev.message = e.what();
+    return false;
+  }
+  ev.wall_time = r.summary.wall_time;
+  ev.ok = r.summary.ok();
+  ev.message = r.summary.message;
+  if (ev.ok) {
+    ev.errors = CompareWithMeasured(r.series, t.measured);
+    if (ev.errors.samples != t.residual_count) {
+      ev.ok = false;
+      ev.message = "simulation ended before the data (" + std::to_string(ev.errors.samples) +
+                   " of " + std::to_string(t.residual_count) + " samples)";
+    }
+  }
+  if (ev.ok && residuals) {
+    for (int k = 0; k < t.residual_count; ++k)
+      residuals[k] = units::MToMm(ev.errors.simulated[k] - ev.errors.measured[k]);
+  }
+  if (ev.ok && tangents && jacobian) {
+    const Eigen::MatrixXd d = CompareTangentsWithMeasured(r.series, t.measured);
+    const int n = tangents->columns();
+    for (int k = 0; k < t.residual_count; ++k)
+      for (int c = 0; c < n; ++c) jacobian[static_cast<size_t>(k) * n + c] = units::MToMm(d(k, c));
+    if (!d.allFinite()) {
+      ev.ok = false;
+      ev.message = "non-finite tangents";
+    }
+  }
+  return ev.ok;
 }
 
 }  // namespace tessera

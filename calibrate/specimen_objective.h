@@ -55,8 +55,20 @@ class SpecimenObjective {
   bool Evaluate(const FieldElementParameters& tissue, const std::vector<double>& idisp,
                 double* residuals, std::vector<TrialEvaluation>* evaluations) const;
 
-  // Simulations run so far (thread-safe counter).
+  // One trial (index i) with iDisp `idisp` (m): fills its residual_count
+  // residuals (mm) and, with `tangents`, their derivatives (row-major,
+  // residual_count x tangents->columns(), mm per unit of each column's
+  // parameter) from one simulation with forward sensitivities
+  // (RunVBlockTrial). False when the simulation failed (*evaluation says
+  // why). Thread-safe like Evaluate; trials can run in parallel.
+  bool EvaluateTrial(int i, const FieldElementParameters& tissue, double idisp,
+                     const TrialTangentRequest* tangents, double* residuals, double* jacobian,
+                     TrialEvaluation* evaluation) const;
+
+  // Simulations run so far (thread-safe counter), and how many of them
+  // carried tangents (each costs about 1.9 plain ones, docs/integration.md).
   long simulations() const { return simulations_.load(); }
+  long tangent_simulations() const { return tangent_simulations_.load(); }
 
  private:
   const PreparedSpecimen& specimen_;
@@ -65,6 +77,7 @@ class SpecimenObjective {
   std::vector<ObjectiveTrial> trials_;
   int num_residuals_ = 0;
   mutable std::atomic<long> simulations_{0};
+  mutable std::atomic<long> tangent_simulations_{0};
 };
 
 }  // namespace tessera

@@ -67,7 +67,7 @@ const char kUsage[] =
     "           [--tolerance-window N] [--tolerance-variance K]\n"
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
     "           [--restarts N] [--restart-at-noise] [--multistart-from initial|best]\n"
-    "           [--jacobian finite_differences|secant] [--secant-columns N]\n"
+    "           [--jacobian finite_differences|secant|tangent] [--secant-columns N]\n"
     "           [--line-search-gradient directional|full] [--monotonic-steps]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
     "      trials, validates on its ramps (--fit-ramps: fits them too, holds\n"

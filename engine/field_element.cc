@@ -1,6 +1,7 @@
 #include "engine/field_element.h"
 
 #include <cmath>
+#include <stdexcept>
 
 namespace tessera {
 
@@ -60,6 +61,35 @@ FieldElementEvaluation EvaluateFieldElement(const FieldElementParameters& p,
              0.5 * (q.dot(k * q) - p.k_theta * q(0) * q(0));
   e.damping_power = -qdot.dot(e.damping * qdot);
   return e;
+}
+
+FieldElementParameterTangent EvaluateFieldElementParameterTangent(const FieldElementParameters& p,
+                                                                  const FieldElementParameters& dp,
+                                                                  const Vector6d& q) {
+  FieldElementParameterTangent t;
+  const Matrix6d k = StiffnessMatrix(p);
+  const Matrix6d dk = StiffnessMatrix(dp);
+  const double x = q(0), xl = p.toe_half_length, ax = std::abs(x);
+  // K_theta's term is K_theta g(x): d = dK_theta g + K_theta dg/dx_l dx_l.
+  double dg_dxl = 0.0, dslope_dxl = 0.0;
+  if (xl > 0.0) {
+    if (ax <= 2.0 * xl) {
+      dg_dxl = -x * ax / (4.0 * xl * xl);
+      dslope_dxl = -ax / (2.0 * xl * xl);
+    } else {
+      dg_dxl = -std::copysign(1.0, x);
+    }
+  } else if (dp.toe_half_length != 0.0) {
+    throw std::invalid_argument(
+        "EvaluateFieldElementParameterTangent: no toe derivative at toe_half_length 0");
+  }
+  t.elastic = dk * q;
+  t.elastic(0) += dp.k_theta * (ToeDisplacement(x, xl) - x) + p.k_theta * dg_dxl * dp.toe_half_length;
+  t.tangent_stiffness = dk;
+  t.tangent_stiffness(0, 0) =
+      dp.k_theta * ToeSlope(x, xl) + p.k_theta * dslope_dxl * dp.toe_half_length;
+  t.damping = dp.damping_ratio * k + p.damping_ratio * dk;
+  return t;
 }
 
 }  // namespace tessera

@@ -66,4 +66,21 @@ FieldElementEvaluation EvaluateFieldElement(const FieldElementParameters& p,
                                             const Vector6d& q,
                                             const Vector6d& qdot);
 
+// The derivative of f_el, K_t and C at fixed q along a direction dp in
+// parameter space (each field of dp the rate of that parameter, in its SI
+// unit per unit of the direction): d/ds of EvaluateFieldElement(p + s dp, q)
+// at s = 0. Exact: f_el and C are linear in the stiffnesses, C is DR times
+// the linear K, and the toe enters through
+//     dg/dx_l = -x|x| / (4 x_l^2) (|x| <= 2 x_l),  -sign(x) beyond;
+//     d(dg/dx)/dx_l = -|x| / (2 x_l^2) (|x| <= 2 x_l),  0 beyond.
+// x_l == 0 (linear) has no toe derivative (dx_l must be 0 there).
+struct FieldElementParameterTangent {
+  Vector6d elastic = Vector6d::Zero();             // d f_el
+  Matrix6d tangent_stiffness = Matrix6d::Zero();   // d K_t
+  Matrix6d damping = Matrix6d::Zero();             // d C
+};
+FieldElementParameterTangent EvaluateFieldElementParameterTangent(const FieldElementParameters& p,
+                                                                  const FieldElementParameters& dp,
+                                                                  const Vector6d& q);
+
 }  // namespace tessera

@@ -330,14 +330,18 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
   // u = L^-T (w + h W lambda).
   Eigen::VectorXd u_all = b;
   ForwardInPlace(u_all);
-  std::vector<int> active;  // hard rows acting on a dynamic body
+  tangent_ready_ = false;
+  active_.clear();
+  row_state_.clear();
+  std::vector<int>& active = active_;  // hard rows acting on a dynamic body
   for (int r = 0; r < static_cast<int>(hard_rows.size()); ++r)
     if (IsDynamic(bodies, hard_rows[r].body_a) || IsDynamic(bodies, hard_rows[r].body_b))
       active.push_back(r);
   const int nh = static_cast<int>(active.size());
   sol.lambda_hard.assign(hard_rows.size(), 0.0);
   if (nh > 0) {
-    Eigen::MatrixXd W = Eigen::MatrixXd::Zero(ndof, nh);
+    Eigen::MatrixXd& W = w_;
+    W.setZero(ndof, nh);
     Eigen::VectorXd rhs(nh);
     std::vector<int> first_dof(nh, ndof);  // W's column k is zero above it
     for (int k = 0; k < nh; ++k) {
@@ -362,7 +366,8 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
     rhs.noalias() -= W.transpose() * u_all;
     // S = h W^T W over the rows where both columns can be non-zero (a
     // contact row of segment s starts at s's dofs).
-    Eigen::MatrixXd S(nh, nh);
+    Eigen::MatrixXd& S = s_;
+    S.resize(nh, nh);
     for (int i = 0; i < nh; ++i) {
       for (int j = 0; j <= i; ++j) {
         const int start = std::min(std::max(first_dof[i], first_dof[j]), ndof);
@@ -393,7 +398,13 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
       return sol;
     }
     u_all.noalias() += h * (W * lambda);
-    for (int k = 0; k < nh; ++k) sol.lambda_hard[active[k]] = lambda(k);
+    row_state_.assign(nh, 0);
+    for (int k = 0; k < nh; ++k) {
+      sol.lambda_hard[active[k]] = lambda(k);
+      // SolveBoxQp returns rows at a bound exactly at it.
+      if (bounded && lambda(k) == lo(k) && std::isfinite(lo(k))) row_state_[k] = -1;
+      if (bounded && lambda(k) == hi(k) && std::isfinite(hi(k))) row_state_[k] = 1;
+    }
   }
   BackwardInPlace(u_all);
 
@@ -413,7 +424,70 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
     return sol;
   }
   sol.ok = true;
+  kinematic_.assign(nbodies, 0);
+  for (int i = 0; i < nbodies; ++i) kinematic_[i] = bodies[i].kinematic ? 1 : 0;
+  num_hard_rows_ = static_cast<int>(hard_rows.size());
+  h_ = h;
+  tangent_ready_ = true;
   return sol;
+}
+
+bool ImplicitForceSolver::SolveTangent(const std::vector<Eigen::MatrixXd>& db,
+                                       const Eigen::MatrixXd& drhs,
+                                       const Eigen::MatrixXd& dlambda_bound,
+                                       std::vector<Eigen::MatrixXd>* du, Eigen::MatrixXd* dlambda,
+                                       std::string* message) const {
+  if (!tangent_ready_) {
+    *message = "no successful solve to linearise";
+    return false;
+  }
+  const int nbodies = static_cast<int>(kinematic_.size());
+  if (static_cast<int>(db.size()) != nbodies)
+    throw std::invalid_argument("ImplicitForceSolver::SolveTangent: one db per body expected");
+  const int columns = nbodies > 0 ? static_cast<int>(db[0].cols()) : 0;
+  if (drhs.rows() != num_hard_rows_ || dlambda_bound.rows() != num_hard_rows_ ||
+      drhs.cols() != columns || dlambda_bound.cols() != columns)
+    throw std::invalid_argument("ImplicitForceSolver::SolveTangent: hard-row sizes do not match");
+  const int ndof = 6 * (n_band_ + n_border_);
+  Eigen::MatrixXd z = Eigen::MatrixXd::Zero(ndof, columns);
+  for (int i = 0; i < nbodies; ++i) {
+    if (kinematic_[i]) continue;
+    if (db[i].rows() != 6 || db[i].cols() != columns)
+      throw std::invalid_argument("ImplicitForceSolver::SolveTangent: db must be 6 x columns");
+    z.middleRows<6>(DofOf(i)) = db[i];
+  }
+  for (int c = 0; c < columns; ++c) ForwardInPlace(z.col(c));
+  dlambda->setZero(num_hard_rows_, columns);
+  const int nh = static_cast<int>(active_.size());
+  if (nh > 0) {
+    std::vector<int> free, fixed;
+    for (int k = 0; k < nh; ++k) (row_state_[k] == 0 ? free : fixed).push_back(k);
+    Eigen::MatrixXd dl = Eigen::MatrixXd::Zero(nh, columns);
+    for (int k : fixed) dl.row(k) = dlambda_bound.row(active_[k]);
+    if (!free.empty()) {
+      const int m = static_cast<int>(free.size());
+      Eigen::MatrixXd sf(m, m), rf(m, columns);
+      const Eigen::MatrixXd wz = w_.transpose() * z;
+      for (int a = 0; a < m; ++a) {
+        rf.row(a) = drhs.row(active_[free[a]]) - wz.row(free[a]);
+        for (int k : fixed) rf.row(a) -= s_(free[a], k) * dl.row(k);
+        for (int b = 0; b < m; ++b) sf(a, b) = s_(free[a], free[b]);
+      }
+      const Eigen::MatrixXd x = sf.ldlt().solve(rf);
+      for (int a = 0; a < m; ++a) dl.row(free[a]) = x.row(a);
+    }
+    z.noalias() += h_ * (w_ * dl);
+    for (int k = 0; k < nh; ++k) dlambda->row(active_[k]) = dl.row(k);
+  }
+  for (int c = 0; c < columns; ++c) BackwardInPlace(z.col(c));
+  du->assign(nbodies, Eigen::MatrixXd::Zero(6, columns));
+  for (int i = 0; i < nbodies; ++i)
+    if (!kinematic_[i]) (*du)[i] = z.middleRows<6>(DofOf(i));
+  if (!z.allFinite()) {
+    *message = "non-finite tangent";
+    return false;
+  }
+  return true;
 }
 
 std::vector<SolverVector6> ImplicitForceSolver::SoftWrenches(

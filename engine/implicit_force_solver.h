@@ -110,6 +110,22 @@ class ImplicitForceSolver {
                              const std::vector<SoftCoupling>& couplings,
                              const std::vector<HardRow>& hard_rows);
 
+  // The last successful Solve's tangent (forward sensitivities, docs/
+  // integration.md): with that solve's matrix H and its hard rows' active
+  // set held fixed, solves for each of `columns` right-hand sides
+  //     H du = db + h J_h^T dlambda,
+  //     J_h du = drhs - cfm dlambda      (rows strictly inside their bounds),
+  //     dlambda = dlambda_bound          (rows at a bound),
+  // where db is the change of M u(n) + h (f + sum_c J_c^T f0_c) per body
+  // (6 x columns; rows of kinematic bodies ignored) and drhs, dlambda_bound
+  // are per hard row of that Solve (hard_rows.size() x columns). Terms of
+  // kinematic bodies' velocity changes belong in db and drhs (the caller's).
+  // Fills du per body (6 x columns, zero for kinematic bodies) and dlambda
+  // per hard row; false (with *message) when there is no solve to linearise.
+  bool SolveTangent(const std::vector<Eigen::MatrixXd>& db, const Eigen::MatrixXd& drhs,
+                    const Eigen::MatrixXd& dlambda_bound, std::vector<Eigen::MatrixXd>* du,
+                    Eigen::MatrixXd* dlambda, std::string* message) const;
+
   // Wrench [force; torque] on each body from the soft couplings of a
   // solution (N, N*m, world).
   static std::vector<SolverVector6> SoftWrenches(const std::vector<SolverBody>& bodies,
@@ -126,6 +142,17 @@ class ImplicitForceSolver {
   Eigen::MatrixXd x_;                // L_A^-1 B
   Eigen::LLT<Eigen::MatrixXd> schur_;
   int n_band_ = 0, half_band_ = 0, n_border_ = 0;
+  // The last solve, for SolveTangent: L^-1 J_h^T of the hard rows acting on
+  // dynamic bodies (`active_`, indices into that solve's hard rows), their
+  // Schur matrix h W^T W + diag(cfm), each one's state at the solution (0
+  // inside its bounds, -1 / +1 at lo / hi), the body count and the step.
+  bool tangent_ready_ = false;
+  Eigen::MatrixXd w_;
+  Eigen::MatrixXd s_;
+  std::vector<int> active_, row_state_;
+  std::vector<char> kinematic_;
+  int num_hard_rows_ = 0;
+  double h_ = 0.0;
 
   bool Factorize(std::string* message);
   // With H = L L^T (band and border): r <- L^-1 r, skipping the band

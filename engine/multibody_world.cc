@@ -572,6 +572,8 @@ void MultibodyWorld::Impl::EnableElementJoints(bool enable) {
 }
 
 void MultibodyWorld::SetStepMethod(StepMethod method) {
+  if (method != StepMethod::kBandedImplicit && impl_->tangent_columns > 0)
+    throw std::invalid_argument("MultibodyWorld::SetStepMethod: tangents need kBandedImplicit");
   impl_->method = method;
   impl_->EnableElementJoints(method == StepMethod::kOdeRows);
 }

@@ -196,6 +196,28 @@ class MultibodyWorld {
   StepMethod step_method() const;
   const StepStatistics& statistics() const;
 
+  // Forward sensitivities ("tangents", docs/integration.md): from now on
+  // every step also advances d(pose)/d(parameter) and d(velocity)/
+  // d(parameter) of every body for `columns` parameters, the tangent of the
+  // step with its contact and friction states held (multibody_world_
+  // tangent.cc lists what is linearised). They start at zero: call after
+  // setting the initial state, which must not depend on the parameters.
+  // Each column's parameter enters through field-element parameter rates
+  // and kinematic-velocity rates. Needs StepMethod::kBandedImplicit (throws
+  // std::invalid_argument otherwise); 0 switches them off.
+  void EnableTangents(int columns);
+  int num_tangent_columns() const;
+  // d(parameters)/d(column's parameter) of an element, each field in its SI
+  // unit per unit of the column's parameter (zero unless set).
+  void SetFieldElementParameterTangent(int element, int column, const FieldElementParameters& dp);
+  // d(v_WBo_W)/d(column's parameter) of a kinematic body for the following
+  // steps (3 x columns, zero unless set).
+  void SetKinematicVelocityTangent(int body, const Eigen::MatrixXd& dv_W);
+  // [d p_WoBo_W; d theta_WB_W] (6 x columns, m and rad per unit of each
+  // column's parameter): theta the small rotation in W, R_WB ->
+  // exp([d theta]x) R_WB.
+  Eigen::MatrixXd BodyPoseTangent(int body) const;
+
   // One linearly implicit step of h seconds. A non-finite state or an ODE
   // error is reported in the status (the world is then unusable).
   StepStatus Step(double h);

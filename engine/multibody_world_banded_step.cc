@@ -300,6 +300,14 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
   // solved with differ from the ones its forces imply by one switch).
   if (!converged) ++statistics.unconverged_active_sets;
 
+  if (tangent_columns > 0) {
+    std::string message;
+    if (!PropagateTangents(h, sol, &message)) {
+      status.ok = false;
+      status.message = "banded implicit step, tangents: " + message;
+      return status;
+    }
+  }
   std::vector<SolverVector6> wrench =
       ImplicitForceSolver::SoftWrenches(solver_bodies, couplings, sol);
   // The bounded rows' forces are applied like the soft ones: vise friction

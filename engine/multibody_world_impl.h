@@ -71,6 +71,8 @@ struct Element {
   Eigen::Vector3d p_BiEo_Bi, p_BjEo_Bj;  // marker origins in the bodies
   Eigen::Matrix3d R_BiE, R_BjE;          // marker orientations in the bodies
   FieldElementParameters parameters;
+  // d(parameters)/d(column) per tangent column (EnableTangents).
+  std::vector<FieldElementParameters> parameter_tangent;
   dJointID translation[3] = {nullptr, nullptr, nullptr};
   dJointID rotation = nullptr;
 };
@@ -170,6 +172,11 @@ struct MultibodyWorld::Impl {
     Eigen::Vector3d f_t_W;
   };
   std::vector<PreviousFriction> previous_friction;
+  // Parameter tangents (multibody_world_tangent.cc): per body 6 x columns
+  // [dp; dtheta] and [dv; dw], and the prescribed dv of kinematic bodies.
+  int tangent_columns = 0;
+  std::vector<Eigen::MatrixXd> pose_tangent, velocity_tangent, kinematic_velocity_tangent;
+  std::vector<Eigen::MatrixXd> ball_reaction_tangent;  // per ball joint, 3 x columns
 
   dBodyID body(int i) const {
     if (i < 0 || i >= static_cast<int>(bodies.size()))
@@ -198,6 +205,10 @@ struct MultibodyWorld::Impl {
   void AddContactFrictionRows();
   void CollectHardRows(double h);
   bool UpdateContactStates(const ImplicitStepSolution& sol);
+  // Tangents: storage for every body; one step's propagation with the
+  // step's final solution (before dWorldStep moves the bodies).
+  void ResizeTangents();
+  bool PropagateTangents(double h, const ImplicitStepSolution& sol, std::string* message);
   void EnableElementJoints(bool enable);
 
   ElementPose PoseOf(const Element& e) const;

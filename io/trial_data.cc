@@ -48,18 +48,33 @@ LoadProfile MeasuredLoadProfile(const MeasuredTrial& m) {
   return p;
 }
 
+std::vector<SampleInterpolation> InterpolationAtMeasuredTimes(const std::vector<double>& sim_time,
+                                                              const MeasuredTrial& m) {
+  std::vector<SampleInterpolation> out;
+  const PreprocessedTrial& t = m.trial;
+  if (sim_time.size() < 2) return out;
+  size_t j = 0;
+  for (size_t i = 0; i < t.time_s.size(); ++i) {
+    const double ti = t.time_s[i];
+    if (ti < m.compare_from - 1e-12 || ti > sim_time.back() + 1e-9) continue;
+    while (j + 2 < sim_time.size() && sim_time[j + 1] < ti) ++j;
+    out.push_back({j, std::clamp((ti - sim_time[j]) / (sim_time[j + 1] - sim_time[j]), 0.0, 1.0)});
+  }
+  return out;
+}
+
 ErrorMeasures CompareWithMeasured(const TrialSeries& sim, const MeasuredTrial& m) {
   ErrorMeasures e;
   const PreprocessedTrial& t = m.trial;
   if (sim.time.size() < 2) return e;
   double sum = 0.0;
-  size_t j = 0;
+  const std::vector<SampleInterpolation> at = InterpolationAtMeasuredTimes(sim.time, m);
+  size_t k = 0;
   for (size_t i = 0; i < t.time_s.size(); ++i) {
     const double ti = t.time_s[i];
     if (ti < m.compare_from - 1e-12 || ti > sim.time.back() + 1e-9) continue;
-    while (j + 2 < sim.time.size() && sim.time[j + 1] < ti) ++j;
-    const double u = std::clamp((ti - sim.time[j]) / (sim.time[j + 1] - sim.time[j]), 0.0, 1.0);
-    const double s = sim.displacement[j] + u * (sim.displacement[j + 1] - sim.displacement[j]);
+    const SampleInterpolation& w = at[k++];
+    const double s = sim.displacement[w.j] + w.u * (sim.displacement[w.j + 1] - sim.displacement[w.j]);
     const double d = t.displacement_m[i];
     e.time.push_back(ti);
     e.simulated.push_back(s);
@@ -72,6 +87,20 @@ ErrorMeasures CompareWithMeasured(const TrialSeries& sim, const MeasuredTrial& m
   if (e.samples > 0) e.rmse = std::sqrt(sum / e.samples);
   e.nrms = e.max_measured > 0.0 ? e.rmse / e.max_measured : NAN;
   return e;
+}
+
+Eigen::MatrixXd CompareTangentsWithMeasured(const TrialSeries& sim, const MeasuredTrial& m) {
+  const std::vector<SampleInterpolation> at = InterpolationAtMeasuredTimes(sim.time, m);
+  if (sim.displacement_tangent.size() != sim.time.size())
+    throw std::invalid_argument("CompareTangentsWithMeasured: the series has no tangents");
+  const int columns = sim.time.empty() ? 0 : static_cast<int>(sim.displacement_tangent[0].size());
+  Eigen::MatrixXd out(at.size(), columns);
+  for (size_t k = 0; k < at.size(); ++k) {
+    const Eigen::VectorXd& a = sim.displacement_tangent[at[k].j];
+    const Eigen::VectorXd& b = sim.displacement_tangent[at[k].j + 1];
+    out.row(k) = (a + at[k].u * (b - a)).transpose();
+  }
+  return out;
 }
 
 JsonValue PreprocessingToJson(const PreprocessingSummary& s, const TrialDataDescription& d) {

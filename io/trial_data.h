@@ -44,6 +44,21 @@ struct ErrorMeasures {
 // simulation's t = 0 is the window start).
 ErrorMeasures CompareWithMeasured(const TrialSeries& simulated, const MeasuredTrial& measured);
 
+// The interpolation CompareWithMeasured uses, per compared sample: the
+// simulated sample j and weight u, value = (1 - u) v[j] + u v[j + 1].
+struct SampleInterpolation {
+  size_t j = 0;
+  double u = 0.0;
+};
+std::vector<SampleInterpolation> InterpolationAtMeasuredTimes(const std::vector<double>& sim_time,
+                                                              const MeasuredTrial& measured);
+
+// The displacement tangents (TrialSeries::displacement_tangent) at the
+// compared samples, interpolated as the displacement is: samples x columns
+// (m per unit of each column's parameter).
+Eigen::MatrixXd CompareTangentsWithMeasured(const TrialSeries& simulated,
+                                            const MeasuredTrial& measured);
+
 // What preprocessing did, for result files.
 JsonValue PreprocessingToJson(const PreprocessingSummary& s, const TrialDataDescription& d);
 

@@ -21,6 +21,7 @@ FitSummary TwoStartSummary() {
   second.history_cost = {50.0, 0.0025};
   second.history_accepted = {1, 1};
   second.history_simulations = {28, 41};
+  second.history_tangent_simulations = {0, 3};  // a tangent start
   s.starts = {first, second};
   return s;
 }
@@ -28,15 +29,16 @@ FitSummary TwoStartSummary() {
 TEST(FitReport, HistoryHasOneLinePerIterationWithTheRmseOfTheCost) {
   const std::string tsv = FitHistoryTsv(TwoStartSummary());
   // RMSE = sqrt(2 cost / m): cost 0.01 mm^2 over m = 200 residuals gives
-  // sqrt(1e-4) = 0.01 mm; cost 100 gives 1 mm.
+  // sqrt(1e-4) = 0.01 mm; cost 100 gives 1 mm. A start without recorded
+  // tangent counts has none.
   EXPECT_EQ(tsv,
-            "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\n"
-            "1\t0\t1\t100\t1\t1\n"
-            "1\t1\t1\t1\t0.1\t14\n"
-            "1\t2\t0\t0.0004\t0.002\t15\n"
-            "1\t3\t1\t0.01\t0.01\t27\n"
-            "2\t0\t1\t50\t0.7071067812\t28\n"
-            "2\t1\t1\t0.0025\t0.005\t41\n");
+            "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\ttangent_simulations\n"
+            "1\t0\t1\t100\t1\t1\t0\n"
+            "1\t1\t1\t1\t0.1\t14\t0\n"
+            "1\t2\t0\t0.0004\t0.002\t15\t0\n"
+            "1\t3\t1\t0.01\t0.01\t27\t0\n"
+            "2\t0\t1\t50\t0.7071067812\t28\t0\n"
+            "2\t1\t1\t0.0025\t0.005\t41\t3\n");
 }
 
 TEST(FitReport, SimulationsToReachIsTheFirstIterationAtOrBelowTheTarget) {

@@ -229,10 +229,20 @@ void CheckRunStatistics(const FitSummary* summary_) {
     // A secant Jacobian simulates its secant_columns (2) columns, a
     // directional one its line (1), plus the point unless its residuals
     // are known.
+    // A tangent Jacobian simulates each fit trial once, with tangents, the
+    // point included (a fallback to differences as a forward-difference one).
     const int c = std::min(n, FitOptions{}.secant_columns);
-    EXPECT_GE(r.simulations, r.residual_evaluations + n * r.jacobian_evaluations +
-                                 c * r.secant_evaluations + r.directional_evaluations);
-    EXPECT_LE(r.simulations, r.residual_evaluations + (n + 1) * r.jacobian_evaluations +
+    long fit_trials = 0;
+    for (const TrialFit& t : summary_->trials) fit_trials += t.role == "fit" ? 1 : 0;
+    const bool tangent = summary_->jacobian == "tangent";
+    const long full = r.jacobian_evaluations - r.tangent_fallbacks;
+    const long jacobian_min = tangent ? fit_trials * full + n * r.tangent_fallbacks
+                                      : n * r.jacobian_evaluations;
+    const long jacobian_max = tangent ? fit_trials * full + (n + 1) * r.tangent_fallbacks
+                                      : (n + 1) * r.jacobian_evaluations;
+    EXPECT_GE(r.simulations, r.residual_evaluations + jacobian_min + c * r.secant_evaluations +
+                                 r.directional_evaluations);
+    EXPECT_LE(r.simulations, r.residual_evaluations + jacobian_max +
                                  (c + 1) * r.secant_evaluations + 2 * r.directional_evaluations);
     if (summary_->jacobian != "secant") {
       EXPECT_EQ(r.secant_evaluations, 0);
@@ -315,6 +325,41 @@ TEST_F(FitSecantTest, SyntheticTwin) {
     for (const std::string& why : summary_->undetermined_reason)
       EXPECT_NE(why.find("unconfirmed"), std::string::npos) << why;
   }
+}
+
+// The same twin fitted with tangent Jacobians (one start): it reaches the
+// noise with fewer simulations than forward differences would take (each
+// Jacobian one simulation with tangents instead of n = 4), and every full
+// Jacobian came from tangents (no fallback to differences).
+class FitTangentTest : public TwinFitTest {
+ protected:
+  static void SetUpTestSuite() {
+    FitOptions o = TwinFitOptions();
+    o.jacobian = "tangent";
+    FitTwin("fit_tangent_test", o);
+  }
+};
+
+TEST_F(FitTangentTest, ReachesTheNoiseWithTangentJacobians) {
+  ASSERT_EQ(summary_->starts.size(), 1u);
+  const StartResult& r = summary_->starts[0];
+  std::printf("tangent fit: %ld simulations (%ld with tangents), %d iterations, cost %.6g mm^2, "
+              "%ld Jacobians, %ld fallbacks; %s\n",
+              r.simulations, summary_->tangent_simulations, r.iterations, r.cost,
+              r.jacobian_evaluations, r.tangent_fallbacks, r.message.c_str());
+  {
+    SCOPED_TRACE("converges to the surviving noise");
+    CheckConvergesToTheNoise(summary_, noise_);
+  }
+  {
+    SCOPED_TRACE("run statistics");
+    CheckRunStatistics(summary_);
+  }
+  EXPECT_EQ(summary_->jacobian, "tangent");
+  EXPECT_GT(r.jacobian_evaluations, 0);
+  EXPECT_EQ(r.tangent_fallbacks, 0);
+  // One tangent simulation per full Jacobian of the fit (one fit trial).
+  EXPECT_GE(summary_->tangent_simulations, r.jacobian_evaluations);
 }
 
 // Directional line-search slopes (the default) against full finite-

@@ -7,7 +7,10 @@
 // states.
 #include "engine/field_element.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <stdexcept>
 #include <random>
 #include <string>
 #include <vector>
@@ -336,6 +339,57 @@ TEST_P(FieldElementEvaluationTest, DampingWrenchAndDissipation) {
     EXPECT_TRUE(e0.wrench_on_i.isApprox(-e0.elastic, 0.0));
     EXPECT_EQ(e0.damping_power, 0.0);
   }
+}
+
+TEST_P(FieldElementEvaluationTest, ParameterTangentMatchesCentralDifferences) {
+  const bool inside_toe = GetParam();
+  const FieldElementParameters p = TestParameters();
+  std::mt19937 rng(kSeed + 30 + (inside_toe ? 1 : 0));
+  // Along each parameter alone, step 1e-6 of its value. f_el, K_t and C are
+  // linear in the stiffnesses and C bilinear in DR and K, so central
+  // differences are exact there up to round-off (eps |f| / step relative to
+  // the column, ~1e-10). In x_l, g is smooth away from |x| = 2 x_l (the
+  // random q keep clear of it by 10 %): the truncation step^2 g'''(x_l) / 6
+  // relative to g' is ~ (1e-6)^2, far below the tolerance.
+  // Compared relative to the column's largest entry.
+  constexpr double kRelativeTolerance = 1e-7;
+  const std::array<double, FieldElementParameters::kCount> base = p.ToArray();
+  for (int trial = 0; trial < 5; ++trial) {
+    const Vector6d q = RandomQ(rng, p.toe_half_length, inside_toe);
+    for (int j = 0; j < FieldElementParameters::kCount; ++j) {
+      std::array<double, FieldElementParameters::kCount> unit{}, plus = base, minus = base;
+      unit[j] = 1.0;
+      const double step = 1e-6 * base[j];
+      plus[j] += step;
+      minus[j] -= step;
+      const FieldElementParameterTangent t = EvaluateFieldElementParameterTangent(
+          p, FieldElementParameters::FromArray(unit), q);
+      const FieldElementEvaluation ep =
+          EvaluateFieldElement(FieldElementParameters::FromArray(plus), q, Vector6d::Zero());
+      const FieldElementEvaluation em =
+          EvaluateFieldElement(FieldElementParameters::FromArray(minus), q, Vector6d::Zero());
+      const Vector6d d_elastic = (ep.elastic - em.elastic) / (2.0 * step);
+      const Matrix6d d_tangent = (ep.tangent_stiffness - em.tangent_stiffness) / (2.0 * step);
+      const Matrix6d d_damping = (ep.damping - em.damping) / (2.0 * step);
+      auto scale = [](double m) { return std::max(m, 1e-30); };
+      EXPECT_LE((t.elastic - d_elastic).cwiseAbs().maxCoeff(),
+                kRelativeTolerance * scale(d_elastic.cwiseAbs().maxCoeff()))
+          << FieldElementParameters::Names()[j] << ", q = " << q.transpose();
+      EXPECT_LE((t.tangent_stiffness - d_tangent).cwiseAbs().maxCoeff(),
+                kRelativeTolerance * scale(d_tangent.cwiseAbs().maxCoeff()))
+          << FieldElementParameters::Names()[j];
+      EXPECT_LE((t.damping - d_damping).cwiseAbs().maxCoeff(),
+                kRelativeTolerance * scale(d_damping.cwiseAbs().maxCoeff()))
+          << FieldElementParameters::Names()[j];
+    }
+  }
+  // x_l == 0 is linear: its tangent along x_l is not defined.
+  FieldElementParameters linear = p;
+  linear.toe_half_length = 0.0;
+  FieldElementParameters d_toe = FieldElementParameters::FromArray({});
+  d_toe.toe_half_length = 1.0;
+  EXPECT_THROW(EvaluateFieldElementParameterTangent(linear, d_toe, Vector6d::Zero()),
+               std::invalid_argument);
 }
 
 INSTANTIATE_TEST_SUITE_P(Toe, FieldElementEvaluationTest, ::testing::Values(true, false),

@@ -1,6 +1,9 @@
 #include "engine/implicit_force_solver.h"
 
+#include <algorithm>
+#include <cmath>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -122,23 +125,30 @@ TEST(ImplicitForceSolver, OneBodyOnASpringDamperIsBackwardEuler) {
   EXPECT_EQ(s.u[0].tail<5>().norm(), 0.0);
 }
 
-TEST(ImplicitForceSolver, ChainWithBorderKinematicBodyAndHardRowsMatchesDenseSolve) {
-  std::mt19937_64 rng(7);
-  // 10 chain bodies, one border body coupled to 7 of them, one kinematic
-  // body holding both chain ends by hard rows (a vise), world couplings.
+// 10 chain bodies, one border body coupled to 7 of them, one kinematic
+// body holding both chain ends by hard rows (a vise), world couplings.
+struct ChainProblem {
   std::vector<SolverBody> bodies;
+  std::vector<SoftCoupling> couplings;
+  std::vector<HardRow> rows;
+};
+
+ChainProblem MakeChainProblem() {
+  ChainProblem p;
+  std::vector<SolverBody>& bodies = p.bodies;
+  std::vector<SoftCoupling>& couplings = p.couplings;
+  std::vector<HardRow>& rows = p.rows;
+  std::mt19937_64 rng(7);
   for (int i = 0; i < 10; ++i) bodies.push_back(Body(1e-5, rng));
   bodies.push_back(Body(0.05, rng));  // border: index 10
   SolverBody vise = Body(1.0, rng);
   vise.kinematic = true;
   bodies.push_back(vise);  // index 11
-  std::vector<SoftCoupling> couplings;
   for (int i = 0; i + 1 < 10; ++i) couplings.push_back(Coupling(i, i + 1, 6, rng));
   couplings.push_back(Coupling(2, 4, 3, rng));  // bandwidth 2
   for (int i = 1; i < 8; ++i) couplings.push_back(Coupling(i, 10, 3, rng));
   couplings.push_back(Coupling(10, -1, 2, rng));
   couplings.push_back(Coupling(5, 11, 3, rng));
-  std::vector<HardRow> rows;
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int k = 0; k < 3; ++k) {
     HardRow r;
@@ -150,6 +160,14 @@ TEST(ImplicitForceSolver, ChainWithBorderKinematicBodyAndHardRowsMatchesDenseSol
     r.cfm = k == 1 ? 1e-6 : 0.0;
     rows.push_back(r);
   }
+  return p;
+}
+
+TEST(ImplicitForceSolver, ChainWithBorderKinematicBodyAndHardRowsMatchesDenseSolve) {
+  const ChainProblem p = MakeChainProblem();
+  const std::vector<SolverBody>& bodies = p.bodies;
+  const std::vector<SoftCoupling>& couplings = p.couplings;
+  const std::vector<HardRow>& rows = p.rows;
   const double h = 0.01;
   ImplicitForceSolver solver;
   const ImplicitStepSolution s = solver.Solve(h, bodies, couplings, rows);
@@ -185,6 +203,77 @@ TEST(ImplicitForceSolver, ChainWithBorderKinematicBodyAndHardRowsMatchesDenseSol
     if (rows[k].body_b >= 0) ju += rows[k].J_b.dot(s.u[rows[k].body_b]);
     EXPECT_NEAR(ju, rows[k].rhs - rows[k].cfm * s.lambda_hard[k], 1e-12);
   }
+}
+
+TEST(ImplicitForceSolver, TangentIsTheSolveOfPerturbedInputsAtAFixedActiveSet) {
+  // The chain problem plus a row on body 3 bounded tighter than the force it
+  // would carry (at its bound). With the active set fixed the step is linear
+  // in the wrenches, the rows' targets and the bounds, so the tangent must
+  // equal (solve(x + eps dx) - solve(x)) / eps up to round-off: relative
+  // 1e-12 / eps ~ 1e-6 on velocities of ~1e-3 m/s.
+  ChainProblem p = MakeChainProblem();
+  HardRow bounded;
+  bounded.body_a = 3;
+  bounded.J_a(0) = 1.0;
+  bounded.lo = -1e-3;
+  bounded.hi = 1e-3;
+  p.rows.push_back(bounded);
+  const int n = static_cast<int>(p.bodies.size()), nh = static_cast<int>(p.rows.size());
+  const double h = 0.01, eps = 1e-6;
+  constexpr double kTangentTolerance = 1e-5;  // relative to the column's largest entry
+  ImplicitForceSolver solver;
+  const ImplicitStepSolution s0 = solver.Solve(h, p.bodies, p.couplings, p.rows);
+  ASSERT_TRUE(s0.ok) << s0.message;
+  ASSERT_EQ(std::abs(s0.lambda_hard[nh - 1]), 1e-3) << "the bounded row is not at its bound";
+  const double side = s0.lambda_hard[nh - 1] > 0.0 ? 1.0 : -1.0;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const int columns = 2;
+  std::vector<Eigen::MatrixXd> db(n, Eigen::MatrixXd::Zero(6, columns));
+  std::vector<std::vector<SolverVector6>> dwrench(columns, std::vector<SolverVector6>(n));
+  Eigen::MatrixXd drhs(nh, columns), dbound = Eigen::MatrixXd::Zero(nh, columns);
+  for (int c = 0; c < columns; ++c) {
+    for (int i = 0; i < n; ++i) {
+      dwrench[c][i] = SolverVector6::NullaryExpr([&]() { return u(rng); });
+      db[i].col(c) = h * dwrench[c][i];  // d(M u0 + h f) = h df
+    }
+    for (int k = 0; k < nh; ++k) drhs(k, c) = 1e-3 * u(rng);
+    dbound(nh - 1, c) = 1e-3 * u(rng);  // the bound's change: lambda = side * bound
+  }
+  std::vector<Eigen::MatrixXd> du;
+  Eigen::MatrixXd dlambda;
+  std::string message;
+  ASSERT_TRUE(solver.SolveTangent(db, drhs, side * dbound, &du, &dlambda, &message)) << message;
+  for (int c = 0; c < columns; ++c) {
+    ChainProblem q = p;
+    for (int i = 0; i < n; ++i) q.bodies[i].wrench += eps * dwrench[c][i];
+    for (int k = 0; k < nh; ++k) q.rows[k].rhs += eps * drhs(k, c);
+    q.rows[nh - 1].hi += eps * dbound(nh - 1, c);
+    q.rows[nh - 1].lo -= eps * dbound(nh - 1, c);
+    ImplicitForceSolver other;
+    const ImplicitStepSolution s1 = other.Solve(h, q.bodies, q.couplings, q.rows);
+    ASSERT_TRUE(s1.ok) << s1.message;
+    double scale = 0.0;
+    for (int i = 0; i < n; ++i) scale = std::max(scale, du[i].col(c).cwiseAbs().maxCoeff());
+    ASSERT_GT(scale, 0.0);
+    for (int i = 0; i < n; ++i) {
+      const SolverVector6 fd = (s1.u[i] - s0.u[i]) / eps;
+      if (p.bodies[i].kinematic) {
+        EXPECT_EQ(du[i].col(c).norm(), 0.0);
+        continue;
+      }
+      EXPECT_LT((fd - du[i].col(c)).cwiseAbs().maxCoeff(), kTangentTolerance * scale)
+          << "column " << c << " body " << i;
+    }
+    for (int k = 0; k < nh; ++k) {
+      const double fd = (s1.lambda_hard[k] - s0.lambda_hard[k]) / eps;
+      EXPECT_NEAR(dlambda(k, c), fd, kTangentTolerance * std::max(1.0, std::abs(fd))) << "row " << k;
+    }
+    EXPECT_NEAR(dlambda(nh - 1, c), side * dbound(nh - 1, c), 1e-15);
+  }
+  // Before any solve there is nothing to linearise: a status, not a throw.
+  ImplicitForceSolver fresh;
+  EXPECT_FALSE(fresh.SolveTangent(db, drhs, dbound, &du, &dlambda, &message));
 }
 
 TEST(ImplicitForceSolver, EqualAndOppositeRowsGiveActionEqualsReaction) {

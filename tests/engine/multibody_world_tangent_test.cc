@@ -1,0 +1,202 @@
+// MultibodyWorld's parameter tangents (engine/multibody_world_tangent.cc)
+// against central differences of whole simulations, on a chain held at both
+// ends like the meniscus in its vises, that exercises every term the
+// tangent carries: field elements that stretch, shear and turn, ball joints
+// with friction to a kinematic vise that moves by a parameter (iDisp's
+// role), a penalty contact with friction on a point off the body's centre
+// of mass, and damping.
+#include "engine/multibody_world.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "engine/units.h"
+
+namespace tessera {
+namespace {
+
+using units::MmToM;
+
+constexpr double kSegmentMass = 1e-5;      // kg
+constexpr double kSegmentInertia = 1e-11;  // kg*m^2
+constexpr double kSpacing = 2e-3;          // m between centres
+constexpr int kBodies = 5;                 // bodies 0 and 4 held by the vise
+constexpr double kH = 0.01;                // s, the v-block rig's step
+constexpr int kMoveSteps = 50;             // the vise moves by -shift along z over these
+constexpr int kSteps = 150;
+// Contact: body 2's point 0.5 mm below its centre on the plane z = 0.
+// "tip" below is body 3.
+const Eigen::Vector3d kContactOffset_B(0, 0, -0.5e-3);
+
+// The chain's parameters (SI): the thesis's default stiffnesses, a 1 um toe
+// (the elements pass through it), damping that still acts after 1.5 s.
+struct TetherParameters {
+  FieldElementParameters element;
+  double shift = 1e-4;  // m, the vise's move along -z
+};
+
+TetherParameters Nominal() {
+  TetherParameters p;
+  p.element.toe_half_length = 1e-6;  // m
+  p.element.damping_ratio = 0.2;     // s
+  return p;
+}
+
+// Runs the chain. With `columns` > 0, tangents: column c < 11 along
+// FieldElementParameters field c, column 11 along the vise's shift.
+struct TetherRun {
+  bool ok = true;
+  std::string message;
+  Eigen::Vector3d p_tip, p_contact_body;
+  Eigen::MatrixXd tangent_tip, tangent_contact_body;  // 6 x columns
+};
+
+TetherRun RunTether(const TetherParameters& p, bool tangents) {
+  TetherRun out;
+  MultibodyWorld world;
+  world.SetContactLaw(PenaltyContactLaw{});
+  std::vector<int> bodies;
+  for (int k = 0; k < kBodies; ++k) {
+    RigidBodyProperties b;
+    b.mass = kSegmentMass;
+    // Body 2's contact point starts 1 um into the plane.
+    b.p_WoBo_W = Eigen::Vector3d((k + 1) * kSpacing, 0, k == 2 ? 0.499e-3 : 0.5e-3);
+    b.inertia_W = kSegmentInertia * Eigen::Matrix3d::Identity();
+    bodies.push_back(world.AddBody(b));
+  }
+  for (int k = 1; k < kBodies; ++k)
+    world.AddFieldElement(bodies[k - 1], bodies[k],
+                          Eigen::Vector3d((k + 0.5) * kSpacing, 0, 0.5e-3),
+                          Eigen::Matrix3d::Identity(), p.element);
+  const int vise = world.AddKinematicBody(Eigen::Vector3d(3 * kSpacing, 0, 0.5e-3));
+  for (int end : {0, kBodies - 1}) {
+    const int j = world.AddBallJoint(bodies[end], vise, world.GetBodyState(bodies[end]).p_WoBo_W);
+    world.SetBallJointFriction(j, 0.3, 0.1, 1e-3, 0.01);  // the rig's vise friction
+  }
+  // Press body 2 into the plane (bending the chain). No sideways load: with
+  // one, the contact and the vises switch between sticking and sliding
+  // within the differences' step, and the differences of whole runs stop
+  // being derivatives (their sign flips between steps of 1e-4 and 1e-5).
+  world.SetAppliedForce(bodies[2], Eigen::Vector3d(0.0, 0.0, -0.5));
+  constexpr int kColumns = FieldElementParameters::kCount + 1;
+  if (tangents) {
+    world.EnableTangents(kColumns);
+    for (int e = 0; e < world.num_field_elements(); ++e)
+      for (int c = 0; c < FieldElementParameters::kCount; ++c) {
+        std::array<double, FieldElementParameters::kCount> unit{};
+        unit[c] = 1.0;
+        world.SetFieldElementParameterTangent(e, c, FieldElementParameters::FromArray(unit));
+      }
+  }
+  for (int step = 0; step < kSteps; ++step) {
+    const bool moving = step < kMoveSteps;
+    world.SetKinematicVelocity(
+        vise, Eigen::Vector3d(0, 0, moving ? -p.shift / (kMoveSteps * kH) : 0.0));
+    if (tangents) {
+      Eigen::MatrixXd dv = Eigen::MatrixXd::Zero(3, kColumns);
+      if (moving) dv(2, kColumns - 1) = -1.0 / (kMoveSteps * kH);
+      world.SetKinematicVelocityTangent(vise, dv);
+    }
+    ContactIncident c;
+    c.body_a = bodies[2];
+    c.p_WoC_W = world.PointInWorld(bodies[2], kContactOffset_B);
+    c.normal_W = Eigen::Vector3d::UnitZ();
+    c.depth = std::max(0.0, -c.p_WoC_W.z());
+    world.SetContacts({c});
+    const StepStatus st = world.Step(kH);
+    if (!st.ok) {
+      out.ok = false;
+      out.message = st.message;
+      return out;
+    }
+  }
+  out.p_tip = world.GetBodyState(bodies[3]).p_WoBo_W;
+  out.p_contact_body = world.GetBodyState(bodies[2]).p_WoBo_W;
+  if (tangents) {
+    out.tangent_tip = world.BodyPoseTangent(bodies[3]);
+    out.tangent_contact_body = world.BodyPoseTangent(bodies[2]);
+  }
+  return out;
+}
+
+TetherParameters Perturbed(const TetherParameters& p, int column, double delta) {
+  TetherParameters q = p;
+  if (column < FieldElementParameters::kCount) {
+    std::array<double, FieldElementParameters::kCount> a = q.element.ToArray();
+    a[column] += delta;
+    q.element = FieldElementParameters::FromArray(a);
+  } else {
+    q.shift += delta;
+  }
+  return q;
+}
+
+double ParameterValue(const TetherParameters& p, int column) {
+  return column < FieldElementParameters::kCount ? p.element.ToArray()[column] : p.shift;
+}
+
+TEST(MultibodyWorldTangentTest, PoseTangentsMatchCentralDifferencesOfWholeRuns) {
+  const TetherParameters p = Nominal();
+  const TetherRun base = RunTether(p, /*tangents=*/true);
+  ASSERT_TRUE(base.ok) << base.message;
+  // The contact holds (body 2 pressed into the plane).
+  ASSERT_LT(base.p_contact_body.z(), 0.5e-3);
+  // Central differences with a step of 1e-4 of each value: truncation
+  // ~ (1e-4)^2 relative, round-off ~ 1e-16 * 1 mm / 1e-4 ~ 1e-12 mm.
+  constexpr double kRelativeStep = 1e-4;
+  // The tangent holds the contact and friction states and leaves out the
+  // second-order terms its file lists; measured here, its largest error is
+  // 4 % of the column's scale (x_l, whose elements cross the toe), 1-3 % on
+  // the others.
+  constexpr double kTangentTolerance = 5e-2;  // relative to the column's largest entry
+  int compared = 0;
+  for (int c = 0; c < FieldElementParameters::kCount + 1; ++c) {
+    const double value = ParameterValue(p, c);
+    const double delta = kRelativeStep * value;
+    const TetherRun plus = RunTether(Perturbed(p, c, delta), false);
+    const TetherRun minus = RunTether(Perturbed(p, c, -delta), false);
+    ASSERT_TRUE(plus.ok && minus.ok);
+    const Eigen::Vector3d fd_tip = (plus.p_tip - minus.p_tip) / (2 * delta);
+    const Eigen::Vector3d fd_contact = (plus.p_contact_body - minus.p_contact_body) / (2 * delta);
+    // Scale: the response to a 1 % change of the parameter, against a
+    // floor of 1 nm per 1 % (columns the chain hardly feels).
+    const double scale = std::max({fd_tip.cwiseAbs().maxCoeff(), fd_contact.cwiseAbs().maxCoeff(),
+                                   1e-9 / (0.01 * value)});
+    const Eigen::Vector3d t_tip = base.tangent_tip.col(c).head<3>();
+    const Eigen::Vector3d t_contact = base.tangent_contact_body.col(c).head<3>();
+    EXPECT_LT((t_tip - fd_tip).cwiseAbs().maxCoeff(), kTangentTolerance * scale)
+        << "column " << c << ": tangent "
+        << t_tip.transpose() << " vs differences " << fd_tip.transpose();
+    EXPECT_LT((t_contact - fd_contact).cwiseAbs().maxCoeff(), kTangentTolerance * scale)
+        << "column " << c << ": tangent " << t_contact.transpose() << " vs differences "
+        << fd_contact.transpose();
+    ++compared;
+  }
+  EXPECT_EQ(compared, 12);
+}
+
+TEST(MultibodyWorldTangentTest, TangentsNeedTheBandedStepAndStartAtZero) {
+  MultibodyWorld world;
+  world.SetStepMethod(StepMethod::kOdeRows);
+  EXPECT_THROW(world.EnableTangents(2), std::invalid_argument);
+  world.SetStepMethod(StepMethod::kBandedImplicit);
+  const int b = world.AddBody({1e-5, Eigen::Vector3d::Zero(), 1e-11 * Eigen::Matrix3d::Identity()});
+  world.EnableTangents(2);
+  EXPECT_EQ(world.num_tangent_columns(), 2);
+  EXPECT_EQ(world.BodyPoseTangent(b).norm(), 0.0);
+  EXPECT_THROW(world.SetStepMethod(StepMethod::kOdeRows), std::invalid_argument);
+  EXPECT_THROW(world.SetKinematicVelocityTangent(b, Eigen::MatrixXd::Zero(3, 3)),
+               std::invalid_argument);
+  // A free body under a parameter-free force: its tangent stays zero.
+  world.SetAppliedForce(b, Eigen::Vector3d(0, 1e-6, 0));
+  ASSERT_TRUE(world.Step(0.01).ok);
+  EXPECT_EQ(world.BodyPoseTangent(b).norm(), 0.0);
+}
+
+}  // namespace
+}  // namespace tessera
