@@ -67,6 +67,7 @@ int main(int argc, char** argv) {
   double doe_rms = NAN, ceres_rms = NAN;
   long doe_sims = 0, ceres_sims = 0;
   long ceres_sims_to_doe = -1;  // simulations until Ceres first matched the DOE's RMS
+  double ceres_equivalents_to_doe = -1.0;  // the same in plain-simulation equivalents
   double doe_time = 0, ceres_time = 0;
   if (run_doe) {
     DoeOptions o = DoeOptions::Thesis(!lean);
@@ -132,10 +133,15 @@ int main(int argc, char** argv) {
     if (run_doe) {
       // The same count as `tessera doe`'s table: the fit's history, accepted
       // points only, every fit simulation up to the end of that iteration.
-      ceres_sims_to_doe = SimulationsToReach(FitHistoryTsv(s), doe_rms);
+      // Tangent simulations count at their measured cost (equivalents).
+      const SimulationsReached reached = SimulationsToReach(FitHistoryTsv(s), doe_rms);
+      ceres_sims_to_doe = reached.simulations;
+      ceres_equivalents_to_doe = reached.equivalents;
       if (ceres_sims_to_doe > 0)
-        std::printf("Ceres reached the DOE's final RMS after %ld simulations (DOE / Ceres = %.1f)\n",
-                    ceres_sims_to_doe, double(doe_sims) / ceres_sims_to_doe);
+        std::printf("Ceres reached the DOE's final RMS after %ld simulations, %ld with tangents, "
+                    "%.0f equivalents (DOE / Ceres = %.1f)\n",
+                    ceres_sims_to_doe, reached.tangent_simulations, reached.equivalents,
+                    double(doe_sims) / reached.equivalents);
     }
   }
   std::printf("\n%-8s %14s %12s %10s\n", "method", "final_rms_mm", "simulations", "wall_s");
@@ -145,11 +151,11 @@ int main(int argc, char** argv) {
     // The baseline: the simulations Ceres needs to reach the DOE's final RMS
     // (equal or lower) against the DOE's own, at most 1/5. Ceres's total
     // (it goes on to the noise floor) is printed above.
-    const bool beats = ceres_sims_to_doe > 0 && ceres_sims_to_doe * 5 <= doe_sims;
-    std::printf("Ceres needed %ld simulations to reach the DOE's RMS, the DOE %ld: ratio %.3f; "
-                "thesis baseline (<= 1/5 at <= RMS) %s\n",
-                ceres_sims_to_doe, doe_sims,
-                ceres_sims_to_doe > 0 ? static_cast<double>(ceres_sims_to_doe) / std::max(1L, doe_sims) : NAN,
+    const bool beats = ceres_sims_to_doe > 0 && ceres_equivalents_to_doe * 5 <= doe_sims;
+    std::printf("Ceres needed %.0f simulation equivalents to reach the DOE's RMS, the DOE %ld: "
+                "ratio %.3f; thesis baseline (<= 1/5 at <= RMS) %s\n",
+                ceres_equivalents_to_doe, doe_sims,
+                ceres_sims_to_doe > 0 ? ceres_equivalents_to_doe / std::max(1L, doe_sims) : NAN,
                 beats ? "BEATEN" : "NOT beaten");
   }
   return 0;

@@ -144,11 +144,19 @@ DoeBatchSummary RunDoeBatch(const std::vector<std::string>& files, const DoeBatc
       // calibration's history.tsv.
       std::string to_reach = "- | -";
       if (fs::exists(dir / "history.tsv")) {
-        const long n = SimulationsToReach(ReadFileText((dir / "history.tsv").string()), s.final_rms);
-        if (n > 0) {
-          char ratio[32];
-          std::snprintf(ratio, sizeof(ratio), "%.1f", static_cast<double>(s.simulations) / n);
-          to_reach = std::to_string(n) + " | " + ratio;
+        const SimulationsReached n =
+            SimulationsToReach(ReadFileText((dir / "history.tsv").string()), s.final_rms);
+        if (n.simulations > 0) {
+          // Tangent simulations count at their measured cost.
+          char cell[96];
+          if (n.tangent_simulations > 0)
+            std::snprintf(cell, sizeof(cell), "%ld (%ld with tangents: %.0f equivalents) | %.1f",
+                          n.simulations, n.tangent_simulations, n.equivalents,
+                          static_cast<double>(s.simulations) / n.equivalents);
+          else
+            std::snprintf(cell, sizeof(cell), "%ld | %.1f", n.simulations,
+                          static_cast<double>(s.simulations) / n.equivalents);
+          to_reach = cell;
         } else {
           to_reach = "never | -";
         }

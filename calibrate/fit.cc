@@ -803,6 +803,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     summary.final_cost = summary.initial_cost;
     summary.simulations = fit.simulations() + (validate ? validate->simulations() : 0);
     summary.tangent_simulations = fit.tangent_simulations();
+    summary.tangent_cost_ratio = fit.tangent_cost_ratio();
     return summary;
   }
   summary.termination =
@@ -1028,6 +1029,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   }
   summary.simulations = fit.simulations() + (validate ? validate->simulations() : 0);
   summary.tangent_simulations = fit.tangent_simulations();
+  summary.tangent_cost_ratio = fit.tangent_cost_ratio();
   summary.wall_time =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;

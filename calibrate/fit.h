@@ -163,9 +163,11 @@ struct FitOptions {
   // the line search of such a pass interpolates costs only (quadratic).
   // "tangent": every full Jacobian from forward sensitivities, one
   // simulation with tangents per trial (RunVBlockTrial; about 1.9 times a
-  // plain one) instead of n: the exact derivative of each step with its
-  // contact and friction states held, so it sees none of the switching that
-  // finite differences resolve as noise (docs/integration.md).
+  // plain one) instead of n: the derivative of each step with its contact
+  // and friction states held (less two explicit terms that made it grow
+  // without bound), so it sees none of the switching that finite
+  // differences resolve as noise (docs/integration.md). A Jacobian whose
+  // tangents fail is taken by finite differences (tangent_fallbacks).
   // Secant passes repeat, each from a finite-difference Jacobian, while one
   // lowers the cost by more than restart_min_gain; then finite-difference
   // passes go on from there (restarts as configured), so the end point and
@@ -291,6 +293,10 @@ struct FitSummary {
   int iterations = 0;              // of the best start
   long simulations = 0;            // all starts, Jacobians, covariance, profile
   long tangent_simulations = 0;    // of them, with tangents (jacobian "tangent")
+  // Measured mean wall time of a fit trial's simulation with tangents over
+  // a plain one's (NaN without tangents): a tangent simulation's weight
+  // when simulations are compared.
+  double tangent_cost_ratio = NAN;
   double wall_time = 0.0;          // s
   std::uint64_t seed = 0;
   std::string jacobian;            // FitOptions::jacobian used

@@ -61,6 +61,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("iterations", s.iterations);
   j.Set("simulations", static_cast<double>(s.simulations));
   j.Set("tangent_simulations", static_cast<double>(s.tangent_simulations));
+  if (std::isfinite(s.tangent_cost_ratio)) j.Set("tangent_cost_ratio", s.tangent_cost_ratio);
   j.Set("wall_time_s", s.wall_time);
   j.Set("seed", static_cast<double>(s.seed));
   j.Set("jacobian", s.jacobian);
@@ -327,24 +328,28 @@ std::string FitTableMarkdown(const std::vector<FitTableColumn>& columns) {
 
 std::string FitHistoryTsv(const FitSummary& s) {
   std::string out =
-      "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\ttangent_simulations\n";
-  char buf[160];
+      "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\ttangent_simulations\t"
+      "simulation_equivalents\n";
+  const double weight = std::isfinite(s.tangent_cost_ratio) ? s.tangent_cost_ratio : 1.0;
+  char buf[200];
   for (size_t k = 0; k < s.starts.size(); ++k) {
     const StartResult& r = s.starts[k];
     for (size_t i = 0; i < r.history_cost.size(); ++i) {
       const double rmse = s.fit_residuals > 0 ? std::sqrt(2.0 * r.history_cost[i] / s.fit_residuals) : NAN;
       const int accepted = i < r.history_accepted.size() ? r.history_accepted[i] : 1;
+      const long sims = r.history_simulations[i];
       const long tangent =
           i < r.history_tangent_simulations.size() ? r.history_tangent_simulations[i] : 0;
-      std::snprintf(buf, sizeof(buf), "%zu\t%zu\t%d\t%.10g\t%.10g\t%ld\t%ld\n", k + 1, i,
-                    accepted, r.history_cost[i], rmse, r.history_simulations[i], tangent);
+      std::snprintf(buf, sizeof(buf), "%zu\t%zu\t%d\t%.10g\t%.10g\t%ld\t%ld\t%.6g\n", k + 1, i,
+                    accepted, r.history_cost[i], rmse, sims, tangent,
+                    static_cast<double>(sims - tangent) + weight * static_cast<double>(tangent));
       out += buf;
     }
   }
   return out;
 }
 
-long SimulationsToReach(const std::string& history_tsv, double rmse_mm) {
+SimulationsReached SimulationsToReach(const std::string& history_tsv, double rmse_mm) {
   std::istringstream in(history_tsv);
   std::string line;
   std::getline(in, line);  // header
@@ -354,9 +359,21 @@ long SimulationsToReach(const std::string& history_tsv, double rmse_mm) {
     int accepted = 0;
     double cost = 0.0, rmse = 0.0;
     if (!(row >> start >> iteration >> accepted >> cost >> rmse >> simulations)) continue;
-    if (accepted == 1 && rmse <= rmse_mm) return simulations;
+    if (accepted == 1 && rmse <= rmse_mm) {
+      SimulationsReached r;
+      r.simulations = simulations;
+      long tangent = 0;
+      double equivalents = 0.0;
+      if (row >> tangent >> equivalents) {
+        r.tangent_simulations = tangent;
+        r.equivalents = equivalents;
+      } else {
+        r.equivalents = static_cast<double>(simulations);
+      }
+      return r;
+    }
   }
-  return -1;
+  return {};
 }
 
 }  // namespace tessera

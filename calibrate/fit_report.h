@@ -26,13 +26,22 @@ FitTableColumn MakeFitTableColumn(const std::string& specimen, const FitSummary&
 std::string FitTableColumnToText(const FitTableColumn& c);
 
 // The fit's convergence history, one line per Ceres iteration of every start:
-// "start iteration accepted cost_mm2 rmse_mm simulations" (tab-separated,
-// with a header; accepted 1 or 0 (a rejected step's cost is its candidate's);
-// rmse over the fit trials' residuals; simulations since the fit began).
+// "start iteration accepted cost_mm2 rmse_mm simulations tangent_simulations
+// simulation_equivalents" (tab-separated, with a header; accepted 1 or 0 (a
+// rejected step's cost is its candidate's); rmse over the fit trials'
+// residuals; simulations since the fit began, how many of them carried
+// tangents, and their cost in plain simulations: the plain ones plus each
+// tangent one weighted by the fit's measured tangent_cost_ratio).
 std::string FitHistoryTsv(const FitSummary& s);
 // From such a text: the simulations after which the RMSE of an accepted
-// point first reached `rmse_mm` or less, or -1 when it never did.
-long SimulationsToReach(const std::string& history_tsv, double rmse_mm);
+// point first reached `rmse_mm` or less (simulations -1 when it never did);
+// histories without the tangent columns count no tangents.
+struct SimulationsReached {
+  long simulations = -1;
+  long tangent_simulations = 0;
+  double equivalents = -1.0;  // plain-simulation equivalents
+};
+SimulationsReached SimulationsToReach(const std::string& history_tsv, double rmse_mm);
 FitTableColumn FitTableColumnFromText(const std::string& specimen, const std::string& text);
 std::string FitTableCsv(const std::vector<FitTableColumn>& columns);
 std::string FitTableMarkdown(const std::vector<FitTableColumn>& columns);

@@ -1,5 +1,6 @@
 #include "calibrate/specimen_objective.h"
 
+#include <cmath>
 #include <stdexcept>
 
 #include "engine/units.h"
@@ -63,6 +64,12 @@ bool SpecimenObjective::Evaluate(const FieldElementParameters& tissue,
   return all_ok;
 }
 
+double SpecimenObjective::tangent_cost_ratio() const {
+  const long p = plain_done_.load(), t = tangent_done_.load();
+  if (p == 0 || t == 0) return NAN;
+  return (static_cast<double>(tangent_ns_.load()) / t) / (static_cast<double>(plain_ns_.load()) / p);
+}
+
 bool SpecimenObjective::EvaluateTrial(int i, const FieldElementParameters& tissue, double idisp,
                                       const TrialTangentRequest* tangents, double* residuals,
                                       double* jacobian, TrialEvaluation* evaluation) const {
@@ -89,6 +96,11 @@ bool SpecimenObjective::EvaluateTrial(int i, const FieldElementParameters& tissu
   ev.wall_time = r.summary.wall_time;
   ev.ok = r.summary.ok();
   ev.message = r.summary.message;
+  if (ev.ok) {
+    const long long ns = static_cast<long long>(1e9 * r.summary.wall_time);
+    (tangents ? tangent_ns_ : plain_ns_) += ns;
+    ++(tangents ? tangent_done_ : plain_done_);
+  }
   if (ev.ok) {
     ev.errors = CompareWithMeasured(r.series, t.measured);
     if (ev.errors.samples != t.residual_count) {

@@ -69,6 +69,10 @@ class SpecimenObjective {
   // carried tangents (each costs about 1.9 plain ones, docs/integration.md).
   long simulations() const { return simulations_.load(); }
   long tangent_simulations() const { return tangent_simulations_.load(); }
+  // Mean wall time of a simulation with tangents over that of a plain one
+  // (measured over this objective's completed simulations; NaN until both
+  // kinds have run).
+  double tangent_cost_ratio() const;
 
  private:
   const PreparedSpecimen& specimen_;
@@ -78,6 +82,9 @@ class SpecimenObjective {
   int num_residuals_ = 0;
   mutable std::atomic<long> simulations_{0};
   mutable std::atomic<long> tangent_simulations_{0};
+  // Wall time (ns) and count of completed plain and tangent simulations.
+  mutable std::atomic<long long> plain_ns_{0}, tangent_ns_{0};
+  mutable std::atomic<long> plain_done_{0}, tangent_done_{0};
 };
 
 }  // namespace tessera

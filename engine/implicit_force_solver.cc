@@ -31,7 +31,7 @@ void CheckBody(const std::vector<SolverBody>& bodies, int i, const char* what) {
 
 bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen::VectorXd& lo,
                 const Eigen::VectorXd& hi, Eigen::VectorXd* x_out, int* iterations,
-                int max_iterations) {
+                int max_iterations, BoxQpActiveSet* active_set) {
   // Block principal pivoting on the KKT conditions: free rows solve their
   // equations, rows at a bound keep the gradient g = S x - r pointing out of
   // the box (g >= 0 at lo, g <= 0 at hi). Each pass moves every violating row
@@ -42,6 +42,7 @@ bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen:
   Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
   int passes = 0;
   bool single = false;
+  Eigen::LDLT<Eigen::MatrixXd> factor;
   for (; passes < max_iterations; ++passes) {
     std::vector<int> free;
     for (int i = 0; i < n; ++i) {
@@ -58,8 +59,11 @@ bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen:
           if (state[i] != 0) rf(a) -= S(free[a], i) * x(i);
         for (int b = 0; b < m; ++b) Sf(a, b) = S(free[a], free[b]);
       }
-      const Eigen::VectorXd xf = Sf.ldlt().solve(rf);
+      factor.compute(Sf);
+      const Eigen::VectorXd xf = factor.solve(rf);
       for (int a = 0; a < m; ++a) x(free[a]) = xf(a);
+    } else {
+      factor = Eigen::LDLT<Eigen::MatrixXd>();
     }
     const Eigen::VectorXd g = S * x - r;
     std::vector<int> violating;
@@ -72,6 +76,10 @@ bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen:
     if (violating.empty()) {
       *x_out = x;
       *iterations = passes + 1;
+      if (active_set) {
+        active_set->state = state;
+        active_set->free_factor = std::move(factor);
+      }
       return true;
     }
     if (passes >= 10) single = true;
@@ -205,6 +213,45 @@ void ImplicitForceSolver::BackwardInPlace(Eigen::Ref<Eigen::VectorXd> r) const {
   }
 }
 
+void ImplicitForceSolver::ForwardInPlace(RowMajorMatrix* R) const {
+  const int n = 6 * n_band_;
+  const int p = half_band_;
+  const int w = p + 1;
+  const int c = static_cast<int>(R->cols());
+  const double* L = band_.data();
+  for (int i = 0; i < n; ++i) {
+    const double* Li = L + static_cast<size_t>(i) * w - i + p;
+    auto ri = R->row(i);
+    for (int k = std::max(0, i - p); k < i; ++k) ri.noalias() -= Li[k] * R->row(k);
+    ri /= Li[i];
+  }
+  if (n_border_ > 0 && c > 0) {
+    auto z = R->bottomRows(6 * n_border_);
+    z.noalias() -= x_.transpose() * R->topRows(n);
+    schur_.matrixL().solveInPlace(z);
+  }
+}
+
+void ImplicitForceSolver::BackwardInPlace(RowMajorMatrix* R) const {
+  const int n = 6 * n_band_;
+  const int p = half_band_;
+  const int w = p + 1;
+  const int c = static_cast<int>(R->cols());
+  const double* L = band_.data();
+  if (n_border_ > 0 && c > 0) {
+    auto z = R->bottomRows(6 * n_border_);
+    schur_.matrixU().solveInPlace(z);
+    R->topRows(n).noalias() -= x_ * z;
+  }
+  for (int i = n - 1; i >= 0; --i) {
+    auto ri = R->row(i);
+    const int k1 = std::min(n - 1, i + p);
+    for (int k = i + 1; k <= k1; ++k)
+      ri.noalias() -= L[static_cast<size_t>(k) * w - k + p + i] * R->row(k);
+    ri /= L[static_cast<size_t>(i) * w - i + p + i];
+  }
+}
+
 ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<SolverBody>& bodies,
                                                 const std::vector<SoftCoupling>& couplings,
                                                 const std::vector<HardRow>& hard_rows) {
@@ -332,7 +379,7 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
   ForwardInPlace(u_all);
   tangent_ready_ = false;
   active_.clear();
-  row_state_.clear();
+  active_set_.state.clear();
   std::vector<int>& active = active_;  // hard rows acting on a dynamic body
   for (int r = 0; r < static_cast<int>(hard_rows.size()); ++r)
     if (IsDynamic(bodies, hard_rows[r].body_a) || IsDynamic(bodies, hard_rows[r].body_b))
@@ -386,10 +433,11 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
     }
     Eigen::VectorXd lambda;
     if (!bounded) {
-      Eigen::LDLT<Eigen::MatrixXd> ldlt(S);
-      lambda = ldlt.solve(rhs);
-      if (ldlt.info() != Eigen::Success) lambda.setConstant(NAN);
-    } else if (!SolveBoxQp(S, rhs, lo, hi, &lambda, &sol.box_iterations)) {
+      active_set_.state.assign(nh, 0);
+      active_set_.free_factor.compute(S);
+      lambda = active_set_.free_factor.solve(rhs);
+      if (active_set_.free_factor.info() != Eigen::Success) lambda.setConstant(NAN);
+    } else if (!SolveBoxQp(S, rhs, lo, hi, &lambda, &sol.box_iterations, 50, &active_set_)) {
       sol.message = "the bounded hard rows did not settle";
       return sol;
     }
@@ -398,13 +446,7 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
       return sol;
     }
     u_all.noalias() += h * (W * lambda);
-    row_state_.assign(nh, 0);
-    for (int k = 0; k < nh; ++k) {
-      sol.lambda_hard[active[k]] = lambda(k);
-      // SolveBoxQp returns rows at a bound exactly at it.
-      if (bounded && lambda(k) == lo(k) && std::isfinite(lo(k))) row_state_[k] = -1;
-      if (bounded && lambda(k) == hi(k) && std::isfinite(hi(k))) row_state_[k] = 1;
-    }
+    for (int k = 0; k < nh; ++k) sol.lambda_hard[active[k]] = lambda(k);
   }
   BackwardInPlace(u_all);
 
@@ -449,37 +491,38 @@ bool ImplicitForceSolver::SolveTangent(const std::vector<Eigen::MatrixXd>& db,
       drhs.cols() != columns || dlambda_bound.cols() != columns)
     throw std::invalid_argument("ImplicitForceSolver::SolveTangent: hard-row sizes do not match");
   const int ndof = 6 * (n_band_ + n_border_);
-  Eigen::MatrixXd z = Eigen::MatrixXd::Zero(ndof, columns);
+  RowMajorMatrix z = RowMajorMatrix::Zero(ndof, columns);
   for (int i = 0; i < nbodies; ++i) {
     if (kinematic_[i]) continue;
     if (db[i].rows() != 6 || db[i].cols() != columns)
       throw std::invalid_argument("ImplicitForceSolver::SolveTangent: db must be 6 x columns");
     z.middleRows<6>(DofOf(i)) = db[i];
   }
-  for (int c = 0; c < columns; ++c) ForwardInPlace(z.col(c));
+  ForwardInPlace(&z);
   dlambda->setZero(num_hard_rows_, columns);
   const int nh = static_cast<int>(active_.size());
   if (nh > 0) {
+    const std::vector<int>& state = active_set_.state;
     std::vector<int> free, fixed;
-    for (int k = 0; k < nh; ++k) (row_state_[k] == 0 ? free : fixed).push_back(k);
+    for (int k = 0; k < nh; ++k) (state[k] == 0 ? free : fixed).push_back(k);
     Eigen::MatrixXd dl = Eigen::MatrixXd::Zero(nh, columns);
     for (int k : fixed) dl.row(k) = dlambda_bound.row(active_[k]);
     if (!free.empty()) {
       const int m = static_cast<int>(free.size());
-      Eigen::MatrixXd sf(m, m), rf(m, columns);
+      Eigen::MatrixXd rf(m, columns);
       const Eigen::MatrixXd wz = w_.transpose() * z;
       for (int a = 0; a < m; ++a) {
         rf.row(a) = drhs.row(active_[free[a]]) - wz.row(free[a]);
         for (int k : fixed) rf.row(a) -= s_(free[a], k) * dl.row(k);
-        for (int b = 0; b < m; ++b) sf(a, b) = s_(free[a], free[b]);
       }
-      const Eigen::MatrixXd x = sf.ldlt().solve(rf);
+      // The solve's own factorisation of the free rows.
+      const Eigen::MatrixXd x = active_set_.free_factor.solve(rf);
       for (int a = 0; a < m; ++a) dl.row(free[a]) = x.row(a);
     }
     z.noalias() += h_ * (w_ * dl);
     for (int k = 0; k < nh; ++k) dlambda->row(active_[k]) = dl.row(k);
   }
-  for (int c = 0; c < columns; ++c) BackwardInPlace(z.col(c));
+  BackwardInPlace(&z);
   du->assign(nbodies, Eigen::MatrixXd::Zero(6, columns));
   for (int i = 0; i < nbodies; ++i)
     if (!kinematic_[i]) (*du)[i] = z.middleRows<6>(DofOf(i));

@@ -95,9 +95,15 @@ struct ImplicitStepSolution {
 // min 1/2 x^T S x - r^T x subject to lo <= x <= hi, S symmetric positive
 // definite (n small). Exact active-set iteration; returns false when it does
 // not settle within max_iterations (x is then the last feasible iterate).
+// On success, optionally: each row's final state (0 free, -1 at lo, +1 at
+// hi) and the factorisation of S over the free rows (ascending order).
+struct BoxQpActiveSet {
+  std::vector<int> state;
+  Eigen::LDLT<Eigen::MatrixXd> free_factor;
+};
 bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen::VectorXd& lo,
                 const Eigen::VectorXd& hi, Eigen::VectorXd* x, int* iterations,
-                int max_iterations = 50);
+                int max_iterations = 50, BoxQpActiveSet* active_set = nullptr);
 
 class ImplicitForceSolver {
  public:
@@ -149,7 +155,8 @@ class ImplicitForceSolver {
   bool tangent_ready_ = false;
   Eigen::MatrixXd w_;
   Eigen::MatrixXd s_;
-  std::vector<int> active_, row_state_;
+  std::vector<int> active_;
+  BoxQpActiveSet active_set_;  // of the rows in active_
   std::vector<char> kinematic_;
   int num_hard_rows_ = 0;
   double h_ = 0.0;
@@ -159,6 +166,11 @@ class ImplicitForceSolver {
   // entries before first_nonzero (zero in r), and r <- L^-T r.
   void ForwardInPlace(Eigen::Ref<Eigen::VectorXd> r, int first_nonzero = 0) const;
   void BackwardInPlace(Eigen::Ref<Eigen::VectorXd> r) const;
+  // The same for several right-hand sides at once (the rows of R, each a
+  // contiguous row of the columns).
+  using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  void ForwardInPlace(RowMajorMatrix* R) const;
+  void BackwardInPlace(RowMajorMatrix* R) const;
   void AddBlock(int slot_a, int slot_b, const Eigen::Matrix<double, 6, 6>& block);
   int DofOf(int body) const;  // first dof of a dynamic body in the solve vector
 };

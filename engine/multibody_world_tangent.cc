@@ -11,11 +11,9 @@
 //     db = M du + h sum_c [J_c^T (df0_c - dA_c y+_c) + dJ_c^T lambda_c],
 // and the position update dX+ = dX + h du+ (dX = [dp; dtheta], dtheta the
 // small rotation in W). What enters:
-//  - field elements: df0 = -T (K_t dq + df_el/dp dp) plus the rotation of
-//    the element frame Ej with body j (the wrench lambda and the row
-//    impedance D = T A_E T^T turn with it), dA = T (h dK_t/dp + dC/dp)
-//    T^T; dq from the markers' motion, exact in translation and, through
-//    SO(3)'s inverse left Jacobian, in the relative rotation;
+//  - field elements: df0 = -T (K_t dq + df_el/dp dp), dA = T (h dK_t/dp +
+//    dC/dp) T^T; dq from the markers' motion, exact in translation and,
+//    through SO(3)'s inverse left Jacobian, in the relative rotation;
 //  - the lever arms of element and contact forces (the point of action
 //    moving with the body): d(r x F) = dr x F;
 //  - penalty contacts: df0 = k_t(d) dd with dd = -n . (dp_C on a - dp_C on b)
@@ -29,12 +27,18 @@
 //    toe's K_t(0, 0) with x_theta, the contact's h k_t(d) + B(d) with d.
 // Left out (second order for the slow, nearly quasi-static tests here): the
 // change of the contact normals, of the friction rows' viscous slope, of
-// the hard rows' directions and the gyroscopic torque; and the turning of a
-// sliding contact's friction axes with its slip (t1 = v_t / |v_t|, so
-// dt1 ~ dv_t / |v_t|): that term is explicit in the step and, near the
-// stiction speed, made the tangents grow without bound on a shipped
-// specimen (14L, 10^48 after 20 s), while without it they matched central
-// differences to 1-9 % on its six largest columns.
+// the hard rows' directions and the gyroscopic torque. And two terms of
+// the step that are explicit in it and, in the tangent, made it grow
+// without bound on shipped specimens while the simulation itself stayed
+// bounded (the simulation is not smooth there: contacts and friction
+// switch, and a segment whose rotational stiffnesses sit at their lower
+// bounds turns step by step): the turning of a sliding contact's friction
+// axes with its slip (t1 = v_t / |v_t|, dt1 ~ dv_t / |v_t|; 14L at the
+// thesis's initial set, 10^48 after 20 s), and the turning of an element's
+// wrench and impedance with its frame Ej (dlambda = dtheta_j x lambda; 11L
+// and 14L with T_theta and T_r at their lower bounds, 10^3 mm per unit).
+// Without them the tangents match central differences of whole runs on the
+// columns that move the curve by 0.05-1 mm per unit (docs/integration.md).
 #include <cmath>
 #include <string>
 #include <vector>
@@ -161,19 +165,13 @@ bool MultibodyWorld::Impl::PropagateTangents(double h, const ImplicitStepSolutio
       df_el.col(col) += t.elastic;
       dA_y.col(col) = (h * t.tangent_stiffness + t.damping) * y_E;
     }
-    // dl = -T (df_el + dA y_E) plus Ej turning with body j by dtheta_j: the
-    // wrench lambda = f0 - D y (D = T A_E T^T) turns with it, and D as a
-    // tensor: d lambda = dtheta_j x lambda + D (dtheta_j x y) per 3-block.
+    // dl = -T (df_el + dA y_E). Ej turning with body j would also turn the
+    // wrench (dtheta_j x lambda) and the impedance; those terms are left out
+    // (see the file comment).
     const RowVector& lambda = sol.lambda[k];
-    const Matrix6d D = c.A;
-    Eigen::MatrixXd turn_y(6, nc);  // dtheta_j x y per 3-block
-    turn_y.topRows<3>() = -Skew(y.head<3>()) * dth_j;
-    turn_y.bottomRows<3>() = -Skew(y.tail<3>()) * dth_j;
-    Eigen::MatrixXd dl = D * turn_y;
-    dl.topRows<3>() += -R * (df_el.topRows<3>() + dA_y.topRows<3>()) -
-                       Skew(lambda.head<3>()) * dth_j;
-    dl.bottomRows<3>() += -R * (df_el.bottomRows<3>() + dA_y.bottomRows<3>()) -
-                          Skew(lambda.tail<3>()) * dth_j;
+    Eigen::MatrixXd dl(6, nc);
+    dl.topRows<3>() = -R * (df_el.topRows<3>() + dA_y.topRows<3>());
+    dl.bottomRows<3>() = -R * (df_el.bottomRows<3>() + dA_y.bottomRows<3>());
     add_coupling(c, std::move(dl), lambda.head<3>(), 0.5 * (dp_i + dp_j));
   }
 

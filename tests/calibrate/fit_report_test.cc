@@ -14,6 +14,7 @@ namespace {
 FitSummary TwoStartSummary() {
   FitSummary s{ParameterVector(ParameterSet{}, {"a"}, {}, ParameterBounds{})};
   s.fit_residuals = 200;
+  s.tangent_cost_ratio = 1.5;
   StartResult first, second;
   first.history_cost = {100.0, 1.0, 0.0004, 0.01};
   first.history_accepted = {1, 1, 0, 1};  // a rejected candidate below the target
@@ -30,26 +31,36 @@ TEST(FitReport, HistoryHasOneLinePerIterationWithTheRmseOfTheCost) {
   const std::string tsv = FitHistoryTsv(TwoStartSummary());
   // RMSE = sqrt(2 cost / m): cost 0.01 mm^2 over m = 200 residuals gives
   // sqrt(1e-4) = 0.01 mm; cost 100 gives 1 mm. A start without recorded
-  // tangent counts has none.
+  // tangent counts has none; the tangent start's 3 tangent simulations
+  // weigh 1.5 each: 41 - 3 + 3 * 1.5 = 42.5 equivalents.
   EXPECT_EQ(tsv,
-            "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\ttangent_simulations\n"
-            "1\t0\t1\t100\t1\t1\t0\n"
-            "1\t1\t1\t1\t0.1\t14\t0\n"
-            "1\t2\t0\t0.0004\t0.002\t15\t0\n"
-            "1\t3\t1\t0.01\t0.01\t27\t0\n"
-            "2\t0\t1\t50\t0.7071067812\t28\t0\n"
-            "2\t1\t1\t0.0025\t0.005\t41\t3\n");
+            "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\ttangent_simulations\t"
+            "simulation_equivalents\n"
+            "1\t0\t1\t100\t1\t1\t0\t1\n"
+            "1\t1\t1\t1\t0.1\t14\t0\t14\n"
+            "1\t2\t0\t0.0004\t0.002\t15\t0\t15\n"
+            "1\t3\t1\t0.01\t0.01\t27\t0\t27\n"
+            "2\t0\t1\t50\t0.7071067812\t28\t0\t28\n"
+            "2\t1\t1\t0.0025\t0.005\t41\t3\t42.5\n");
 }
 
 TEST(FitReport, SimulationsToReachIsTheFirstIterationAtOrBelowTheTarget) {
   const std::string tsv = FitHistoryTsv(TwoStartSummary());
-  EXPECT_EQ(SimulationsToReach(tsv, 2.0), 1);     // the start already
-  EXPECT_EQ(SimulationsToReach(tsv, 0.1), 14);    // equal counts as reached
-  EXPECT_EQ(SimulationsToReach(tsv, 0.05), 27);     // not the rejected candidate at 15
-  EXPECT_EQ(SimulationsToReach(tsv, 0.006), 41);  // only the second start
-  EXPECT_EQ(SimulationsToReach(tsv, 0.001), -1);  // never
-  EXPECT_EQ(SimulationsToReach("", 1.0), -1);
-  EXPECT_EQ(SimulationsToReach("header\nnot a row\n", 1.0), -1);
+  EXPECT_EQ(SimulationsToReach(tsv, 2.0).simulations, 1);     // the start already
+  EXPECT_EQ(SimulationsToReach(tsv, 0.1).simulations, 14);    // equal counts as reached
+  EXPECT_EQ(SimulationsToReach(tsv, 0.05).simulations, 27);   // not the rejected candidate at 15
+  const SimulationsReached second = SimulationsToReach(tsv, 0.006);  // only the second start
+  EXPECT_EQ(second.simulations, 41);
+  EXPECT_EQ(second.tangent_simulations, 3);
+  EXPECT_DOUBLE_EQ(second.equivalents, 42.5);
+  EXPECT_EQ(SimulationsToReach(tsv, 0.001).simulations, -1);  // never
+  EXPECT_EQ(SimulationsToReach("", 1.0).simulations, -1);
+  EXPECT_EQ(SimulationsToReach("header\nnot a row\n", 1.0).simulations, -1);
+  // A history of the six earlier columns: no tangents, equivalents = simulations.
+  const SimulationsReached old = SimulationsToReach("h\n1\t0\t1\t1\t0.5\t7\n", 1.0);
+  EXPECT_EQ(old.simulations, 7);
+  EXPECT_EQ(old.tangent_simulations, 0);
+  EXPECT_DOUBLE_EQ(old.equivalents, 7.0);
 }
 
 TEST(FitReport, JsonAndTableCarryTheValidationCheckAndTheReasons) {
