@@ -5,6 +5,7 @@
 #include <chrono>
 #include <memory>
 #include <cmath>
+#include <cstdio>
 #include <mutex>
 #include <optional>
 #include <random>
@@ -707,6 +708,14 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     // point goes on while it gains more than restart_min_gain, at most
     // `restarts` times.
     bool secant_phase = options.jacobian == "secant";
+    // Tangent mode: a tangent pass first. One that ends above
+    // extra_start_noise_ratio x the noise floor has stalled (the tangents
+    // miss the slope that the contacts' switching adds, which finite
+    // differences of 1 % see) and hands over to finite-difference passes
+    // from its end point, under the restarts' rules; one at the floor ends
+    // the start.
+    bool tangent_phase = options.jacobian == "tangent";
+    std::string tangent_message;
     bool pass_converged = false;
     double pass_cost = INFINITY;
     std::string secant_message, pass_message, fd_messages;
@@ -715,7 +724,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       so.max_num_iterations = options.max_iterations - iterations;
       if (so.max_num_iterations <= 0) break;
       cost->set_secant(secant_phase);
-      cost->set_tangent(options.jacobian == "tangent");
+      cost->set_tangent(tangent_phase);
       cost->set_directional_line_search(options.line_search_gradient == "directional");
       cost->RequireFiniteDifferenceJacobian();
       // A secant pass's line search interpolates costs only (a trial
@@ -763,6 +772,19 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         if (!gained || !pass_converged) secant_phase = false;
         continue;
       }
+      if (tangent_phase) {
+        tangent_message += "tangent pass: " + pass_message;
+        if (!pass_converged) break;
+        if (std::isfinite(summary.noise_floor) &&
+            FitRmse(pass_cost) <= options.extra_start_noise_ratio * summary.noise_floor)
+          break;
+        char why[96];
+        std::snprintf(why, sizeof(why), "; above %.3g x the noise floor: finite differences; ",
+                      options.extra_start_noise_ratio);
+        tangent_message += why;
+        tangent_phase = false;
+        continue;
+      }
       ++fd_passes;
       fd_messages += (fd_messages.empty() ? "" : "; ") + ("pass " + std::to_string(passes) + ": ") + pass_message;
       if (!pass_converged) break;
@@ -790,7 +812,8 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     r.simulations = fit.simulations() - sims_before;
     r.unknowns = u;
     r.cost = pass_cost;
-    r.message = secant_message + (fd_messages.empty() ? pass_message : fd_messages);
+    r.message = secant_message + tangent_message +
+                (fd_messages.empty() ? (tangent_message.empty() ? pass_message : "") : fd_messages);
     r.converged = ss.IsSolutionUsable() && pass_converged;
     r.usable = ss.IsSolutionUsable();
     summary.starts.push_back(r);

@@ -167,7 +167,9 @@ struct FitOptions {
   // and friction states held (less two explicit terms that made it grow
   // without bound), so it sees none of the switching that finite
   // differences resolve as noise (docs/integration.md). A Jacobian whose
-  // tangents fail is taken by finite differences (tangent_fallbacks).
+  // tangents fail is taken by finite differences (tangent_fallbacks), and a
+  // tangent pass that ends above extra_start_noise_ratio x the noise floor
+  // hands over to finite-difference passes from its end point.
   // Secant passes repeat, each from a finite-difference Jacobian, while one
   // lowers the cost by more than restart_min_gain; then finite-difference
   // passes go on from there (restarts as configured), so the end point and

@@ -221,8 +221,10 @@ void CheckRunStatistics(const FitSummary* summary_) {
     if (summary_->jacobian == "secant") {
       EXPECT_GE(r.passes, 2);
     } else {
+      // The tangent mode may add one finite-difference pass after its
+      // tangent pass (a stall above the floor).
       EXPECT_GE(r.passes, 1);
-      EXPECT_LE(r.passes, 1 + restarts);
+      EXPECT_LE(r.passes, 1 + restarts + (summary_->jacobian == "tangent" ? 1 : 0));
     }
     // Ceres counts its iteration 0 among the successful steps.
     EXPECT_EQ(r.successful_steps + r.unsuccessful_steps, r.iterations);
@@ -328,9 +330,11 @@ TEST_F(FitSecantTest, SyntheticTwin) {
 }
 
 // The same twin fitted with tangent Jacobians (one start): it reaches the
-// noise with fewer simulations than forward differences would take (each
-// Jacobian one simulation with tangents instead of n = 4), and every full
-// Jacobian came from tangents (no fallback to differences).
+// noise with fewer simulations than forward differences take (each Jacobian
+// one simulation with tangents instead of n = 4; measured: 22 simulations,
+// 8 of them with tangents, against FitDirectionalTest's 50), every full
+// Jacobian came from tangents (no fallback), and its one tangent pass ends
+// at the floor, so no finite-difference pass follows.
 class FitTangentTest : public TwinFitTest {
  protected:
   static void SetUpTestSuite() {
@@ -358,6 +362,8 @@ TEST_F(FitTangentTest, ReachesTheNoiseWithTangentJacobians) {
   EXPECT_EQ(summary_->jacobian, "tangent");
   EXPECT_GT(r.jacobian_evaluations, 0);
   EXPECT_EQ(r.tangent_fallbacks, 0);
+  EXPECT_EQ(r.passes, 1);
+  EXPECT_NE(r.message.find("tangent pass"), std::string::npos) << r.message;
   // One tangent simulation per full Jacobian of the fit (one fit trial).
   EXPECT_GE(summary_->tangent_simulations, r.jacobian_evaluations);
 }
