@@ -162,7 +162,7 @@ struct FitOptions {
   // simulations, or secant_columns where the point's residuals are known);
   // the line search of such a pass interpolates costs only (quadratic).
   // "tangent": every full Jacobian from forward sensitivities, one
-  // simulation with tangents per trial (RunVBlockTrial; about 1.9 times a
+  // simulation with tangents per trial (RunVBlockTrial; about 1.7 times a
   // plain one) instead of n: the derivative of each step with its contact
   // and friction states held (less two explicit terms that made it grow
   // without bound), so it sees none of the switching that finite

@@ -66,7 +66,7 @@ class SpecimenObjective {
                      TrialEvaluation* evaluation) const;
 
   // Simulations run so far (thread-safe counter), and how many of them
-  // carried tangents (each costs about 1.9 plain ones, docs/integration.md).
+  // carried tangents (each costs about 1.7 plain ones, docs/integration.md).
   long simulations() const { return simulations_.load(); }
   long tangent_simulations() const { return tangent_simulations_.load(); }
   // Mean wall time of a simulation with tangents over that of a plain one
