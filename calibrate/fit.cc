@@ -225,17 +225,8 @@ class SpecimenCost : public ceres::CostFunction {
           for (int row = 0; row < m; ++row)
             J(row, probes[i].column) = (rc[i][row] - r0[row]) / probes[i].h;
       }
-      std::lock_guard<std::mutex> lock(cache_mutex_);
-      cached_ = true;
-      cached_exact_ = !directional && (!have_previous || static_cast<int>(probes.size()) == n);
-      cached_u_ = u;
-      cached_r_ = r0;
-      cached_j_.assign(jacobians[0], jacobians[0] + static_cast<size_t>(m) * n);
-      if (cached_exact_) {
-        anchor_ = true;
-        anchor_u_ = u;
-        anchor_j_ = cached_j_;
-      }
+      CacheJacobian(u, r0, jacobians[0],
+                    !directional && (!have_previous || static_cast<int>(probes.size()) == n));
     }
     return true;
   }
@@ -299,16 +290,26 @@ class SpecimenCost : public ceres::CostFunction {
     for (int t = 0; t < trials; ++t)
       std::copy(jt[t].begin(), jt[t].end(),
                 jacobian + static_cast<size_t>(objective_.trials()[t].residual_offset) * n);
+    CacheJacobian(u, r, jacobian, true);
+    return true;
+  }
+
+  // The last evaluation with a Jacobian (row-major m x n at u); an exact one
+  // is also the anchor of the directional line-search Jacobians.
+  void CacheJacobian(const std::vector<double>& u, const std::vector<double>& r,
+                     const double* jacobian, bool exact) const {
+    const size_t size = static_cast<size_t>(num_residuals()) * parameters_.num_free();
     std::lock_guard<std::mutex> lock(cache_mutex_);
     cached_ = true;
-    cached_exact_ = true;
+    cached_exact_ = exact;
     cached_u_ = u;
     cached_r_ = r;
-    cached_j_.assign(jacobian, jacobian + static_cast<size_t>(m) * n);
-    anchor_ = true;
-    anchor_u_ = u;
-    anchor_j_ = cached_j_;
-    return true;
+    cached_j_.assign(jacobian, jacobian + size);
+    if (exact) {
+      anchor_ = true;
+      anchor_u_ = u;
+      anchor_j_ = cached_j_;
+    }
   }
 
   // SecantUpdate of j (row-major m x n, at u0 with residuals r0) along the

@@ -208,16 +208,17 @@ bool MultibodyWorld::Impl::PropagateTangents(double h, const ImplicitStepSolutio
     add_coupling(c, (k_t - d_impedance * y_c) * dd, F, dp_C);
   }
 
-  // Vise friction rows at their bound mu |R| arm follow the last step's
-  // reaction R (the bound is explicit in it): d bound = mu arm R.dR / |R|.
+  // Vise friction rows at their bound fmax = mu |R| arm follow the last
+  // step's reaction R (the bound is explicit in it):
+  // d fmax = mu arm R.dR / |R| = fmax R.dR / |R|^2.
   for (int r = first_friction_row; r < first_contact_row; ++r) {
-    const BallJoint& b = balls[friction_joint[r - first_friction_row]];
-    const size_t k = static_cast<size_t>(&b - balls.data());
+    const int k = friction_joint[r - first_friction_row];
+    const BallJoint& b = balls[k];
     const Eigen::Vector3d R = ToEigen(b.feedback.f1);
-    if (!(R.norm() > 0.0) || !(b.fmax > 0.0)) continue;
-    const double mu = b.fmax / (R.norm() * b.arm);
+    if (!(R.squaredNorm() > 0.0) || !(b.fmax > 0.0)) continue;
     const double side = sol.lambda_hard[r] < 0.0 ? -1.0 : 1.0;
-    dlambda_bound.row(r) = (side * mu * b.arm / R.norm()) * (R.transpose() * ball_reaction_tangent[k]);
+    dlambda_bound.row(r) =
+        (side * b.fmax / R.squaredNorm()) * (R.transpose() * ball_reaction_tangent[k]);
   }
 
   // Hard rows: targets moving with the anchors (ball joints' ERP), known

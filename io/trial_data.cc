@@ -58,7 +58,7 @@ std::vector<SampleInterpolation> InterpolationAtMeasuredTimes(const std::vector<
     const double ti = t.time_s[i];
     if (ti < m.compare_from - 1e-12 || ti > sim_time.back() + 1e-9) continue;
     while (j + 2 < sim_time.size() && sim_time[j + 1] < ti) ++j;
-    out.push_back({j, std::clamp((ti - sim_time[j]) / (sim_time[j + 1] - sim_time[j]), 0.0, 1.0)});
+    out.push_back({i, j, std::clamp((ti - sim_time[j]) / (sim_time[j + 1] - sim_time[j]), 0.0, 1.0)});
   }
   return out;
 }
@@ -68,15 +68,10 @@ ErrorMeasures CompareWithMeasured(const TrialSeries& sim, const MeasuredTrial& m
   const PreprocessedTrial& t = m.trial;
   if (sim.time.size() < 2) return e;
   double sum = 0.0;
-  const std::vector<SampleInterpolation> at = InterpolationAtMeasuredTimes(sim.time, m);
-  size_t k = 0;
-  for (size_t i = 0; i < t.time_s.size(); ++i) {
-    const double ti = t.time_s[i];
-    if (ti < m.compare_from - 1e-12 || ti > sim.time.back() + 1e-9) continue;
-    const SampleInterpolation& w = at[k++];
+  for (const SampleInterpolation& w : InterpolationAtMeasuredTimes(sim.time, m)) {
     const double s = sim.displacement[w.j] + w.u * (sim.displacement[w.j + 1] - sim.displacement[w.j]);
-    const double d = t.displacement_m[i];
-    e.time.push_back(ti);
+    const double d = t.displacement_m[w.i];
+    e.time.push_back(t.time_s[w.i]);
     e.simulated.push_back(s);
     e.measured.push_back(d);
     sum += (s - d) * (s - d);

@@ -45,8 +45,10 @@ struct ErrorMeasures {
 ErrorMeasures CompareWithMeasured(const TrialSeries& simulated, const MeasuredTrial& measured);
 
 // The interpolation CompareWithMeasured uses, per compared sample: the
-// simulated sample j and weight u, value = (1 - u) v[j] + u v[j + 1].
+// measured sample i, the simulated sample j and weight u, value =
+// (1 - u) v[j] + u v[j + 1].
 struct SampleInterpolation {
+  size_t i = 0;
   size_t j = 0;
   double u = 0.0;
 };
