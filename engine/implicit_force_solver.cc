@@ -27,11 +27,34 @@ void CheckBody(const std::vector<SolverBody>& bodies, int i, const char* what) {
                                 std::to_string(i) + " out of range");
 }
 
+// The band part of r <- L^-1 r for the columns of the row-major block
+// `rows` (n rows of `stride` doubles; L's band row-major, half-band p),
+// at row i over its first live(i) columns (all when live is null; columns
+// beyond are zero there): per column the products of the scalar
+// substitution, subtracted in the same order, the columns' independent
+// updates vectorised.
+void BandForwardRows(const double* L, int n, int p, double* rows, int stride, const int* live) {
+  const int w = p + 1;
+  for (int i = 0; i < n; ++i) {
+    const int m = live != nullptr ? live[i] : stride;
+    if (m == 0) continue;
+    const double* Li = L + static_cast<size_t>(i) * w - i + p;
+    double* __restrict ri = rows + static_cast<size_t>(i) * stride;
+    for (int k = std::max(0, i - p); k < i; ++k) {
+      const double l = Li[k];
+      const double* __restrict rk = rows + static_cast<size_t>(k) * stride;
+      for (int c = 0; c < m; ++c) ri[c] -= l * rk[c];
+    }
+    const double d = Li[i];
+    for (int c = 0; c < m; ++c) ri[c] /= d;
+  }
+}
+
 }  // namespace
 
 bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen::VectorXd& lo,
                 const Eigen::VectorXd& hi, Eigen::VectorXd* x_out, int* iterations,
-                int max_iterations, BoxQpActiveSet* active_set) {
+                int max_iterations, BoxQpActiveSet* active_set, const std::vector<int>* initial_state) {
   // Block principal pivoting on the KKT conditions: free rows solve their
   // equations, rows at a bound keep the gradient g = S x - r pointing out of
   // the box (g >= 0 at lo, g <= 0 at hi). Each pass moves every violating row
@@ -39,6 +62,15 @@ bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen:
   // (Murty's rule), which terminates.
   const int n = static_cast<int>(r.size());
   std::vector<int> state(n, 0);  // 0 free, -1 at lo, +1 at hi
+  if (initial_state != nullptr) {
+    if (static_cast<int>(initial_state->size()) != n)
+      throw std::invalid_argument("SolveBoxQp: initial_state must have one entry per row");
+    for (int i = 0; i < n; ++i) {
+      const int g = (*initial_state)[i];
+      if (g < 0 && std::isfinite(lo(i))) state[i] = -1;
+      if (g > 0 && std::isfinite(hi(i))) state[i] = 1;
+    }
+  }
   Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
   int passes = 0;
   bool single = false;
@@ -110,6 +142,17 @@ void ImplicitForceSolver::AddBlock(int dof_row, int dof_col, const Matrix6& bloc
   // place, storing only the lower triangle.
   const int nbd = 6 * n_band_;
   const int p = half_band_;
+  if (dof_row != dof_col && dof_row < nbd && dof_col < nbd && std::abs(dof_row - dof_col) + 5 <= p) {
+    // An off-diagonal block inside the band (a chain's neighbours): its
+    // lower-triangle image, without the per-entry tests below.
+    const bool below = dof_row > dof_col;
+    const int i0 = below ? dof_row : dof_col, j0 = below ? dof_col : dof_row;
+    for (int a = 0; a < 6; ++a) {
+      double* row = band_.data() + static_cast<size_t>(i0 + a) * (p + 1) + (j0 - i0 - a + p);
+      for (int b = 0; b < 6; ++b) row[b] += below ? block(a, b) : block(b, a);
+    }
+    return;
+  }
   for (int r = 0; r < 6; ++r) {
     for (int c = 0; c < 6; ++c) {
       int i = dof_row + r, j = dof_col + c;
@@ -133,37 +176,34 @@ bool ImplicitForceSolver::Factorize(std::string* message) {
   const int p = half_band_;
   const int w = p + 1;
   double* L = band_.data();
+  // Row by row, L(i, j) = (H(i, j) - sum_{k = j0}^{j - 1} L(i, k) L(j, k)) / L(j, j)
+  // (j0 = max(0, i - p), which is also where row j's band starts for every
+  // j in [j0, i]), and L(i, i) the square root of the same sum for j = i.
+  // Each entry's products are subtracted in ascending k, but as soon as
+  // L(i, k) is final rather than entry by entry: the updates of one row's
+  // later entries are independent of each other (no chain of p dependent
+  // subtractions per entry).
   for (int i = 0; i < n; ++i) {
     const int j0 = std::max(0, i - p);
     double* Li = L + static_cast<size_t>(i) * w - i + p;  // Li[k] = L(i, k)
-    for (int j = j0; j <= i; ++j) {
+    for (int j = j0; j < i; ++j) {
       const double* Lj = L + static_cast<size_t>(j) * w - j + p;
-      double s = Li[j];
-      const int k0 = std::max(j0, j - p);
-      for (int k = k0; k < j; ++k) s -= Li[k] * Lj[k];
-      if (j == i) {
-        if (!(s > 0.0)) {
-          *message = "the step matrix is not positive definite (dof " + std::to_string(i) + ")";
-          return false;
-        }
-        Li[i] = std::sqrt(s);
-      } else {
-        Li[j] = s / Lj[j];
-      }
+      const double l = Li[j] / Lj[j];
+      Li[j] = l;
+      for (int jj = j + 1; jj <= i; ++jj) Li[jj] -= l * L[static_cast<size_t>(jj) * w - jj + p + j];
     }
+    const double s = Li[i];
+    if (!(s > 0.0)) {
+      *message = "the step matrix is not positive definite (dof " + std::to_string(i) + ")";
+      return false;
+    }
+    Li[i] = std::sqrt(s);
   }
   if (n_border_ == 0) return true;
   // X = L^-1 B, S = C - X^T X.
-  x_ = border_coupling_;
-  for (int c = 0; c < x_.cols(); ++c) {
-    double* y = x_.col(c).data();
-    for (int i = 0; i < n; ++i) {
-      const double* Li = L + static_cast<size_t>(i) * w - i + p;
-      double s = y[i];
-      for (int k = std::max(0, i - p); k < i; ++k) s -= Li[k] * y[k];
-      y[i] = s / Li[i];
-    }
-  }
+  x_rows_ = border_coupling_;
+  BandForwardRows(L, n, p, x_rows_.data(), static_cast<int>(x_rows_.cols()), nullptr);
+  x_ = x_rows_;
   Eigen::MatrixXd S = border_block_.selfadjointView<Eigen::Lower>();
   S.noalias() -= x_.transpose() * x_;
   schur_.compute(S);
@@ -229,6 +269,35 @@ void ImplicitForceSolver::ForwardInPlace(RowMajorMatrix* R) const {
     auto z = R->bottomRows(6 * n_border_);
     z.noalias() -= x_.transpose() * R->topRows(n);
     schur_.matrixL().solveInPlace(z);
+  }
+}
+
+void ImplicitForceSolver::ForwardColumnsInPlace(Eigen::MatrixXd* W, const std::vector<int>& first) {
+  const int n = 6 * n_band_;
+  const int nc = static_cast<int>(W->cols());
+  // Columns ordered by their first non-zero dof: at row i the columns
+  // non-zero so far are the first `live` ones.
+  w_order_.resize(nc);
+  for (int k = 0; k < nc; ++k) w_order_[k] = k;
+  std::stable_sort(w_order_.begin(), w_order_.end(), [&](int a, int b) { return first[a] < first[b]; });
+  w_rows_.resize(n, nc);
+  for (int c = 0; c < nc; ++c) w_rows_.col(c) = W->col(w_order_[c]).head(n);
+  w_live_.resize(n);
+  for (int i = 0, live = 0; i < n; ++i) {
+    while (live < nc && first[w_order_[live]] <= i) ++live;
+    w_live_[i] = live;
+  }
+  BandForwardRows(band_.data(), n, half_band_, w_rows_.data(), nc, w_live_.data());
+  for (int c = 0; c < nc; ++c) {
+    const int k = w_order_[c];
+    auto col = W->col(k);
+    col.head(n) = w_rows_.col(c);
+    if (n_border_ > 0) {
+      // ForwardInPlace's border part, column by column as there.
+      auto z = col.tail(6 * n_border_);
+      if (first[k] < n) z.noalias() -= x_.transpose() * col.head(n);
+      schur_.matrixL().solveInPlace(z);
+    }
   }
 }
 
@@ -407,9 +476,9 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
       } else if (r.body_b >= 0) {
         rhs(k) -= r.J_b.dot(bodies[r.body_b].u0);
       }
-      ForwardInPlace(W.col(k), first);
       first_dof[k] = first;
     }
+    ForwardColumnsInPlace(&W, first_dof);
     rhs.noalias() -= W.transpose() * u_all;
     // S = h W^T W over the rows where both columns can be non-zero (a
     // contact row of segment s starts at s's dofs).
@@ -437,9 +506,21 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
       active_set_.free_factor.compute(S);
       lambda = active_set_.free_factor.solve(rhs);
       if (active_set_.free_factor.info() != Eigen::Success) lambda.setConstant(NAN);
-    } else if (!SolveBoxQp(S, rhs, lo, hi, &lambda, &sol.box_iterations, 50, &active_set_)) {
-      sol.message = "the bounded hard rows did not settle";
-      return sol;
+    } else {
+      // The last solve's states as the first guess, where its rows act on
+      // the same bodies in the same order.
+      std::vector<std::pair<int, int>> row_bodies(nh);
+      for (int k = 0; k < nh; ++k)
+        row_bodies[k] = {hard_rows[active[k]].body_a, hard_rows[active[k]].body_b};
+      const bool warm = row_bodies == warm_bodies_ && static_cast<int>(warm_state_.size()) == nh;
+      const bool settled =
+          SolveBoxQp(S, rhs, lo, hi, &lambda, &sol.box_iterations, 50, &active_set_, warm ? &warm_state_ : nullptr);
+      warm_bodies_ = std::move(row_bodies);
+      warm_state_ = settled ? active_set_.state : std::vector<int>();
+      if (!settled) {
+        sol.message = "the bounded hard rows did not settle";
+        return sol;
+      }
     }
     if (!lambda.allFinite()) {
       sol.message = "the hard rows are singular (redundant rigid constraints)";

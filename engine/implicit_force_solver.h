@@ -97,13 +97,19 @@ struct ImplicitStepSolution {
 // not settle within max_iterations (x is then the last feasible iterate).
 // On success, optionally: each row's final state (0 free, -1 at lo, +1 at
 // hi) and the factorisation of S over the free rows (ascending order).
+// initial_state (optional, n entries of 0 / -1 / +1; rows whose bound is
+// infinite start free whatever it says) is the first pass's guess of the
+// states, e.g. the last time step's: the solution is unique (S positive
+// definite), so the guess changes only the number of passes, and where it
+// is right the first pass is the last.
 struct BoxQpActiveSet {
   std::vector<int> state;
   Eigen::LDLT<Eigen::MatrixXd> free_factor;
 };
 bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen::VectorXd& lo,
                 const Eigen::VectorXd& hi, Eigen::VectorXd* x, int* iterations,
-                int max_iterations = 50, BoxQpActiveSet* active_set = nullptr);
+                int max_iterations = 50, BoxQpActiveSet* active_set = nullptr,
+                const std::vector<int>* initial_state = nullptr);
 
 class ImplicitForceSolver {
  public:
@@ -157,6 +163,11 @@ class ImplicitForceSolver {
   Eigen::MatrixXd s_;
   std::vector<int> active_;
   BoxQpActiveSet active_set_;  // of the rows in active_
+  // The bounded rows' states at the last solve, with each active row's
+  // bodies: the next solve's first guess when its active rows act on the
+  // same bodies in the same order (the same contacts, so the same rows).
+  std::vector<int> warm_state_;
+  std::vector<std::pair<int, int>> warm_bodies_;
   std::vector<char> kinematic_;
   int num_hard_rows_ = 0;
   double h_ = 0.0;
@@ -171,6 +182,15 @@ class ImplicitForceSolver {
   using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   void ForwardInPlace(RowMajorMatrix* R) const;
   void BackwardInPlace(RowMajorMatrix* R) const;
+  // The hard rows' W <- L^-1 W (band and border), column k zero above its
+  // dof first[k]. The band's substitution runs along rows, over the columns
+  // already non-zero there (independent, so vectorised), and gives every
+  // column bit for bit what ForwardInPlace(W.col(k), first[k]) gives it:
+  // the same products subtracted in the same order, plus products with
+  // exact zeros.
+  void ForwardColumnsInPlace(Eigen::MatrixXd* W, const std::vector<int>& first);
+  RowMajorMatrix w_rows_, x_rows_;   // ForwardColumnsInPlace's and Factorize's work
+  std::vector<int> w_order_, w_live_;
   void AddBlock(int slot_a, int slot_b, const Eigen::Matrix<double, 6, 6>& block);
   int DofOf(int body) const;  // first dof of a dynamic body in the solve vector
 };

@@ -362,6 +362,52 @@ TEST(SolveBoxQp, SatisfiesTheKktConditionsOfTheBoxedQuadraticProgram) {
   EXPECT_GT(at_bounds, 20);  // the bounds were active, the test is not vacuous
 }
 
+TEST(SolveBoxQp, AnInitialStateGuessChangesOnlyThePasses) {
+  // The minimiser is unique (S positive definite), so any guess of the
+  // rows' states must end at the cold start's solution (to the KKT
+  // tolerance: a different last free set factorises another submatrix);
+  // guessing the solution's own states settles in one pass (the first
+  // pass's free rows are then exactly the final ones), and a wrong guess
+  // (every bounded row at its other bound) still settles.
+  constexpr double kSameSolution = 1e-10;  // relative to |x|
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int cold_passes = 0, warm_passes = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const int n = 3 + trial % 10;
+    const Eigen::MatrixXd a = Eigen::MatrixXd::NullaryExpr(n, n, [&]() { return u(rng); });
+    const Eigen::MatrixXd S = a * a.transpose() + 0.1 * Eigen::MatrixXd::Identity(n, n);
+    const Eigen::VectorXd r = Eigen::VectorXd::NullaryExpr(n, [&]() { return 2.0 * u(rng); });
+    Eigen::VectorXd lo(n), hi(n);
+    for (int i = 0; i < n; ++i) {
+      const double b = 0.2 + std::abs(u(rng));
+      lo(i) = i % 4 == 0 ? -INFINITY : -b;
+      hi(i) = i % 4 == 0 ? INFINITY : b;
+    }
+    Eigen::VectorXd x_cold, x_warm, x_wrong;
+    int it_cold = 0, it_warm = 0, it_wrong = 0;
+    BoxQpActiveSet cold;
+    ASSERT_TRUE(SolveBoxQp(S, r, lo, hi, &x_cold, &it_cold, 50, &cold)) << "trial " << trial;
+    ASSERT_TRUE(SolveBoxQp(S, r, lo, hi, &x_warm, &it_warm, 50, nullptr, &cold.state));
+    EXPECT_EQ(it_warm, 1) << "trial " << trial;
+    std::vector<int> wrong(n);
+    for (int i = 0; i < n; ++i) wrong[i] = cold.state[i] > 0 ? -1 : 1;  // unbounded rows: ignored
+    ASSERT_TRUE(SolveBoxQp(S, r, lo, hi, &x_wrong, &it_wrong, 50, nullptr, &wrong));
+    const double tol = kSameSolution * std::max(1.0, x_cold.norm());
+    EXPECT_LT((x_warm - x_cold).norm(), tol) << "trial " << trial;
+    EXPECT_LT((x_wrong - x_cold).norm(), tol) << "trial " << trial;
+    cold_passes += it_cold;
+    warm_passes += it_warm;
+  }
+  EXPECT_LT(warm_passes, cold_passes);  // the cold starts needed passes: not vacuous
+  Eigen::VectorXd x;
+  int it = 0;
+  const std::vector<int> short_guess(1, 0);
+  EXPECT_THROW(SolveBoxQp(Eigen::MatrixXd::Identity(2, 2), Eigen::VectorXd::Ones(2), -Eigen::VectorXd::Ones(2),
+                          Eigen::VectorXd::Ones(2), &x, &it, 50, nullptr, &short_guess),
+               std::invalid_argument);
+}
+
 TEST(ImplicitForceSolver, BoundedRowSlidesAtItsBound) {
   // A body pushed by F along x, held by a rigid row along x bounded by
   // |lambda| <= b < F (friction at its limit): the row carries -b and the
@@ -386,6 +432,42 @@ TEST(ImplicitForceSolver, BoundedRowSlidesAtItsBound) {
   ASSERT_TRUE(s.ok);
   EXPECT_NEAR(s.lambda_hard[0], -F, 1e-12);
   EXPECT_NEAR(s.u[0](0), 0.0, 1e-12);
+}
+
+TEST(ImplicitForceSolver, TheNextStepStartsFromTheLastStepsRowStates) {
+  // Two bounded rows on one body: x saturates (F_x > b), y holds (F_y < b).
+  // The first solve starts with both free and needs a second pass; the
+  // same step again starts from its states (same rows, same bodies) and
+  // settles in one, with the same answer bit for bit (the same last free
+  // set). Rows on other bodies start cold again.
+  const double m = 1e-5, h = 0.01, b = 0.1;
+  SolverBody body;
+  body.mass = m;
+  body.wrench(0) = 0.3;
+  body.wrench(1) = 0.05;
+  std::vector<HardRow> rows(2);
+  for (int k = 0; k < 2; ++k) {
+    rows[k].body_a = 0;
+    rows[k].J_a(k) = 1.0;
+    rows[k].lo = -b;
+    rows[k].hi = b;
+  }
+  ImplicitForceSolver solver;
+  const ImplicitStepSolution first = solver.Solve(h, {body}, {}, rows);
+  ASSERT_TRUE(first.ok) << first.message;
+  EXPECT_EQ(first.box_iterations, 2);
+  EXPECT_EQ(first.lambda_hard[0], -b);
+  EXPECT_NEAR(first.lambda_hard[1], -0.05, 1e-12);
+  const ImplicitStepSolution again = solver.Solve(h, {body}, {}, rows);
+  ASSERT_TRUE(again.ok);
+  EXPECT_EQ(again.box_iterations, 1);
+  EXPECT_EQ(again.lambda_hard, first.lambda_hard);
+  EXPECT_EQ(again.u[0], first.u[0]);
+  // The same rows on a second body (body 0 now without rows): cold again.
+  for (HardRow& r : rows) r.body_a = 1;
+  const ImplicitStepSolution other = solver.Solve(h, {SolverBody(body), body}, {}, rows);
+  ASSERT_TRUE(other.ok);
+  EXPECT_EQ(other.box_iterations, 2);
 }
 
 }  // namespace
