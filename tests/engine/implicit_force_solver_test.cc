@@ -321,25 +321,40 @@ TEST(ImplicitForceSolver, MalformedInputThrows) {
   EXPECT_THROW(solver.Solve(0.01, bodies, {}, {}), std::invalid_argument);
 }
 
+// A random box QP of n rows: S = A A^T + 0.1 I (positive definite), r in
+// [-2, 2], bounds +-[0.2, 1.2] except every unbounded_every-th row (free).
+struct BoxQpCase {
+  Eigen::MatrixXd S;
+  Eigen::VectorXd r, lo, hi;
+};
+BoxQpCase RandomBoxQp(std::mt19937_64& rng, int n, int unbounded_every) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  BoxQpCase c;
+  const Eigen::MatrixXd a = Eigen::MatrixXd::NullaryExpr(n, n, [&]() { return u(rng); });
+  c.S = a * a.transpose() + 0.1 * Eigen::MatrixXd::Identity(n, n);
+  c.r = Eigen::VectorXd::NullaryExpr(n, [&]() { return 2.0 * u(rng); });
+  c.lo.resize(n);
+  c.hi.resize(n);
+  for (int i = 0; i < n; ++i) {
+    const double b = 0.2 + std::abs(u(rng));
+    c.lo(i) = i % unbounded_every == 0 ? -INFINITY : -b;
+    c.hi(i) = i % unbounded_every == 0 ? INFINITY : b;
+  }
+  return c;
+}
+
 TEST(SolveBoxQp, SatisfiesTheKktConditionsOfTheBoxedQuadraticProgram) {
   // For min 1/2 x^T S x - r^T x on lo <= x <= hi with S positive definite,
   // x is the (unique) minimiser iff, with g = S x - r: g_i = 0 where
   // lo_i < x_i < hi_i, g_i >= 0 where x_i = lo_i, g_i <= 0 where x_i = hi_i.
   constexpr double kKktTolerance = 1e-10;  // relative to |r|
   std::mt19937_64 rng(17);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
   int at_bounds = 0;
   for (int trial = 0; trial < 50; ++trial) {
     const int n = 2 + trial % 9;
-    const Eigen::MatrixXd a = Eigen::MatrixXd::NullaryExpr(n, n, [&]() { return u(rng); });
-    const Eigen::MatrixXd S = a * a.transpose() + 0.1 * Eigen::MatrixXd::Identity(n, n);
-    const Eigen::VectorXd r = Eigen::VectorXd::NullaryExpr(n, [&]() { return 2.0 * u(rng); });
-    Eigen::VectorXd lo(n), hi(n);
-    for (int i = 0; i < n; ++i) {
-      const double b = 0.2 + std::abs(u(rng));
-      lo(i) = i % 3 == 0 ? -INFINITY : -b;  // some rows unbounded
-      hi(i) = i % 3 == 0 ? INFINITY : b;
-    }
+    const BoxQpCase c = RandomBoxQp(rng, n, 3);  // some rows unbounded
+    const Eigen::MatrixXd& S = c.S;
+    const Eigen::VectorXd &r = c.r, &lo = c.lo, &hi = c.hi;
     Eigen::VectorXd x;
     int iterations = 0;
     ASSERT_TRUE(SolveBoxQp(S, r, lo, hi, &x, &iterations)) << "trial " << trial;
@@ -371,19 +386,12 @@ TEST(SolveBoxQp, AnInitialStateGuessChangesOnlyThePasses) {
   // (every bounded row at its other bound) still settles.
   constexpr double kSameSolution = 1e-10;  // relative to |x|
   std::mt19937_64 rng(23);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
   int cold_passes = 0, warm_passes = 0;
   for (int trial = 0; trial < 40; ++trial) {
     const int n = 3 + trial % 10;
-    const Eigen::MatrixXd a = Eigen::MatrixXd::NullaryExpr(n, n, [&]() { return u(rng); });
-    const Eigen::MatrixXd S = a * a.transpose() + 0.1 * Eigen::MatrixXd::Identity(n, n);
-    const Eigen::VectorXd r = Eigen::VectorXd::NullaryExpr(n, [&]() { return 2.0 * u(rng); });
-    Eigen::VectorXd lo(n), hi(n);
-    for (int i = 0; i < n; ++i) {
-      const double b = 0.2 + std::abs(u(rng));
-      lo(i) = i % 4 == 0 ? -INFINITY : -b;
-      hi(i) = i % 4 == 0 ? INFINITY : b;
-    }
+    const BoxQpCase c = RandomBoxQp(rng, n, 4);
+    const Eigen::MatrixXd& S = c.S;
+    const Eigen::VectorXd &r = c.r, &lo = c.lo, &hi = c.hi;
     Eigen::VectorXd x_cold, x_warm, x_wrong;
     int it_cold = 0, it_warm = 0, it_wrong = 0;
     BoxQpActiveSet cold;
