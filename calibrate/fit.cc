@@ -438,9 +438,14 @@ std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev,
 
 class ProgressCallback : public ceres::IterationCallback {
  public:
+  // `objective`: the fit's (its simulations are the history's); `coarse`
+  // (or null): the coarse pass's objective, whose simulations the history
+  // counts apart; `in_coarse`: this pass is the coarse one.
   ProgressCallback(const std::function<void(int, int, double, long)>& f, int start,
-                   const SpecimenObjective& objective, int iteration_offset, StartResult* record)
-      : f_(f), start_(start), objective_(objective), offset_(iteration_offset), record_(record) {}
+                   const SpecimenObjective& objective, int iteration_offset, StartResult* record,
+                   const SpecimenObjective* coarse = nullptr, bool in_coarse = false)
+      : f_(f), start_(start), objective_(objective), coarse_(coarse), in_coarse_(in_coarse),
+        offset_(iteration_offset), record_(record) {}
   // A secant pass ends (Ceres's USER_SUCCESS) once its last `window`
   // simulations, at least `window` after its first, lowered its cost by
   // less than the fraction min_gain.
@@ -461,11 +466,14 @@ class ProgressCallback : public ceres::IterationCallback {
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
     const bool accepted = s.iteration == 0 || s.step_is_successful;
     const long sims = objective_.simulations();
+    const long coarse_sims = coarse_ != nullptr ? coarse_->simulations() : 0;
     record_->history_cost.push_back(s.cost);
     record_->history_accepted.push_back(accepted ? 1 : 0);
     record_->history_simulations.push_back(sims);
     record_->history_tangent_simulations.push_back(objective_.tangent_simulations());
-    if (f_) f_(start_, offset_ + s.iteration, s.cost, sims);
+    record_->history_coarse_simulations.push_back(coarse_sims);
+    record_->history_coarse.push_back(in_coarse_ ? 1 : 0);
+    if (f_) f_(start_, offset_ + s.iteration, s.cost, sims + coarse_sims);
     if (accepted) lowest_.push_back(std::min(lowest_accepted(), s.cost));
     if (accepted && rule_) {
       const WindowVerdict v = CheckConvergenceWindow(lowest_, *rule_);
@@ -495,6 +503,8 @@ class ProgressCallback : public ceres::IterationCallback {
   const std::function<void(int, int, double, long)>& f_;
   int start_;
   const SpecimenObjective& objective_;
+  const SpecimenObjective* coarse_;
+  bool in_coarse_;
   int offset_;
   StartResult* record_;
 };
@@ -545,6 +555,7 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(finite_difference_step > 0)) return fail("finite_difference_step must be > 0");
   if (!(covariance_step >= 0 && covariance_step <= 1)) return fail("covariance_step must be in [0, 1]");
   if (threads < 1) return fail("threads must be >= 1");
+  if (coarse_step_factor < 1) return fail("coarse_step_factor must be >= 1");
   if (multistart < 1) return fail("multistart must be >= 1");
   if (extra_starts < 0) return fail("extra_starts must be >= 0");
   if (!(extra_start_noise_ratio >= 1)) return fail("extra_start_noise_ratio must be >= 1");
@@ -579,6 +590,15 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   // Joint: every trial with data (role ""), none held out.
   const SpecimenObjective fit(specimen, options.fit_validation_trials ? "" : "fit", options.rig);
   std::unique_ptr<SpecimenObjective> validate;
+  // The coarse passes' objective (FitOptions::coarse_step_factor): the same
+  // trials at a coarser time step, aligned at it.
+  std::unique_ptr<SpecimenObjective> coarse_fit;
+  if (options.coarse_step_factor > 1) {
+    RigOptions coarse_rig = options.rig;
+    coarse_rig.time_step *= options.coarse_step_factor;
+    coarse_fit = std::make_unique<SpecimenObjective>(specimen, options.fit_validation_trials ? "" : "fit",
+                                                     coarse_rig);
+  }
   if (has_validation && !options.fit_validation_trials)
     validate = std::make_unique<SpecimenObjective>(specimen, "validate", options.rig);
 
@@ -595,6 +615,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   summary.fit_residuals = fit.num_residuals();
   summary.held_out_trials = validate != nullptr;
   summary.confirming_starts = options.confirming_starts;
+  summary.coarse_step_factor = options.coarse_step_factor;
 
   auto evaluate_all = [&](const ParameterVector& p, std::vector<TrialFit>* out, double* cost) {
     std::vector<TrialEvaluation> ev;
@@ -721,6 +742,49 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     double pass_cost = INFINITY;
     std::string secant_message, pass_message, fd_messages;
     int fd_passes = 0;
+    std::string coarse_message;
+    if (coarse_fit) {
+      // The coarse pass: the same solve on the coarse objective (finite-
+      // difference Jacobians whatever FitOptions::jacobian says), from the
+      // start to its window's convergence; the fine passes go on from its
+      // end point when its solution is usable, else from the start.
+      const long coarse_before = coarse_fit->simulations();
+      std::vector<double> uc = u;
+      auto coarse_cost_function = std::make_unique<SpecimenCost>(*coarse_fit, initial, options);
+      SpecimenCost* coarse_cost = coarse_cost_function.get();
+      ceres::Problem coarse_problem(po);
+      coarse_problem.AddResidualBlock(coarse_cost, nullptr, uc.data());
+      for (int k = 0; k < n; ++k) {
+        coarse_problem.SetParameterLowerBound(uc.data(), k, lower[k]);
+        coarse_problem.SetParameterUpperBound(uc.data(), k, upper[k]);
+      }
+      coarse_cost->set_directional_line_search(options.line_search_gradient == "directional");
+      coarse_cost->RequireFiniteDifferenceJacobian();
+      so.line_search_interpolation_type = interpolation;
+      ProgressCallback callback(options.progress, s, fit, 0, &r, coarse_fit.get(), true);
+      if (options.function_tolerance_window > 0)
+        callback.ConvergeOnWindow({options.function_tolerance_window, options.function_tolerance,
+                                   options.function_tolerance_variance,
+                                   std::max(1, fit.num_residuals() - n)});
+      so.callbacks.clear();
+      so.callbacks.push_back(&callback);
+      ceres::Solver::Summary coarse_summary;
+      ceres::Solve(so, &coarse_problem, &coarse_summary);
+      r.coarse_iterations = static_cast<int>(coarse_summary.iterations.size());
+      iterations += r.coarse_iterations;
+      successful += coarse_summary.num_successful_steps;
+      unsuccessful += coarse_summary.num_unsuccessful_steps;
+      r.coarse_simulations = coarse_fit->simulations() - coarse_before;
+      const bool usable = coarse_summary.IsSolutionUsable();
+      if (usable) {
+        r.coarse_cost = std::min(coarse_summary.initial_cost, callback.lowest_accepted());
+        u = uc;
+      }
+      char head[64];
+      std::snprintf(head, sizeof(head), "coarse pass (h x %d): ", options.coarse_step_factor);
+      coarse_message = head + (callback.converged() ? callback.message() : coarse_summary.message) +
+                       (usable ? "; " : " (not usable: the fine passes begin at the start); ");
+    }
     for (int pass = 0;; ++pass) {
       so.max_num_iterations = options.max_iterations - iterations;
       if (so.max_num_iterations <= 0) break;
@@ -732,7 +796,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       // point's Jacobian would cost simulations for a gradient that is
       // itself a secant estimate).
       so.line_search_interpolation_type = secant_phase ? ceres::QUADRATIC : interpolation;
-      ProgressCallback callback(options.progress, s, fit, iterations, &r);
+      ProgressCallback callback(options.progress, s, fit, iterations, &r, coarse_fit.get());
       // A secant pass that gains less per a Jacobian's worth of simulations
       // than secant_min_gain hands over (a long curved valley, where the
       // secant model mispredicts its steps).
@@ -813,7 +877,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     r.simulations = fit.simulations() - sims_before;
     r.unknowns = u;
     r.cost = pass_cost;
-    r.message = secant_message + tangent_message +
+    r.message = coarse_message + secant_message + tangent_message +
                 (fd_messages.empty() ? (tangent_message.empty() ? pass_message : "") : fd_messages);
     r.converged = ss.IsSolutionUsable() && pass_converged;
     r.usable = ss.IsSolutionUsable();
@@ -827,6 +891,10 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     summary.final_cost = summary.initial_cost;
     summary.simulations = fit.simulations() + (validate ? validate->simulations() : 0);
     summary.tangent_simulations = fit.tangent_simulations();
+    if (coarse_fit) {
+      summary.coarse_simulations = coarse_fit->simulations();
+      summary.coarse_cost_ratio = coarse_fit->mean_plain_seconds() / fit.mean_plain_seconds();
+    }
     summary.tangent_cost_ratio = fit.tangent_cost_ratio();
     return summary;
   }
@@ -1053,6 +1121,10 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   }
   summary.simulations = fit.simulations() + (validate ? validate->simulations() : 0);
   summary.tangent_simulations = fit.tangent_simulations();
+  if (coarse_fit) {
+    summary.coarse_simulations = coarse_fit->simulations();
+    summary.coarse_cost_ratio = coarse_fit->mean_plain_seconds() / fit.mean_plain_seconds();
+  }
   summary.tangent_cost_ratio = fit.tangent_cost_ratio();
   summary.wall_time =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

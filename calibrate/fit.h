@@ -183,6 +183,22 @@ struct FitOptions {
   // one finite-difference Jacobian costs) lowered its cost by less than this
   // fraction: then finite differences make more progress per simulation.
   double secant_min_gain = 0.1;
+  // With a factor above 1, each start's first pass runs at
+  // coarse_step_factor x rig.time_step (simulations about 1 / factor as
+  // costly), with the same options and window, from the start to its
+  // convergence (finite-difference Jacobians whatever `jacobian` says);
+  // the passes at rig.time_step then go on from its end point, so the end
+  // point, its cost, the restarts and the covariance are the fine model's.
+  // The coarse optimum lies within the time step's discretisation error of
+  // a fine one (docs/benchmarks.md, "Time-step convergence": 0.001-0.002 mm
+  // RMS at 20 ms), but the coarse landscape can lead a start into another
+  // of the objective's several minima. Measured with 2 (session 10,
+  // docs/benchmarks.md, shipped specimens): 2R lateral wide 316 coarse + 191
+  // fine simulations to 0.003876 mm^2 against 601 fine ones to 0.004052;
+  // 14L (two sines) 690 + 448 to 0.007332 against 626 to 0.007226; 11L
+  // both starts in minima at 0.0078-0.0081 where finite differences alone
+  // found 0.004041 with the second start. So off by default (1: none).
+  int coarse_step_factor = 1;
   int threads = 2;                        // parallel Jacobian columns
   int multistart = 1;                     // number of starts (>= 1)
   // Extra starts, drawn as multistart's, while the best start's fit RMSE
@@ -256,7 +272,7 @@ struct StartResult {
   double cost = 0.0;              // 1/2 sum r^2, r in mm
   int iterations = 0;              // all passes, rejected steps included
   int passes = 0;                  // Ceres solves (secant pass, 1, restarts that ran)
-  int successful_steps = 0;       // Ceres's accepted / rejected trust-region steps
+  int successful_steps = 0;       // Ceres's accepted / rejected trust-region steps (coarse pass's included)
   int unsuccessful_steps = 0;
   // Where this start's simulations went: cost-only evaluations, Jacobians
   // simulated (each n columns, plus the point unless its residuals were
@@ -271,6 +287,12 @@ struct StartResult {
   // bound and were taken by finite differences instead.
   long tangent_fallbacks = 0;
   long simulations = 0;           // of this start (each simulates every fit trial)
+  // The coarse pass (FitOptions::coarse_step_factor): its simulations (at
+  // the coarse step; not in `simulations`), iterations and end cost (of the
+  // coarse model, mm^2); 0 and NAN without one.
+  long coarse_simulations = 0;
+  int coarse_iterations = 0;
+  double coarse_cost = NAN;
   // After every Ceres iteration (all passes): its cost (mm^2; of the
   // candidate for a rejected step, +inf-like for a failed simulation),
   // whether the step was accepted, and the fit trials' simulations since the
@@ -281,6 +303,10 @@ struct StartResult {
   std::vector<char> history_accepted;
   std::vector<long> history_simulations;
   std::vector<long> history_tangent_simulations;  // of them, with tangents
+  // The coarse simulations since the fit began (all starts so far), and
+  // whether the iteration was the coarse pass's (its cost the coarse model's).
+  std::vector<long> history_coarse_simulations;
+  std::vector<char> history_coarse;
   std::string message;
 };
 
@@ -299,6 +325,13 @@ struct FitSummary {
   // a plain one's (NaN without tangents): a tangent simulation's weight
   // when simulations are compared.
   double tangent_cost_ratio = NAN;
+  // The coarse passes (FitOptions::coarse_step_factor used; 1: none): their
+  // simulations (not in `simulations`) and the measured mean wall time of
+  // one over a fine one's (NaN without both): their weight when
+  // simulations are compared.
+  int coarse_step_factor = 1;
+  long coarse_simulations = 0;
+  double coarse_cost_ratio = NAN;
   double wall_time = 0.0;          // s
   std::uint64_t seed = 0;
   std::string jacobian;            // FitOptions::jacobian used

@@ -62,6 +62,9 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("simulations", static_cast<double>(s.simulations));
   j.Set("tangent_simulations", static_cast<double>(s.tangent_simulations));
   if (std::isfinite(s.tangent_cost_ratio)) j.Set("tangent_cost_ratio", s.tangent_cost_ratio);
+  j.Set("coarse_step_factor", s.coarse_step_factor);
+  j.Set("coarse_simulations", static_cast<double>(s.coarse_simulations));
+  if (std::isfinite(s.coarse_cost_ratio)) j.Set("coarse_cost_ratio", s.coarse_cost_ratio);
   j.Set("wall_time_s", s.wall_time);
   j.Set("seed", static_cast<double>(s.seed));
   j.Set("jacobian", s.jacobian);
@@ -197,6 +200,9 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
     st.Set("jacobian_cache_hits", static_cast<double>(r.jacobian_cache_hits));
     st.Set("residual_cache_hits", static_cast<double>(r.residual_cache_hits));
     st.Set("tangent_fallbacks", static_cast<double>(r.tangent_fallbacks));
+    st.Set("coarse_simulations", static_cast<double>(r.coarse_simulations));
+    st.Set("coarse_iterations", r.coarse_iterations);
+    if (std::isfinite(r.coarse_cost)) st.Set("coarse_cost_mm2", r.coarse_cost);
     st.Set("simulations", static_cast<double>(r.simulations));
     st.Set("message", r.message);
     starts.Append(st);
@@ -329,8 +335,9 @@ std::string FitTableMarkdown(const std::vector<FitTableColumn>& columns) {
 std::string FitHistoryTsv(const FitSummary& s) {
   std::string out =
       "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\ttangent_simulations\t"
-      "simulation_equivalents\n";
+      "simulation_equivalents\tcoarse_simulations\tcoarse\n";
   const double weight = std::isfinite(s.tangent_cost_ratio) ? s.tangent_cost_ratio : 1.0;
+  const double coarse_weight = std::isfinite(s.coarse_cost_ratio) ? s.coarse_cost_ratio : 1.0;
   char buf[200];
   for (size_t k = 0; k < s.starts.size(); ++k) {
     const StartResult& r = s.starts[k];
@@ -340,9 +347,13 @@ std::string FitHistoryTsv(const FitSummary& s) {
       const long sims = r.history_simulations[i];
       const long tangent =
           i < r.history_tangent_simulations.size() ? r.history_tangent_simulations[i] : 0;
-      std::snprintf(buf, sizeof(buf), "%zu\t%zu\t%d\t%.10g\t%.10g\t%ld\t%ld\t%.6g\n", k + 1, i,
+      const long coarse_sims = i < r.history_coarse_simulations.size() ? r.history_coarse_simulations[i] : 0;
+      const int coarse = i < r.history_coarse.size() ? r.history_coarse[i] : 0;
+      std::snprintf(buf, sizeof(buf), "%zu\t%zu\t%d\t%.10g\t%.10g\t%ld\t%ld\t%.6g\t%ld\t%d\n", k + 1, i,
                     accepted, r.history_cost[i], rmse, sims, tangent,
-                    static_cast<double>(sims - tangent) + weight * static_cast<double>(tangent));
+                    static_cast<double>(sims - tangent) + weight * static_cast<double>(tangent) +
+                        coarse_weight * static_cast<double>(coarse_sims),
+                    coarse_sims, coarse);
       out += buf;
     }
   }
@@ -359,19 +370,20 @@ SimulationsReached SimulationsToReach(const std::string& history_tsv, double rms
     int accepted = 0;
     double cost = 0.0, rmse = 0.0;
     if (!(row >> start >> iteration >> accepted >> cost >> rmse >> simulations)) continue;
-    if (accepted == 1 && rmse <= rmse_mm) {
-      SimulationsReached r;
-      r.simulations = simulations;
-      long tangent = 0;
-      double equivalents = 0.0;
-      if (row >> tangent >> equivalents) {
-        r.tangent_simulations = tangent;
-        r.equivalents = equivalents;
-      } else {
-        r.equivalents = static_cast<double>(simulations);
-      }
-      return r;
+    SimulationsReached r;
+    r.simulations = simulations;
+    long tangent = 0, coarse_sims = 0;
+    int coarse = 0;
+    double equivalents = 0.0;
+    if (row >> tangent >> equivalents) {
+      r.tangent_simulations = tangent;
+      r.equivalents = equivalents;
+      if (row >> coarse_sims >> coarse) r.coarse_simulations = coarse_sims;
+    } else {
+      r.equivalents = static_cast<double>(simulations);
     }
+    // A coarse pass's cost is the coarse model's, not the fit's.
+    if (accepted == 1 && coarse == 0 && rmse <= rmse_mm) return r;
   }
   return {};
 }

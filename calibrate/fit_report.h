@@ -27,18 +27,23 @@ std::string FitTableColumnToText(const FitTableColumn& c);
 
 // The fit's convergence history, one line per Ceres iteration of every start:
 // "start iteration accepted cost_mm2 rmse_mm simulations tangent_simulations
-// simulation_equivalents" (tab-separated, with a header; accepted 1 or 0 (a
-// rejected step's cost is its candidate's); rmse over the fit trials'
-// residuals; simulations since the fit began, how many of them carried
-// tangents, and their cost in plain simulations: the plain ones plus each
-// tangent one weighted by the fit's measured tangent_cost_ratio).
+// simulation_equivalents coarse_simulations coarse" (tab-separated, with a
+// header; accepted 1 or 0 (a rejected step's cost is its candidate's); rmse
+// over the fit trials' residuals; simulations at the fit's time step since
+// the fit began, how many of them carried tangents, their cost in plain
+// simulations: the plain ones, each tangent one weighted by the fit's
+// measured tangent_cost_ratio, each coarse-pass one by its
+// coarse_cost_ratio; the coarse-pass simulations so far; coarse 1 where the
+// iteration was a coarse pass's, whose cost is the coarse model's).
 std::string FitHistoryTsv(const FitSummary& s);
 // From such a text: the simulations after which the RMSE of an accepted
-// point first reached `rmse_mm` or less (simulations -1 when it never did);
-// histories without the tangent columns count no tangents.
+// point of a fine pass (not a coarse one's) first reached `rmse_mm` or less
+// (simulations -1 when it never did); histories without the tangent or
+// coarse columns count none.
 struct SimulationsReached {
   long simulations = -1;
   long tangent_simulations = 0;
+  long coarse_simulations = 0;
   double equivalents = -1.0;  // plain-simulation equivalents
 };
 SimulationsReached SimulationsToReach(const std::string& history_tsv, double rmse_mm);

@@ -70,6 +70,11 @@ double SpecimenObjective::tangent_cost_ratio() const {
   return (static_cast<double>(tangent_ns_.load()) / t) / (static_cast<double>(plain_ns_.load()) / p);
 }
 
+double SpecimenObjective::mean_plain_seconds() const {
+  const long p = plain_done_.load();
+  return p > 0 ? 1e-9 * static_cast<double>(plain_ns_.load()) / p : NAN;
+}
+
 bool SpecimenObjective::EvaluateTrial(int i, const FieldElementParameters& tissue, double idisp,
                                       const TrialTangentRequest* tangents, double* residuals,
                                       double* jacobian, TrialEvaluation* evaluation) const {

@@ -73,6 +73,8 @@ class SpecimenObjective {
   // (measured over this objective's completed simulations; NaN until both
   // kinds have run).
   double tangent_cost_ratio() const;
+  // Mean wall time of a plain simulation (s; NaN before the first).
+  double mean_plain_seconds() const;
 
  private:
   const PreparedSpecimen& specimen_;

@@ -68,6 +68,7 @@ const char kUsage[] =
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
     "           [--restarts N] [--restart-at-noise] [--multistart-from initial|best]\n"
     "           [--jacobian finite_differences|secant|tangent] [--secant-columns N]\n"
+    "           [--coarse-factor N] (first pass at N x the time step; default 1: none)\n"
     "           [--line-search-gradient directional|full] [--monotonic-steps]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
     "      trials, validates on its ramps (--fit-ramps: fits them too, holds\n"
@@ -284,7 +285,9 @@ int RunCalibrate(int argc, char** argv) {
       o.fit.confirming_starts = static_cast<int>(ParseNumber(arg, value(), 1, 100));
     else if (arg == "--jacobian") {
       o.fit.jacobian = value();
-    } else if (arg == "--secant-columns")
+    } else if (arg == "--coarse-factor")
+      o.fit.coarse_step_factor = static_cast<int>(ParseNumber(arg, value(), 1, 16));
+    else if (arg == "--secant-columns")
       o.fit.secant_columns = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--line-search") {
       o.fit.line_search_interpolation = value();

@@ -23,7 +23,14 @@ FitSummary TwoStartSummary() {
   second.history_accepted = {1, 1};
   second.history_simulations = {28, 41};
   second.history_tangent_simulations = {0, 3};  // a tangent start
-  s.starts = {first, second};
+  s.coarse_cost_ratio = 0.5;
+  StartResult third;  // a coarse pass of two iterations, then a fine one
+  third.history_cost = {20.0, 0.0001, 0.0016};
+  third.history_accepted = {1, 1, 1};
+  third.history_simulations = {41, 41, 54};
+  third.history_coarse_simulations = {10, 20, 20};
+  third.history_coarse = {1, 1, 0};
+  s.starts = {first, second, third};
   return s;
 }
 
@@ -32,16 +39,21 @@ TEST(FitReport, HistoryHasOneLinePerIterationWithTheRmseOfTheCost) {
   // RMSE = sqrt(2 cost / m): cost 0.01 mm^2 over m = 200 residuals gives
   // sqrt(1e-4) = 0.01 mm; cost 100 gives 1 mm. A start without recorded
   // tangent counts has none; the tangent start's 3 tangent simulations
-  // weigh 1.5 each: 41 - 3 + 3 * 1.5 = 42.5 equivalents.
+  // weigh 1.5 each: 41 - 3 + 3 * 1.5 = 42.5 equivalents. The third start's
+  // coarse simulations weigh 0.5 each: 41 + 0.5 * 10 = 46, 41 + 0.5 * 20 =
+  // 51, 54 + 0.5 * 20 = 64; its rows carry the coarse flag of their pass.
   EXPECT_EQ(tsv,
             "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\ttangent_simulations\t"
-            "simulation_equivalents\n"
-            "1\t0\t1\t100\t1\t1\t0\t1\n"
-            "1\t1\t1\t1\t0.1\t14\t0\t14\n"
-            "1\t2\t0\t0.0004\t0.002\t15\t0\t15\n"
-            "1\t3\t1\t0.01\t0.01\t27\t0\t27\n"
-            "2\t0\t1\t50\t0.7071067812\t28\t0\t28\n"
-            "2\t1\t1\t0.0025\t0.005\t41\t3\t42.5\n");
+            "simulation_equivalents\tcoarse_simulations\tcoarse\n"
+            "1\t0\t1\t100\t1\t1\t0\t1\t0\t0\n"
+            "1\t1\t1\t1\t0.1\t14\t0\t14\t0\t0\n"
+            "1\t2\t0\t0.0004\t0.002\t15\t0\t15\t0\t0\n"
+            "1\t3\t1\t0.01\t0.01\t27\t0\t27\t0\t0\n"
+            "2\t0\t1\t50\t0.7071067812\t28\t0\t28\t0\t0\n"
+            "2\t1\t1\t0.0025\t0.005\t41\t3\t42.5\t0\t0\n"
+            "3\t0\t1\t20\t0.4472135955\t41\t0\t46\t10\t1\n"
+            "3\t1\t1\t0.0001\t0.001\t41\t0\t51\t20\t1\n"
+            "3\t2\t1\t0.0016\t0.004\t54\t0\t64\t20\t0\n");
 }
 
 TEST(FitReport, SimulationsToReachIsTheFirstIterationAtOrBelowTheTarget) {
@@ -53,7 +65,13 @@ TEST(FitReport, SimulationsToReachIsTheFirstIterationAtOrBelowTheTarget) {
   EXPECT_EQ(second.simulations, 41);
   EXPECT_EQ(second.tangent_simulations, 3);
   EXPECT_DOUBLE_EQ(second.equivalents, 42.5);
-  EXPECT_EQ(SimulationsToReach(tsv, 0.001).simulations, -1);  // never
+  // The coarse pass's 0.001 mm is the coarse model's: not reached there,
+  // but at the third start's fine iteration.
+  EXPECT_EQ(SimulationsToReach(tsv, 0.001).simulations, -1);  // never by a fine pass
+  const SimulationsReached third = SimulationsToReach(tsv, 0.0045);
+  EXPECT_EQ(third.simulations, 54);
+  EXPECT_EQ(third.coarse_simulations, 20);
+  EXPECT_DOUBLE_EQ(third.equivalents, 64.0);
   EXPECT_EQ(SimulationsToReach("", 1.0).simulations, -1);
   EXPECT_EQ(SimulationsToReach("header\nnot a row\n", 1.0).simulations, -1);
   // A history of the six earlier columns: no tangents, equivalents = simulations.

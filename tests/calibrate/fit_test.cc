@@ -208,10 +208,12 @@ void CheckRunStatistics(const FitSummary* summary_) {
     ASSERT_EQ(r.history_simulations.size(), r.history_cost.size());
     ASSERT_EQ(r.history_accepted.size(), r.history_cost.size());
     // The start ended at its best accepted point (Ceres returns the
-    // minimum; with non-monotonic steps later accepted ones may be higher).
+    // minimum; with non-monotonic steps later accepted ones may be higher)
+    // of its fine passes (a coarse pass's costs are the coarse model's).
+    ASSERT_EQ(r.history_coarse.size(), r.history_cost.size());
     double best_accepted = INFINITY;
     for (size_t i = 0; i < r.history_cost.size(); ++i)
-      if (r.history_accepted[i]) best_accepted = std::min(best_accepted, r.history_cost[i]);
+      if (r.history_accepted[i] && !r.history_coarse[i]) best_accepted = std::min(best_accepted, r.history_cost[i]);
     EXPECT_DOUBLE_EQ(best_accepted, r.cost);
     for (size_t i = 1; i < r.history_simulations.size(); ++i)
       EXPECT_GE(r.history_simulations[i], r.history_simulations[i - 1]);
@@ -366,6 +368,58 @@ TEST_F(FitTangentTest, ReachesTheNoiseWithTangentJacobians) {
   EXPECT_NE(r.message.find("tangent pass"), std::string::npos) << r.message;
   // One tangent simulation per full Jacobian of the fit (one fit trial).
   EXPECT_GE(summary_->tangent_simulations, r.jacobian_evaluations);
+}
+
+// The same twin with a coarse first pass (coarse_step_factor 2: its
+// simulations at 2 x the twin's time step): the coarse pass converges, the
+// fine passes go on from its end point and reach the noise, near-optimal
+// for the fine-only fit's basin; the coarse simulations are counted apart
+// (not in StartResult::simulations), their measured cost ratio is below 1,
+// and the history marks the coarse pass's iterations, which come first.
+class FitCoarsePassTest : public TwinFitTest {
+ protected:
+  static void SetUpTestSuite() {
+    FitOptions o = TwinFitOptions();
+    o.coarse_step_factor = 2;
+    FitTwin("fit_coarse_pass_test", o);
+  }
+};
+
+TEST_F(FitCoarsePassTest, AFirstPassAtTwiceTheStepThenTheFinePasses) {
+  ASSERT_EQ(summary_->starts.size(), 1u);
+  const StartResult& r = summary_->starts[0];
+  std::printf("coarse pass: %d iterations, %ld coarse simulations (cost ratio %.3g), cost %.6g; "
+              "then %ld fine simulations to %.6g mm^2; %s\n",
+              r.coarse_iterations, r.coarse_simulations, summary_->coarse_cost_ratio, r.coarse_cost,
+              r.simulations, r.cost, r.message.c_str());
+  {
+    SCOPED_TRACE("converges to the surviving noise");
+    CheckConvergesToTheNoise(summary_, noise_);
+    CheckRunStatistics(summary_);
+  }
+  EXPECT_EQ(summary_->coarse_step_factor, 2);
+  EXPECT_GT(r.coarse_iterations, 0);
+  EXPECT_GT(r.coarse_simulations, 0);
+  EXPECT_EQ(summary_->coarse_simulations, r.coarse_simulations);
+  EXPECT_TRUE(std::isfinite(r.coarse_cost));
+  EXPECT_NE(r.message.find("coarse pass (h x 2)"), std::string::npos) << r.message;
+  // Half the steps: each coarse simulation costs well under a fine one
+  // (about 0.5 plus the shared alignment and rest; a loose bound for a
+  // loaded machine).
+  EXPECT_LT(summary_->coarse_cost_ratio, 0.9);
+  // The history: the coarse pass's iterations first, then the fine ones.
+  ASSERT_EQ(r.history_coarse.size(), r.history_cost.size());
+  ASSERT_GT(r.history_coarse.size(), static_cast<size_t>(r.coarse_iterations));
+  for (size_t i = 0; i < r.history_coarse.size(); ++i)
+    EXPECT_EQ(r.history_coarse[i], i < static_cast<size_t>(r.coarse_iterations) ? 1 : 0) << i;
+  EXPECT_EQ(r.history_coarse_simulations.back(), r.coarse_simulations);
+  // Near-optimal for the fine-only fit's basin (FitDirectionalTest's
+  // default fit of the same twin; the twin's starts spread by 3 % in cost).
+  const FitSummary fine_only = FitSpecimen(*prepared_, TwinFitOptions());
+  ASSERT_EQ(fine_only.starts.size(), 1u);
+  EXPECT_EQ(fine_only.coarse_simulations, 0);
+  EXPECT_EQ(fine_only.starts[0].coarse_iterations, 0);
+  EXPECT_LT(r.cost, FitOptions{}.near_optimal_factor * fine_only.starts[0].cost);
 }
 
 // Directional line-search slopes (the default) against full finite-
@@ -536,6 +590,10 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   o.confirming_starts = 0;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("confirming_starts"), std::string::npos);
+  o = FitOptions();
+  o.coarse_step_factor = 0;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("coarse_step_factor"), std::string::npos);
   o = FitOptions();
   o.extra_starts = -1;
   EXPECT_FALSE(o.IsValid(&error));
