@@ -742,6 +742,14 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     double pass_cost = INFINITY;
     std::string secant_message, pass_message, fd_messages;
     int fd_passes = 0;
+    // Every pass (the coarse one too) converges on the window of its
+    // accepted steps, unless that rule is off (Ceres's own tolerances).
+    auto converge_on_window = [&](ProgressCallback* callback) {
+      if (options.function_tolerance_window > 0)
+        callback->ConvergeOnWindow({options.function_tolerance_window, options.function_tolerance,
+                                    options.function_tolerance_variance,
+                                    std::max(1, fit.num_residuals() - n)});
+    };
     std::string coarse_message;
     if (coarse_fit) {
       // The coarse pass: the same solve on the coarse objective (finite-
@@ -762,10 +770,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       coarse_cost->RequireFiniteDifferenceJacobian();
       so.line_search_interpolation_type = interpolation;
       ProgressCallback callback(options.progress, s, fit, 0, &r, coarse_fit.get(), true);
-      if (options.function_tolerance_window > 0)
-        callback.ConvergeOnWindow({options.function_tolerance_window, options.function_tolerance,
-                                   options.function_tolerance_variance,
-                                   std::max(1, fit.num_residuals() - n)});
+      converge_on_window(&callback);
       so.callbacks.clear();
       so.callbacks.push_back(&callback);
       ceres::Solver::Summary coarse_summary;
@@ -803,10 +808,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       if (secant_phase)
         callback.EndOnStall(static_cast<long>(n) * static_cast<long>(fit.trials().size()),
                             options.secant_min_gain);
-      if (options.function_tolerance_window > 0)
-        callback.ConvergeOnWindow({options.function_tolerance_window, options.function_tolerance,
-                                   options.function_tolerance_variance,
-                                   std::max(1, fit.num_residuals() - n)});
+      converge_on_window(&callback);
       so.callbacks.clear();
       so.callbacks.push_back(&callback);
       const std::vector<double> u_before = u;
