@@ -617,6 +617,17 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   summary.confirming_starts = options.confirming_starts;
   summary.coarse_step_factor = options.coarse_step_factor;
 
+  // The summary's simulation counts (every objective's) and the measured
+  // cost ratios of tangent and coarse simulations.
+  auto count_simulations = [&]() {
+    summary.simulations = fit.simulations() + (validate ? validate->simulations() : 0);
+    summary.tangent_simulations = fit.tangent_simulations();
+    summary.tangent_cost_ratio = fit.tangent_cost_ratio();
+    if (coarse_fit) {
+      summary.coarse_simulations = coarse_fit->simulations();
+      summary.coarse_cost_ratio = coarse_fit->mean_plain_seconds() / fit.mean_plain_seconds();
+    }
+  };
   auto evaluate_all = [&](const ParameterVector& p, std::vector<TrialFit>* out, double* cost) {
     std::vector<TrialEvaluation> ev;
     std::vector<double> r(fit.num_residuals());
@@ -652,6 +663,14 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     return summary;
   }
   const std::vector<double> lower = initial.LowerUnknowns(), upper = initial.UpperUnknowns();
+  // The cost on the unknowns u, each within its bounds.
+  auto add_bounded = [&](ceres::Problem* problem, SpecimenCost* cost, double* u) {
+    problem->AddResidualBlock(cost, nullptr, u);
+    for (int k = 0; k < n; ++k) {
+      problem->SetParameterLowerBound(u, k, lower[k]);
+      problem->SetParameterUpperBound(u, k, upper[k]);
+    }
+  };
   std::mt19937_64 rng(options.seed);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   int best = -1;
@@ -679,11 +698,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     ceres::Problem problem(po);
     costs.push_back(std::make_unique<SpecimenCost>(fit, initial, options));
     SpecimenCost* cost = costs.back().get();
-    problem.AddResidualBlock(cost, nullptr, u.data());
-    for (int k = 0; k < n; ++k) {
-      problem.SetParameterLowerBound(u.data(), k, lower[k]);
-      problem.SetParameterUpperBound(u.data(), k, upper[k]);
-    }
+    add_bounded(&problem, cost, u.data());
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_QR;
     so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -761,11 +776,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       auto coarse_cost_function = std::make_unique<SpecimenCost>(*coarse_fit, initial, options);
       SpecimenCost* coarse_cost = coarse_cost_function.get();
       ceres::Problem coarse_problem(po);
-      coarse_problem.AddResidualBlock(coarse_cost, nullptr, uc.data());
-      for (int k = 0; k < n; ++k) {
-        coarse_problem.SetParameterLowerBound(uc.data(), k, lower[k]);
-        coarse_problem.SetParameterUpperBound(uc.data(), k, upper[k]);
-      }
+      add_bounded(&coarse_problem, coarse_cost, uc.data());
       coarse_cost->set_directional_line_search(options.line_search_gradient == "directional");
       coarse_cost->RequireFiniteDifferenceJacobian();
       so.line_search_interpolation_type = interpolation;
@@ -891,13 +902,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     summary.message = "no start gave a usable solution: " + summary.starts.front().message;
     summary.trials = summary.initial_trials;
     summary.final_cost = summary.initial_cost;
-    summary.simulations = fit.simulations() + (validate ? validate->simulations() : 0);
-    summary.tangent_simulations = fit.tangent_simulations();
-    if (coarse_fit) {
-      summary.coarse_simulations = coarse_fit->simulations();
-      summary.coarse_cost_ratio = coarse_fit->mean_plain_seconds() / fit.mean_plain_seconds();
-    }
-    summary.tangent_cost_ratio = fit.tangent_cost_ratio();
+    count_simulations();
     return summary;
   }
   summary.termination =
@@ -1121,13 +1126,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       });
     }
   }
-  summary.simulations = fit.simulations() + (validate ? validate->simulations() : 0);
-  summary.tangent_simulations = fit.tangent_simulations();
-  if (coarse_fit) {
-    summary.coarse_simulations = coarse_fit->simulations();
-    summary.coarse_cost_ratio = coarse_fit->mean_plain_seconds() / fit.mean_plain_seconds();
-  }
-  summary.tangent_cost_ratio = fit.tangent_cost_ratio();
+  count_simulations();
   summary.wall_time =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;

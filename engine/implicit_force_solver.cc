@@ -255,16 +255,8 @@ void ImplicitForceSolver::BackwardInPlace(Eigen::Ref<Eigen::VectorXd> r) const {
 
 void ImplicitForceSolver::ForwardInPlace(RowMajorMatrix* R) const {
   const int n = 6 * n_band_;
-  const int p = half_band_;
-  const int w = p + 1;
   const int c = static_cast<int>(R->cols());
-  const double* L = band_.data();
-  for (int i = 0; i < n; ++i) {
-    const double* Li = L + static_cast<size_t>(i) * w - i + p;
-    auto ri = R->row(i);
-    for (int k = std::max(0, i - p); k < i; ++k) ri.noalias() -= Li[k] * R->row(k);
-    ri /= Li[i];
-  }
+  if (c > 0) BandForwardRows(band_.data(), n, half_band_, R->data(), c, nullptr);
   if (n_border_ > 0 && c > 0) {
     auto z = R->bottomRows(6 * n_border_);
     z.noalias() -= x_.transpose() * R->topRows(n);
@@ -509,14 +501,19 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
     } else {
       // The last solve's states as the first guess, where its rows act on
       // the same bodies in the same order.
-      std::vector<std::pair<int, int>> row_bodies(nh);
-      for (int k = 0; k < nh; ++k)
-        row_bodies[k] = {hard_rows[active[k]].body_a, hard_rows[active[k]].body_b};
-      const bool warm = row_bodies == warm_bodies_ && static_cast<int>(warm_state_.size()) == nh;
+      bool warm = static_cast<int>(warm_bodies_.size()) == nh && static_cast<int>(warm_state_.size()) == nh;
+      warm_bodies_.resize(nh);
+      for (int k = 0; k < nh; ++k) {
+        const std::pair<int, int> bodies_k{hard_rows[active[k]].body_a, hard_rows[active[k]].body_b};
+        warm = warm && warm_bodies_[k] == bodies_k;
+        warm_bodies_[k] = bodies_k;
+      }
       const bool settled =
           SolveBoxQp(S, rhs, lo, hi, &lambda, &sol.box_iterations, 50, &active_set_, warm ? &warm_state_ : nullptr);
-      warm_bodies_ = std::move(row_bodies);
-      warm_state_ = settled ? active_set_.state : std::vector<int>();
+      if (settled)
+        warm_state_ = active_set_.state;
+      else
+        warm_state_.clear();
       if (!settled) {
         sol.message = "the bounded hard rows did not settle";
         return sol;
