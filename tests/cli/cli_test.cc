@@ -29,9 +29,19 @@ CliRun Tessera(const std::string& args) {
   return r;
 }
 
+// This test process's scratch folder; removed when its tests end.
+std::filesystem::path ScratchFolder() {
+  return std::filesystem::temp_directory_path() / ("tessera_cli_test." + std::to_string(::getpid()));
+}
+class ScratchFolderCleanup : public ::testing::Environment {
+ public:
+  void TearDown() override { std::filesystem::remove_all(ScratchFolder()); }
+};
+const ::testing::Environment* const kScratchCleanup =
+    ::testing::AddGlobalTestEnvironment(new ScratchFolderCleanup);
+
 std::string TempYaml(const std::string& name, const std::string& text) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("tessera_cli_test." + std::to_string(::getpid()));
+  const auto dir = ScratchFolder();
   std::filesystem::create_directories(dir);
   const std::string path = (dir / name).string();
   std::ofstream(path) << text;
@@ -88,8 +98,7 @@ TEST(CliTest, UnknownParameterSetIsBadInput) {
 
 TEST(CliTest, SimulateWritesCurvesAndSummary) {
   const std::string good = TempYaml("good.yaml", kGood);
-  const auto out = std::filesystem::temp_directory_path() /
-                   ("tessera_cli_test." + std::to_string(::getpid())) / "out";
+  const auto out = ScratchFolder() / "out";
   std::filesystem::remove_all(out);
   const CliRun r = Tessera("simulate " + good + " --params initial --out " + out.string());
   ASSERT_EQ(r.status, 0) << r.output;
@@ -109,8 +118,7 @@ std::string ReadText(const std::filesystem::path& p) {
 
 TEST(CliTest, SimulateReadsAParameterSetFile) {
   const std::string good = TempYaml("good.yaml", kGood);
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("tessera_cli_test." + std::to_string(::getpid()));
+  const auto dir = ScratchFolder();
   // The thesis's initial K_theta (kGood's initial set): the same curves as
   // --params initial, byte for byte below the header line (which names the
   // set).
@@ -180,8 +188,7 @@ TEST(CliTest, CalibrateAndDoeRejectBadInput) {
 TEST(CliTest, CalibrateSkipsSpecimensWithoutFitTrials) {
   // kGood has one validation ramp and no data: nothing to calibrate, not a failure.
   const std::string good = TempYaml("good.yaml", kGood);
-  const auto out = std::filesystem::temp_directory_path() /
-                   ("tessera_cli_test." + std::to_string(::getpid())) / "cal";
+  const auto out = ScratchFolder() / "cal";
   const CliRun r = Tessera("calibrate " + good + " --out " + out.string());
   EXPECT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("0 fitted, 1 skipped, 0 failed"), std::string::npos) << r.output;
@@ -192,8 +199,7 @@ TEST(CliTest, CalibrateSkipsSpecimensWithoutFitTrials) {
 namespace {
 
 TEST(CliTest, BadTrialDataIsBadInputWithRowAndColumn) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("tessera_cli_test." + std::to_string(::getpid()));
+  const auto dir = ScratchFolder();
   std::filesystem::create_directories(dir);
   // Row 3 (the header is row 1) has a non-numeric displacement.
   std::ofstream(dir / "bad.csv") << "# synthetic: true\ntime_s,displacement_mm,load_N\n"

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iostream>
@@ -38,8 +39,23 @@ std::string TempPath(const std::string& name) {
   return ::testing::TempDir() + "tessera_stl_reader_test_" + name;
 }
 
+// The files WriteFile wrote, removed when this test process's tests end.
+std::vector<std::string>& WrittenFiles() {
+  static std::vector<std::string> files;
+  return files;
+}
+class WrittenFilesCleanup : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    for (const std::string& f : WrittenFiles()) std::remove(f.c_str());
+  }
+};
+const ::testing::Environment* const kWrittenFilesCleanup =
+    ::testing::AddGlobalTestEnvironment(new WrittenFilesCleanup);
+
 std::string WriteFile(const std::string& name, const std::string& contents) {
   const std::string path = TempPath(name);
+  WrittenFiles().push_back(path);
   std::ofstream(path, std::ios::binary) << contents;
   return path;
 }

@@ -134,6 +134,7 @@ TEST(TruthYamlTest, BadEffectNamesFileLineAndKey) {
     EXPECT_EQ(e.line(), 5);
     EXPECT_NE(std::string(e.what()).find("grip_slipp"), std::string::npos) << e.what();
   }
+  fs::remove_all(dir);
 }
 
 }  // namespace
