@@ -125,6 +125,15 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
   };
   std::atomic<size_t> next{0};
   const size_t n = specimens.size();
+  // The batch's cores (jobs x threads per fit) are shared among the fits
+  // still running: a fit alone at the end of a batch uses them all.
+  const int cores = o.jobs * std::max(1, o.fit.threads);
+  std::atomic<int> running{0};
+  struct Running {
+    std::atomic<int>* count;
+    explicit Running(std::atomic<int>* c) : count(c) { ++*count; }
+    ~Running() { --*count; }
+  };
   auto worker = [&] {
     for (size_t i = next++; i < n; i = next++) {
       const SpecimenDescription& d = specimens[i];
@@ -151,7 +160,10 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
       try {
         MakeDirectories(dir.string());
         const PreparedSpecimen prepared = PrepareSpecimen(d);
+        const Running counted(&running);
         FitOptions fo = o.fit;
+        if (!fo.threads_now)
+          fo.threads_now = [&] { return std::max(o.fit.threads, cores / std::max(1, running.load())); };
         fo.progress = [&, i](int start, int iteration, double cost, long simulations) {
           char buf[256];
           std::snprintf(buf, sizeof(buf),

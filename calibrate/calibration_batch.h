@@ -20,7 +20,9 @@ struct BatchOptions {
   std::string out_dir;
   int jobs = 1;                 // specimens in parallel
   bool force = false;           // refit specimens that have a fit.json
-  FitOptions fit;               // per specimen (fit.threads: per-fit FD threads)
+  // Per specimen; fit.threads: per-fit FD threads, while `jobs` fits run
+  // (the batch's jobs x threads cores are shared among the running fits).
+  FitOptions fit;
   // After the fits: nominal sets over the fitted specimens (mean, median,
   // average; thesis Table 9) and every fitted specimen rerun with each
   // (Table 10): DIR/nominal.md and nominal.csv.

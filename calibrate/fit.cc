@@ -186,7 +186,7 @@ class SpecimenCost : public ceres::CostFunction {
     const int tasks = static_cast<int>(probes.size()) + 1 - first_task;
     std::vector<std::vector<double>> rc(probes.size(), std::vector<double>(m));
     std::vector<char> ok(probes.size() + 1, 1);
-    ParallelFor(tasks, options_.threads, [&](int task) {
+    ParallelFor(tasks, options_.Threads(), [&](int task) {
       const int k = task + first_task;
       ParameterVector p = parameters_;
       p.SetFreeUnknowns(k == 0 ? u.data() : probes[k - 1].v.data());
@@ -272,7 +272,7 @@ class SpecimenCost : public ceres::CostFunction {
     std::vector<double> r(m);
     std::vector<std::vector<double>> jt(trials);
     std::vector<char> ok(trials, 0);
-    ParallelFor(trials, options_.threads, [&](int t) {
+    ParallelFor(trials, options_.Threads(), [&](int t) {
       const ObjectiveTrial& trial = objective_.trials()[t];
       jt[t].resize(static_cast<size_t>(trial.residual_count) * n);
       TrialEvaluation ev;
@@ -975,7 +975,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         return fit.Evaluate(p.Tissue(), p.Idisp(), out, nullptr);
       };
       jacobian_ok = CentralJacobian(residuals, m, u_best, lower, upper, options.covariance_step,
-                                    options.threads, &r, &jac);
+                                    options.Threads(), &r, &jac);
       fixed = std::make_unique<FixedJacobianCost>(r, jac, n);
       problem.AddResidualBlock(fixed.get(), nullptr, u_best.data());
     } else {
@@ -1111,7 +1111,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       summary.profile_k_theta_factor.assign(np, NAN);
       summary.profile_t_z_factor.assign(np, NAN);
       summary.profile_cost.assign(np, NAN);
-      ParallelFor(np, options.threads, [&](int p) {
+      ParallelFor(np, options.Threads(), [&](int p) {
         const double s = np == 1 ? 0.0 : -span + 2.0 * span * p / (np - 1);
         std::vector<double> v = u_best;
         v[ik] += s * dir(0);

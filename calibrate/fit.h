@@ -32,6 +32,7 @@
 // validation check (FitOptions::validation_noise_ratio) calls every
 // parameter undetermined when the validation trials miss by far more than
 // the fit trials (the fit is then one of several minima).
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -200,6 +201,14 @@ struct FitOptions {
   // found 0.004041 with the second start. So off by default (1: none).
   int coarse_step_factor = 1;
   int threads = 2;                        // parallel Jacobian columns
+  // When set, asked before each parallel set of simulations for the
+  // threads to use instead of `threads` (at least 1): a calibration batch
+  // shares its cores among the fits still running, so the last fit of a
+  // batch gets the cores the finished ones freed. The simulations and
+  // their results do not depend on the thread count (one ODE world per
+  // simulation, results kept by column).
+  std::function<int()> threads_now;
+  int Threads() const { return threads_now ? std::max(1, threads_now()) : threads; }
   int multistart = 1;                     // number of starts (>= 1)
   // Extra starts, drawn as multistart's, while the best start's fit RMSE
   // is above extra_start_noise_ratio times the fit trials' noise floor

@@ -1,11 +1,17 @@
 #include "calibrate/calibration_batch.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <string>
 
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include "calibrate/fit.h"
+#include "io/specimen_pipeline.h"
+#include "io/specimen_yaml.h"
 #include "io/synthesize.h"
 
 namespace tessera {
@@ -112,6 +118,42 @@ trials:
   EXPECT_TRUE(fs::exists(root_ / "out" / "bad-start" / "error.txt"));
   EXPECT_FALSE(fs::exists(root_ / "out" / "bad-start" / "fit.json"));
   EXPECT_TRUE(fs::exists(root_ / "out" / "a" / "fit.json"));
+}
+
+std::string ReadText(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// A batch shares its cores among the fits still running: a fit alone (the
+// other specimen has nothing to fit) asks for the batch's jobs x threads,
+// and gets the same results as with one thread (each simulation its own
+// ODE world, the Jacobian's columns kept by index).
+TEST_F(CalibrationBatchTest, AFitAloneGetsTheBatchsCoresAndTheSameResults) {
+  options_.fit.frozen.erase(std::find(options_.fit.frozen.begin(), options_.fit.frozen.end(), "k_r"));
+  options_.fit.threads = 1;
+  options_.out_dir = (root_ / "one").string();
+  ASSERT_EQ(RunCalibrationBatch(files_, options_).fitted, 1);
+
+  // What the batch's thread rule gives a lone fit, seen through FitSpecimen.
+  FitOptions fo = options_.fit;
+  int asked = 0, answered = 0;
+  fo.threads_now = [&] { ++asked; return answered = 2; };
+  const PreparedSpecimen prepared = PrepareSpecimen(LoadSpecimenYaml((root_ / "s" / "a.yaml").string()));
+  const FitSummary two = FitSpecimen(prepared, fo);
+  fo.threads_now = nullptr;
+  const FitSummary one = FitSpecimen(prepared, fo);
+  EXPECT_GT(asked, 0);
+  EXPECT_EQ(answered, 2);
+  EXPECT_EQ(two.final_cost, one.final_cost);  // bit for bit
+  EXPECT_EQ(two.simulations, one.simulations);
+  EXPECT_EQ(two.final_parameters.FreeUnknowns(), one.final_parameters.FreeUnknowns());
+
+  options_.jobs = 2;
+  options_.out_dir = (root_ / "two").string();
+  ASSERT_EQ(RunCalibrationBatch(files_, options_).fitted, 1);
+  for (const char* f : {"a/optimized_set.yaml", "a/history.tsv"})
+    EXPECT_EQ(ReadText(root_ / "two" / f), ReadText(root_ / "one" / f)) << f;
 }
 
 }  // namespace
