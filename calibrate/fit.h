@@ -199,6 +199,9 @@ struct FitOptions {
   // 14L (two sines) 690 + 448 to 0.007332 against 626 to 0.007226; 11L
   // both starts in minima at 0.0078-0.0081 where finite differences alone
   // found 0.004041 with the second start. So off by default (1: none).
+  // (Those figures are at session 10's default h = 10 ms, the coarse pass
+  // at 20 ms; with the default 20 ms, factor 2 is 40 ms: 0.005 mm RMS on
+  // 2R narrow, session 5.)
   int coarse_step_factor = 1;
   int threads = 2;                        // parallel Jacobian columns
   // When set, asked before each parallel set of simulations for the

@@ -62,7 +62,9 @@ struct TruthDescription {
   std::string specimen_file;       // base specimen YAML (absolute)
   std::string parameter_set = "optimized";
   std::uint64_t seed = 1;
-  double time_step = 0.01;         // s, engine step of the truth's simulation
+  // s, engine step of the truth's simulation: the default step of every
+  // fit (RigOptions::time_step), so a noise-only twin's model is its truth's.
+  double time_step = RigOptions{}.time_step;
   // s, the truth's rest at the initial force after iDisp (RigOptions::
   // rest_duration): the specimen is at rest when the recording starts.
   double rest = RigOptions{}.rest_duration;

@@ -5,7 +5,7 @@ truth: 11L-medial-wide
 specimen: ../base/11L-medial-wide.yaml
 parameter_set: optimized
 seed: 1001
-time_step_s: 0.01
+time_step_s: 0.02
 recording:
   sample_rate_Hz: 100
   pre_s: 2.0

@@ -5,7 +5,7 @@ truth: 14L-lateral-narrow
 specimen: ../base/14L-lateral-narrow.yaml
 parameter_set: optimized
 seed: 1002
-time_step_s: 0.01
+time_step_s: 0.02
 recording:
   sample_rate_Hz: 100
   pre_s: 2.0

@@ -6,7 +6,7 @@ truth: 14L-medial-wide
 specimen: ../base/14L-medial-wide.yaml
 parameter_set: nominal_average
 seed: 1004
-time_step_s: 0.01
+time_step_s: 0.02
 recording:
   sample_rate_Hz: 100
   pre_s: 2.0

@@ -5,7 +5,7 @@ truth: 2R-lateral-wide
 specimen: ../base/2R-lateral-wide.yaml
 parameter_set: optimized
 seed: 1006
-time_step_s: 0.01
+time_step_s: 0.02
 recording:
   sample_rate_Hz: 100
   pre_s: 2.0

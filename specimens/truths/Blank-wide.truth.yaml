@@ -6,7 +6,7 @@ truth: Blank-wide
 specimen: ../base/Blank-wide.yaml
 parameter_set: nominal_average
 seed: 1009
-time_step_s: 0.01
+time_step_s: 0.02
 recording:
   sample_rate_Hz: 100
   pre_s: 2.0

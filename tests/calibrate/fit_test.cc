@@ -80,6 +80,15 @@ class TwinFitTest : public ::testing::Test {
     prepared_ = MakeTwin(*root_, &noise_, foreign_ramp_k_theta);
     ASSERT_NE(prepared_, nullptr);
     summary_ = new FitSummary(FitSpecimen(*prepared_, o));
+    // The figures the comments below quote (run the test binary to see them).
+    const double rmse = std::sqrt(2.0 * summary_->final_cost / std::max(summary_->fit_residuals, 1));
+    long start_simulations = 0;
+    for (const StartResult& r : summary_->starts) start_simulations += r.simulations;
+    std::printf("[ twin fit ] %s: %ld simulations, %ld in the starts (%ld with tangents, %ld coarse), "
+                "cost %.7g mm^2, fit RMSE / noise floor %.3f\n",
+                tag.c_str(), summary_->simulations, start_simulations, summary_->tangent_simulations,
+                summary_->coarse_simulations, summary_->final_cost,
+                units::MToMm(summary_->noise_floor) > 0 ? rmse / units::MToMm(summary_->noise_floor) : 0.0);
   }
   static void TearDownTestSuite() {
     fs::remove_all(*root_);
@@ -112,6 +121,9 @@ class FitTest : public TwinFitTest {
     // spread inside the 95 % interval (K_theta +-9 %); the pair's
     // correlation flags both. Session 5 (no rest, the fit's own Jacobian):
     // four near 547 / 155, one at 586 / 121, which alone flagged them.
+    // Session 11, at the default h = 20 ms: K_theta 536-567 N/mm, T_z
+    // 136-170 N*mm/deg, cost 0.0022818-0.0022916 mm^2, 539 simulations in
+    // the five starts (at 10 ms: 364).
     o.multistart = 5;
     FitTwin("fit_test", o);
   }
@@ -290,7 +302,8 @@ class FitSecantTest : public TwinFitTest {
     FitOptions o = TwinFitOptions();
     o.jacobian = "secant";
     // Without the default restart of the closing finite-difference pass
-    // (measured: 63 simulations in session 5, 53 in session 6 with the rest).
+    // (measured: 63 simulations in session 5, 53 in session 6 with the rest,
+    // 129 at h = 20 ms in session 11, where 10 ms took 57).
     o.restarts = 0;
     FitTwin("fit_secant_test", o);
   }
@@ -333,8 +346,9 @@ TEST_F(FitSecantTest, SyntheticTwin) {
 
 // The same twin fitted with tangent Jacobians (one start): it reaches the
 // noise with fewer simulations than forward differences take (each Jacobian
-// one simulation with tangents instead of n = 4; measured: 22 simulations,
-// 8 of them with tangents, against FitDirectionalTest's 50), every full
+// one simulation with tangents instead of n = 4; measured at h = 20 ms: 22
+// simulations, 8 of them with tangents, against the default directional
+// fit's 103; at 10 ms 22 against 47), every full
 // Jacobian came from tangents (no fallback), and its one tangent pass ends
 // at the floor, so no finite-difference pass follows.
 class FitTangentTest : public TwinFitTest {
@@ -426,7 +440,8 @@ TEST_F(FitCoarsePassTest, AFirstPassAtTwiceTheStepThenTheFinePasses) {
 // difference Jacobians at every line-search trial point, one start each from
 // the same initial set: both reach the noise, to near-optimal costs, and the
 // directional fit simulates less (each trial point costs 2 simulations
-// instead of n + 1 = 5; measured: 50 against 65 simulations).
+// instead of n + 1 = 5; measured at h = 20 ms: 103 against 115
+// simulations; at 10 ms 47 against 70).
 class FitDirectionalTest : public TwinFitTest {
  protected:
   static void SetUpTestSuite() {
@@ -466,7 +481,7 @@ TEST_F(FitDirectionalTest, ReachesTheNoiseWithFewerSimulations) {
 }
 
 // A start cut short (1 iteration) ends above the noise floor (measured:
-// 1.28 x): with the ratio at 1 the fit draws extra starts, each also cut
+// 1.28 x at h = 10 ms, 1.30 x at 20 ms): with the ratio at 1 the fit draws extra starts, each also cut
 // short, up to extra_starts (2), and reports them. (At the default ratio,
 // 1.2, the fits at the noise of FitTest draw none.)
 class FitExtraStartsTest : public TwinFitTest {
