@@ -82,7 +82,7 @@ const char kUsage[] =
     "      factors, until the RMS improves by < 5 %; DIR/<specimen>/doe.json and\n"
     "      DIR/doe_vs_ceres.md beside a calibrate run in the same DIR.\n"
     "  --time-step S (simulate, calibrate, doe): the engine's step (default\n"
-    "      0.02; docs/benchmarks.md: 0.0015-0.0031 mm RMS from h / 8).\n"
+    "      0.02; docs/benchmarks.md: 0.0015-0.0032 mm RMS from h / 8).\n"
     "  --rest S (simulate, calibrate, doe): seconds the block rests at the\n"
     "      profile's initial force after iDisp, before the profile (default 8;\n"
     "      0: the thesis's sequence, the profile right after iDisp).\n"
