@@ -86,7 +86,7 @@ const char kUsage[] =
     "  --rest S (simulate, calibrate, doe): seconds the block rests at the\n"
     "      profile's initial force after iDisp, before the profile (default 8;\n"
     "      0: the thesis's sequence, the profile right after iDisp).\n"
-    "  help     this text\n";
+    "  help     this text (also: tessera <command> --help)\n";
 
 struct SimulateArgs {
   std::vector<std::string> specimens;
@@ -397,6 +397,12 @@ int main(int argc, char** argv) {
     return argc < 2 ? kExitBadInput : kExitOk;
   }
   const std::string command = argv[1];
+  // `tessera <command> --help` (or -h) prints the usage, as `tessera help`.
+  for (int i = 2; i < argc; ++i)
+    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
+      std::fputs(kUsage, stdout);
+      return kExitOk;
+    }
   try {
     if (command == "simulate") return RunSimulate(ParseSimulate(argc, argv));
     if (command == "synthesize") return RunSynthesize(argc, argv);

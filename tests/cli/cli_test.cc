@@ -64,6 +64,14 @@ TEST(CliTest, UnknownCommandAndOptionAreBadInput) {
   EXPECT_NE(r.output.find("--bogus"), std::string::npos);
 }
 
+TEST(CliTest, HelpAfterACommandPrintsTheUsage) {
+  for (const char* args : {"calibrate --help", "simulate -h", "doe specimens.yaml --help"}) {
+    const CliRun r = Tessera(args);
+    EXPECT_EQ(r.status, 0) << args;
+    EXPECT_NE(r.output.find("calibrate SPECIMEN.yaml"), std::string::npos) << args;
+  }
+}
+
 TEST(CliTest, MissingOutIsBadInput) {
   const std::string good = TempYaml("good.yaml", kGood);
   EXPECT_EQ(Tessera("simulate " + good).status, 2);
