@@ -392,17 +392,19 @@ int RunSynthesize(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2 || std::strcmp(argv[1], "help") == 0 || std::strcmp(argv[1], "--help") == 0) {
-    std::fputs(kUsage, argc < 2 ? stderr : stdout);
-    return argc < 2 ? kExitBadInput : kExitOk;
+  if (argc < 2) {
+    std::fputs(kUsage, stderr);
+    return kExitBadInput;
+  }
+  // `tessera help`, or --help / -h anywhere (after a command too).
+  bool help = std::strcmp(argv[1], "help") == 0;
+  for (int i = 1; i < argc && !help; ++i)
+    help = std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0;
+  if (help) {
+    std::fputs(kUsage, stdout);
+    return kExitOk;
   }
   const std::string command = argv[1];
-  // `tessera <command> --help` (or -h) prints the usage, as `tessera help`.
-  for (int i = 2; i < argc; ++i)
-    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
-      std::fputs(kUsage, stdout);
-      return kExitOk;
-    }
   try {
     if (command == "simulate") return RunSimulate(ParseSimulate(argc, argv));
     if (command == "synthesize") return RunSynthesize(argc, argv);

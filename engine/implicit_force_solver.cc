@@ -510,14 +510,12 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
       }
       const bool settled =
           SolveBoxQp(S, rhs, lo, hi, &lambda, &sol.box_iterations, 50, &active_set_, warm ? &warm_state_ : nullptr);
-      if (settled)
-        warm_state_ = active_set_.state;
-      else
-        warm_state_.clear();
       if (!settled) {
+        warm_state_.clear();
         sol.message = "the bounded hard rows did not settle";
         return sol;
       }
+      warm_state_ = active_set_.state;
     }
     if (!lambda.allFinite()) {
       sol.message = "the hard rows are singular (redundant rigid constraints)";

@@ -271,6 +271,18 @@ void CheckRunStatistics(const FitSummary* summary_) {
   EXPECT_LT(simulations, summary_->simulations);
 }
 
+// The two checks every converged twin fit passes, each under its trace.
+void CheckReachesTheNoise(const FitSummary* summary, double noise) {
+  {
+    SCOPED_TRACE("converges to the surviving noise");
+    CheckConvergesToTheNoise(summary, noise);
+  }
+  {
+    SCOPED_TRACE("run statistics");
+    CheckRunStatistics(summary);
+  }
+}
+
 TEST_F(FitTest, SyntheticTwin) {
   for (const StartResult& r : summary_->starts) {
     ParameterVector p = summary_->final_parameters;
@@ -367,14 +379,7 @@ TEST_F(FitTangentTest, ReachesTheNoiseWithTangentJacobians) {
               "%ld Jacobians, %ld fallbacks; %s\n",
               r.simulations, summary_->tangent_simulations, r.iterations, r.cost,
               r.jacobian_evaluations, r.tangent_fallbacks, r.message.c_str());
-  {
-    SCOPED_TRACE("converges to the surviving noise");
-    CheckConvergesToTheNoise(summary_, noise_);
-  }
-  {
-    SCOPED_TRACE("run statistics");
-    CheckRunStatistics(summary_);
-  }
+  CheckReachesTheNoise(summary_, noise_);
   EXPECT_EQ(summary_->jacobian, "tangent");
   EXPECT_GT(r.jacobian_evaluations, 0);
   EXPECT_EQ(r.tangent_fallbacks, 0);
@@ -406,11 +411,7 @@ TEST_F(FitCoarsePassTest, AFirstPassAtTwiceTheStepThenTheFinePasses) {
               "then %ld fine simulations to %.6g mm^2; %s\n",
               r.coarse_iterations, r.coarse_simulations, summary_->coarse_cost_ratio, r.coarse_cost,
               r.simulations, r.cost, r.message.c_str());
-  {
-    SCOPED_TRACE("converges to the surviving noise");
-    CheckConvergesToTheNoise(summary_, noise_);
-    CheckRunStatistics(summary_);
-  }
+  CheckReachesTheNoise(summary_, noise_);
   EXPECT_EQ(summary_->coarse_step_factor, 2);
   EXPECT_GT(r.coarse_iterations, 0);
   EXPECT_GT(r.coarse_simulations, 0);
@@ -463,13 +464,11 @@ TEST_F(FitDirectionalTest, ReachesTheNoiseWithFewerSimulations) {
               d.directional_evaluations);
   {
     SCOPED_TRACE("full");
-    CheckConvergesToTheNoise(&full, noise_);
-    CheckRunStatistics(&full);
+    CheckReachesTheNoise(&full, noise_);
   }
   {
     SCOPED_TRACE("directional");
-    CheckConvergesToTheNoise(&directional, noise_);
-    CheckRunStatistics(&directional);
+    CheckReachesTheNoise(&directional, noise_);
   }
   EXPECT_EQ(f.directional_evaluations, 0);
   EXPECT_GT(d.directional_evaluations, 0);
