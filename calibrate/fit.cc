@@ -425,11 +425,10 @@ std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev,
     t.max_measured = e.errors.max_measured;
     t.max_simulated = e.errors.max_simulated;
     if (e.ok && i < objective.trials().size()) {
-      std::vector<double> r(e.errors.simulated.size());
-      for (size_t k = 0; k < r.size(); ++k) r[k] = e.errors.simulated[k] - e.errors.measured[k];
-      t.noise_floor = EstimateNoiseFloor(r.data(), static_cast<int>(r.size()),
+      const int m = static_cast<int>(e.errors.simulated.size());
+      t.noise_floor = EstimateNoiseFloor(e.errors.simulated.data(), e.errors.measured.data(), m,
                                          objective.trials()[i].measured.trial.summary.filter);
-      t.samples = static_cast<int>(r.size());
+      t.samples = m;
     }
     out.push_back(t);
   }

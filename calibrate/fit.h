@@ -218,11 +218,14 @@ struct FitOptions {
   // (estimated from the residuals, calibrate/noise_floor.h): a start that
   // ends there has stopped in a local minimum or on a stall, unless the
   // model itself misses the data (real data: every fit then gets its extra
-  // starts; 0 turns them off). At most extra_starts more. 1.2: the shipped
-  // twins, which carry withheld effects, ended at 0.92-1.12 x the noise
-  // when their fits succeeded (session 5); session 6's 11L stopped at 1.43.
+  // starts; 0 turns them off). At most extra_starts more. 1.1, issue 4's
+  // target for a fit at the noise (within 10 %); the floor estimate itself
+  // scatters by about +-7 % per 20 s trial (docs/benchmarks.md, session
+  // 12). At 1.2 (sessions 5-11) the 11L and 2R lateral wide noise-only
+  // twins stopped at 1.18 and 1.19 x their estimated floors, 1.26 and 1.13
+  // x the noise, with no extra start.
   int extra_starts = 2;
-  double extra_start_noise_ratio = 1.2;
+  double extra_start_noise_ratio = 1.1;
   // The validation check: the validation trials are inconsistent with the
   // fit when their largest RMSE / noise floor exceeds this times the fit
   // trials' (taken as at least 1). 1.5: simulated with the truth's own

@@ -50,4 +50,13 @@ double EstimateNoiseFloor(const double* r, int n, const FilterCoefficients& filt
   return g > 0.0 ? 1.4826 * Median(d) / g : NAN;
 }
 
+double EstimateNoiseFloor(const double* simulated, const double* measured, int n,
+                          const FilterCoefficients& filter) {
+  if (n < 10) return NAN;
+  std::vector<double> r(simulated, simulated + n);
+  if (!filter.b.empty()) r = FiltFilt(filter, r);
+  for (int i = 0; i < n; ++i) r[i] -= measured[i];
+  return EstimateNoiseFloor(r.data(), n, filter);
+}
+
 }  // namespace tessera

@@ -15,6 +15,23 @@
 // the few kinks a contact switch leaves do not count) over G_3. Units:
 // those of r.
 //
+// A model's curve can itself have fast features that the data's filter
+// removed from the data: the v-block rig resamples its 20 ms steps to the
+// 100 Hz samples linearly, a kink every other sample (an alternating error
+// of about a h^2 / 16, a the curve's acceleration). D^3 of a noise-free
+// 0.2 Hz sine so resampled is 1.1e-4-2.2e-4 mm (robust SD; the four
+// modelled sines at their thesis sets), against 2.7e-4 mm for the
+// surviving noise's: left in the residual, it raised the estimate by up
+// to 19 % (the 14L noise-only twin's sine at its fit's end: 1.16 against
+// 0.97 x the stated noise; docs/benchmarks.md, session 12). The two-curve
+// form below therefore passes the simulated curve through the data's
+// filter first and estimates from F(simulated) - measured, whose slow part
+// is that of simulated - measured (F passes 0.2 Hz with gain 1 - 2e-7)
+// and whose fast part is the data's noise alone (the chord error, an
+// alternating series, is at the Nyquist frequency, where F's gain is 0).
+// What is left is the estimator's scatter: about +-7 % around the
+// realized noise per 20 s trial.
+//
 // Measured (14L noise-only twin, surviving noise 0.00204 mm): see
 // docs/benchmarks.md.
 #include <vector>
@@ -29,5 +46,12 @@ double DifferencedNoiseGain(const FilterCoefficients& filter, int order);
 // The noise's standard deviation in r[0..n), NAN when n < 10.
 // filter: the zero-phase filter the data went through (empty b: none).
 double EstimateNoiseFloor(const double* r, int n, const FilterCoefficients& filter);
+
+// The noise's standard deviation in measured[0..n) against a model's
+// simulated[0..n) (same samples, same units): EstimateNoiseFloor of
+// FiltFilt(filter, simulated) - measured (no filter: simulated - measured).
+// NAN when n < 10.
+double EstimateNoiseFloor(const double* simulated, const double* measured, int n,
+                          const FilterCoefficients& filter);
 
 }  // namespace tessera

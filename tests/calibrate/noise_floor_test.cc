@@ -75,9 +75,57 @@ TEST(NoiseFloorTest, GainMatchesTheFilteredSeries) {
   EXPECT_LT(g, 0.2 * std::sqrt(20.0));
 }
 
+TEST(NoiseFloorTest, ASimulatedCurveResampledFromCoarserStepsIsFilteredFirst) {
+  // The v-block rig steps 20 ms and resamples linearly to the 100 Hz
+  // samples: every other simulated sample lies on a chord, off the smooth
+  // curve by about a h^2 / 8 (a = A w^2 the acceleration of A sin(w t)),
+  // an alternating error of amplitude a h^2 / 16 whose third differences
+  // (8 times it) the residual's D^3 sees beside the noise's. With
+  // A = 500 sigma (about a 1 mm sine over 0.002 mm of noise, the shipped
+  // trials' proportions) that error's D^3 is about 0.16 sigma, the filtered
+  // noise's G_3 sigma = 0.13 sigma: the residual alone overstates the noise
+  // by far more than the estimator's scatter. Through the data's filter the
+  // chord error is gone (an alternating series is at 50 Hz, the Nyquist
+  // frequency, where the filter's gain is 0), the 0.2 Hz curve stays
+  // (gain 1 - 2e-7), and the estimate is the noise's within
+  // kRelativeTolerance.
+  constexpr double kTraceTolerance = 1e-3;  // relative; measured 1e-5
+  const FilterCoefficients f = DesignButterworthLowPass(10.0, 100.0, 2);
+  const int n = 20000;
+  const std::vector<double> e = FiltFilt(f, WhiteNoise(n, 1.0, 1));
+  const double sigma = Rms(e);
+  const double w = 2.0 * M_PI * 0.2, amplitude = 500.0 * sigma;
+  auto curve = [&](double t) { return amplitude * std::sin(w * t); };
+  std::vector<double> truth(n), simulated(n), measured(n), residual(n);
+  for (int i = 0; i < n; ++i) {
+    const double t = 0.01 * i;
+    truth[i] = curve(t);
+    // Steps at even samples; odd samples on the chord between them.
+    simulated[i] = i % 2 == 0 ? truth[i] : 0.5 * (curve(t - 0.01) + curve(t + 0.01));
+  }
+  // The data: the smooth truth plus white noise, filtered as the
+  // preprocessing does (FiltFilt is linear: F(truth) + the filtered noise).
+  const std::vector<double> filtered_truth = FiltFilt(f, truth);
+  for (int i = 0; i < n; ++i) measured[i] = filtered_truth[i] + e[i];
+  for (int i = 0; i < n; ++i) residual[i] = simulated[i] - measured[i];
+  EXPECT_GT(EstimateNoiseFloor(residual.data(), n, f), (1.0 + 4.0 * kRelativeTolerance) * sigma);
+  // The two-curve estimate is the noise's own (the chord error, at 50 Hz,
+  // is where the filter's gain is 0; what is left of the curve is smooth):
+  // it equals the estimate from the noise alone to far within that
+  // estimate's scatter.
+  const double from_noise_alone = EstimateNoiseFloor(e.data(), n, f);
+  EXPECT_NEAR(from_noise_alone, sigma, kRelativeTolerance * sigma);
+  EXPECT_NEAR(EstimateNoiseFloor(simulated.data(), measured.data(), n, f), from_noise_alone,
+              kTraceTolerance * sigma);
+  // Without a filter the two-curve form is the residual's.
+  EXPECT_EQ(EstimateNoiseFloor(simulated.data(), measured.data(), n, FilterCoefficients{}),
+            EstimateNoiseFloor(residual.data(), n, FilterCoefficients{}));
+}
+
 TEST(NoiseFloorTest, TooFewSamplesIsNan) {
   const double r[9] = {0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0};
   EXPECT_TRUE(std::isnan(EstimateNoiseFloor(r, 9, FilterCoefficients{})));
+  EXPECT_TRUE(std::isnan(EstimateNoiseFloor(r, r, 9, FilterCoefficients{})));
 }
 
 }  // namespace
