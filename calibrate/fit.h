@@ -220,8 +220,8 @@ struct FitOptions {
   // model itself misses the data (real data: every fit then gets its extra
   // starts; 0 turns them off). At most extra_starts more. 1.1, issue 4's
   // target for a fit at the noise (within 10 %); the floor estimate itself
-  // scatters by about +-7 % per 20 s trial (docs/benchmarks.md, session
-  // 12). At 1.2 (sessions 5-11) the 11L and 2R lateral wide noise-only
+  // is off by -17 % to +13 % on single trials (calibrate/noise_floor.h;
+  // docs/benchmarks.md, session 12). At 1.2 (sessions 5-11) the 11L and 2R lateral wide noise-only
   // twins stopped at 1.18 and 1.19 x their estimated floors, 1.26 and 1.13
   // x the noise, with no extra start.
   int extra_starts = 2;

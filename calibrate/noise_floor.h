@@ -29,8 +29,10 @@
 // is that of simulated - measured (F passes 0.2 Hz with gain 1 - 2e-7)
 // and whose fast part is the data's noise alone (the chord error, an
 // alternating series, is at the Nyquist frequency, where F's gain is 0).
-// What is left is the estimator's scatter: about +-7 % around the
-// realized noise per 20 s trial.
+// What is left is the estimator's scatter: at the noise-only twins'
+// truths, D^3's spread over the residual's RMS is 0.113-0.154 across the
+// 14 trials (0.129-0.149 on the sines) against G_3 = 0.136, so one
+// trial's estimate can be 17 % below to 13 % above its realized noise.
 //
 // Measured (14L noise-only twin, surviving noise 0.00204 mm): see
 // docs/benchmarks.md.
