@@ -14,6 +14,7 @@
 #include <ceres/ceres.h>
 
 #include "calibrate/convergence_window.h"
+#include "calibrate/linearity_check.h"
 #include "calibrate/noise_floor.h"
 #include "calibrate/parallel_for.h"
 #include "calibrate/secant_update.h"
@@ -560,6 +561,8 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(extra_start_noise_ratio >= 1)) return fail("extra_start_noise_ratio must be >= 1");
   if (!(validation_noise_ratio >= 1)) return fail("validation_noise_ratio must be >= 1");
   if (confirming_starts < 1) return fail("confirming_starts must be >= 1");
+  if (!(linearity_factor == 0 || linearity_factor >= 1))
+    return fail("linearity_factor must be 0 (off) or >= 1");
   if (!(multistart_spread >= 0)) return fail("multistart_spread must be >= 0");
   if (line_search_gradient != "directional" && line_search_gradient != "full")
     return fail("line_search_gradient must be directional or full, got '" + line_search_gradient + "'");
@@ -1054,7 +1057,10 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         // direction, whose variance the pseudo-inverse drops ("flat"); or
         // every parameter when the validation check fails ("validation"), or
         // when fewer than confirming_starts starts end near-optimal
-        // ("unconfirmed": other minima at the same cost are not excluded).
+        // ("unconfirmed": other minima at the same cost are not excluded);
+        // or the curves at the interval's ends are not what the linear
+        // model predicts ("nonlinear", FitOptions::linearity_factor).
+        std::vector<std::string> reasons(n);
         for (int i = 0; i < n; ++i) {
           bool flat = false;
           for (int k = 0; k < n; ++k)
@@ -1080,11 +1086,35 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
                                            {summary.near_optimal_starts < options.confirming_starts,
                                             "unconfirmed"}})
             if (on) why += std::string(why.empty() ? "" : ", ") + reason;
-          if (!why.empty()) {
-            summary.undetermined.push_back(specs[free[i]].name);
-            summary.undetermined_reason.push_back(why);
+          reasons[i] = why;
+        }
+        summary.linearity_low.assign(n, NAN);
+        summary.linearity_high.assign(n, NAN);
+        if (options.linearity_factor > 0 &&
+            std::any_of(reasons.begin(), reasons.end(), [](const std::string& w) { return w.empty(); })) {
+          std::vector<bool> checked(n);
+          for (int i = 0; i < n; ++i) checked[i] = reasons[i].empty();
+          const LinearityRatios q = CheckLinearity(
+              [&](const std::vector<double>& v, double* out) {
+                ParameterVector p = summary.final_parameters;
+                p.SetFreeUnknowns(v.data());
+                return fit.Evaluate(p.Tissue(), p.Idisp(), out, nullptr);
+              },
+              r, jac, u_best, lower, upper, summary.standard_error, checked, options.Threads());
+          summary.linearity_low = q.low;
+          summary.linearity_high = q.high;
+          for (int i = 0; i < n; ++i) {
+            if (!reasons[i].empty()) continue;
+            const double f = options.linearity_factor;
+            for (double ratio : {q.low[i], q.high[i]})
+              if (!std::isnan(ratio) && !(ratio >= 1.0 / f && ratio <= f)) reasons[i] = "nonlinear";
           }
         }
+        for (int i = 0; i < n; ++i)
+          if (!reasons[i].empty()) {
+            summary.undetermined.push_back(specs[free[i]].name);
+            summary.undetermined_reason.push_back(reasons[i]);
+          }
       } else {
         summary.covariance_message = "ceres::Covariance could not be computed";
       }

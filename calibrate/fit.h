@@ -31,7 +31,9 @@
 // synthetic twins the factor is about 6). Those intervals are local; the
 // validation check (FitOptions::validation_noise_ratio) calls every
 // parameter undetermined when the validation trials miss by far more than
-// the fit trials (the fit is then one of several minima).
+// the fit trials (the fit is then one of several minima), and the
+// linearity check (FitOptions::linearity_factor) simulates each interval
+// still standing at its ends.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -248,6 +250,25 @@ struct FitOptions {
   // other minima; a second that reaches the same cost elsewhere can
   // (--multistart).
   int confirming_starts = 2;
+  // The linearity check, on each parameter the rules above leave
+  // determined: the fit trials are simulated with it alone moved to each end
+  // of its 95 % interval (u_i +- 1.96 sigma_i, clipped to the bounds; an end
+  // clipped to under half of that is not checked; the others at the
+  // optimum), two simulations per parameter (calibrate/linearity_check.h).
+  // The interval comes from the linear model r(u) ~ r* + J (u - u*) of the
+  // covariance's Jacobian J, which predicts the change of the curves
+  // |r(end) - r*|^2 = delta^2 |J e_i|^2. Where the simulated change differs
+  // from that by more than this factor (either way, at either end), the
+  // linear model does not hold over the interval, which then bounds
+  // nothing: "nonlinear". 0 turns the check off. 2: a factor sqrt(2) on the
+  // curves' slope over the interval. Session 13, on the two noise-only
+  // twins where parameters were called determined (docs/benchmarks.md):
+  // the three that missed the truth are flagged (2R lateral wide K_rz,
+  // ratios 0.22 and 17; 14L K_theta_z 0.25 and 5.5, T_r 0.49 at its high
+  // end, just inside the factor's reach), with one of the seven that held
+  // it (2R wide K_theta_r, 0.063 at its high end: its curves change by
+  // less than the simulation's own jitter); the other six read 0.85-1.18.
+  double linearity_factor = 2.0;
   double multistart_spread = 0.7;         // half-width, scaled unknowns (x/ 2 for log)
   // Where the later starts are drawn around: "initial" (the start set, to
   // escape local minima) or "best" (the best optimum found so far: hops
@@ -372,6 +393,12 @@ struct FitSummary {
   std::vector<std::string> correlated_pairs;     // |corr| > 0.95
   std::vector<std::string> undetermined;         // names
   std::vector<std::string> undetermined_reason;  // why, per entry of undetermined
+  // The linearity check (FitOptions::linearity_factor), per free parameter
+  // (unknown order): the simulated change of the fit trials' curves at the
+  // interval's low and high ends over the linear model's prediction; NAN
+  // where not checked (the other rules left it undetermined, the check is
+  // off, or the bound leaves no room on that side; a failed simulation: +inf).
+  std::vector<double> linearity_low, linearity_high;
   // The validation check (FitOptions::validation_noise_ratio): the largest
   // RMSE / noise floor among the fit trials and among the validation trials
   // (NAN: none), and whether the validation trials are consistent with the

@@ -104,6 +104,12 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
         q.Set("ci95_high", p.value + 1.96 * su);
       }
     }
+    // The linearity check at the interval's ends (FitOptions::linearity_factor).
+    for (size_t k = 0; k < free.size() && k < s.linearity_low.size(); ++k) {
+      if (free[k] != static_cast<int>(i)) continue;
+      if (!std::isnan(s.linearity_low[k])) q.Set("linearity_ratio_low", s.linearity_low[k]);
+      if (!std::isnan(s.linearity_high[k])) q.Set("linearity_ratio_high", s.linearity_high[k]);
+    }
     // Spread over the near-optimal starts.
     for (size_t k = 0; k < free.size(); ++k) {
       if (free[k] != static_cast<int>(i) || s.near_optimal_starts < 2) continue;

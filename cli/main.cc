@@ -61,7 +61,7 @@ const char kUsage[] =
     "  calibrate SPECIMEN.yaml [...] --out DIR [--jobs N] [--force]\n"
     "           [--freeze NAME,NAME] [--start SET] [--multistart N] [--seed S] [--fit-ramps]\n"
     "           [--extra-starts N] [--extra-start-ratio R] [--validation-ratio R]\n"
-    "           [--confirming-starts N]\n"
+    "           [--confirming-starts N] [--linearity-factor F]\n"
     "           [--max-iterations N] [--threads N] [--time-step S] [--rest S]\n"
     "           [--fd-step U] [--covariance-step U] [--function-tolerance F]\n"
     "           [--tolerance-window N] [--tolerance-variance K]\n"
@@ -285,6 +285,8 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--fit-ramps") o.fit.fit_validation_trials = true;
     else if (arg == "--confirming-starts")
       o.fit.confirming_starts = static_cast<int>(ParseNumber(arg, value(), 1, 100));
+    else if (arg == "--linearity-factor")
+      o.fit.linearity_factor = ParseNumber(arg, value(), 0, 1e6);
     else if (arg == "--jacobian") {
       o.fit.jacobian = value();
     } else if (arg == "--coarse-factor")

@@ -105,5 +105,31 @@ TEST(FitReport, JsonAndTableCarryTheValidationCheckAndTheReasons) {
   EXPECT_EQ(FitTableColumnToText(MakeFitTableColumn("x", s)).find("validation check"), std::string::npos);
 }
 
+TEST(FitReport, JsonCarriesTheLinearityRatiosWhereChecked) {
+  // Checked (k_theta, the first unknown): both ends written; unchecked
+  // (NAN) or one end at a bound: nothing for that end.
+  FitSummary s = TwoStartSummary();
+  const int n = s.final_parameters.num_free();
+  ASSERT_GE(n, 2);
+  s.linearity_low.assign(n, NAN);
+  s.linearity_high.assign(n, NAN);
+  s.linearity_low[0] = 0.25;
+  s.linearity_high[0] = 5.5;
+  s.linearity_high[1] = 1.125;
+  s.undetermined = {"k_theta"};
+  s.undetermined_reason = {"nonlinear"};
+  const std::string json = FitSummaryToJson("x", s).Dump();
+  const size_t k_theta = json.find("\"name\": \"k_theta\"");
+  const size_t k_theta_r = json.find("\"name\": \"k_theta_r\"");
+  ASSERT_NE(k_theta, std::string::npos) << json;
+  ASSERT_NE(k_theta_r, std::string::npos) << json;
+  EXPECT_LT(json.find("\"linearity_ratio_low\": 0.25", k_theta), k_theta_r) << json;
+  EXPECT_LT(json.find("\"linearity_ratio_high\": 5.5", k_theta), k_theta_r) << json;
+  const size_t next = json.find("\"name\"", k_theta_r + 1);
+  EXPECT_LT(json.find("\"linearity_ratio_high\": 1.125", k_theta_r), next) << json;
+  EXPECT_EQ(json.find("\"linearity_ratio_low\"", k_theta_r), std::string::npos) << json;
+  EXPECT_NE(json.find("\"k_theta\": \"nonlinear\""), std::string::npos) << json;
+}
+
 }  // namespace
 }  // namespace tessera

@@ -169,6 +169,16 @@ void CheckDeterminedParametersHoldTheTruth(const FitSummary* summary_, const Pre
     const ParameterSpec& p = specs[free[k]];
     if (std::count(summary_->undetermined.begin(), summary_->undetermined.end(), p.name)) continue;
     ++determined;
+    // It passed the linearity check (FitOptions::linearity_factor): at both
+    // ends of its interval the simulated curves changed as the covariance's
+    // linear model predicts, within the factor.
+    const double f = FitOptions{}.linearity_factor;
+    ASSERT_EQ(summary_->linearity_low.size(), free.size());
+    for (double q : {summary_->linearity_low[k], summary_->linearity_high[k]}) {
+      ASSERT_FALSE(std::isnan(q)) << p.name;  // no bound within the interval here
+      EXPECT_GE(q, 1.0 / f) << p.name;
+      EXPECT_LE(q, f) << p.name;
+    }
     const double se = summary_->standard_error[k];
     const double truth_value = truth_vector.specs()[free[k]].value;  // thesis units
     if (p.log_scaled) {
@@ -179,9 +189,10 @@ void CheckDeterminedParametersHoldTheTruth(const FitSummary* summary_, const Pre
     }
   }
   for (size_t k = 0; k < free.size(); ++k)
-    std::printf("%s: %.6g, se %.3g, near-optimal %.6g - %.6g\n", specs[free[k]].name.c_str(),
-                specs[free[k]].value, summary_->standard_error[k], summary_->near_optimal_min[k],
-                summary_->near_optimal_max[k]);
+    std::printf("%s: %.6g, se %.3g, near-optimal %.6g - %.6g, linearity %.3g %.3g\n",
+                specs[free[k]].name.c_str(), specs[free[k]].value, summary_->standard_error[k],
+                summary_->near_optimal_min[k], summary_->near_optimal_max[k], summary_->linearity_low[k],
+                summary_->linearity_high[k]);
   // iDisp is always determined on this twin (the report is not vacuous).
   // So is DR here (session 6: 0.2266, +-1.5 %, truth 0.225; session 5's
   // fit-step Jacobian gave +-0.2 % and the starts' spread flagged it).
@@ -604,6 +615,12 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   o.confirming_starts = 0;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("confirming_starts"), std::string::npos);
+  o = FitOptions();
+  o.linearity_factor = 0.5;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("linearity_factor"), std::string::npos);
+  o.linearity_factor = 0.0;  // off
+  EXPECT_TRUE(o.IsValid(&error));
   o = FitOptions();
   o.coarse_step_factor = 0;
   EXPECT_FALSE(o.IsValid(&error));

@@ -171,6 +171,8 @@ TEST(CliTest, BadRestAndNewFitOptionsAreBadInput) {
         "calibrate " + good + " --out /tmp/x --extra-starts -1",
         "calibrate " + good + " --out /tmp/x --extra-start-ratio 0.5",
         "calibrate " + good + " --out /tmp/x --validation-ratio 0.9",
+        "calibrate " + good + " --out /tmp/x --linearity-factor 0.5",
+        "calibrate " + good + " --out /tmp/x --linearity-factor -1",
         "calibrate " + good + " --out /tmp/x --tolerance-window -1",
         "doe " + good + " --out /tmp/x --rest -1"}) {
     const CliRun r = Tessera(bad);

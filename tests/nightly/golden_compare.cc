@@ -59,7 +59,7 @@ int main(int argc, char** argv) {
              std::to_string(a) + " mm");
     }
     // Exempt: parameters the golden report calls undetermined for a local
-    // reason (flat, correlated, wide, near-optimal spread). One undetermined
+    // reason (flat, correlated, wide, near-optimal spread, nonlinear). One undetermined
     // only because the fit may be one of several minima ("validation": the
     // validation check failed; "unconfirmed": too few near-optimal starts)
     // still has to come back to the same minimum: the batch is
