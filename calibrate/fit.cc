@@ -970,12 +970,14 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     std::vector<double> r(m), jac(static_cast<size_t>(m) * n);
     bool jacobian_ok = false;
     std::unique_ptr<FixedJacobianCost> fixed;
+    // The fit trials' residuals at scaled unknowns v about the optimum (the
+    // covariance's differences and the linearity check's interval ends).
+    auto residuals = [&](const std::vector<double>& v, double* out) {
+      ParameterVector p = summary.final_parameters;
+      p.SetFreeUnknowns(v.data());
+      return fit.Evaluate(p.Tissue(), p.Idisp(), out, nullptr);
+    };
     if (options.covariance_step > 0.0) {
-      auto residuals = [&](const std::vector<double>& v, double* out) {
-        ParameterVector p = summary.final_parameters;
-        p.SetFreeUnknowns(v.data());
-        return fit.Evaluate(p.Tissue(), p.Idisp(), out, nullptr);
-      };
       jacobian_ok = CentralJacobian(residuals, m, u_best, lower, upper, options.covariance_step,
                                     options.Threads(), &r, &jac);
       fixed = std::make_unique<FixedJacobianCost>(r, jac, n);
@@ -1094,18 +1096,13 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
             std::any_of(reasons.begin(), reasons.end(), [](const std::string& w) { return w.empty(); })) {
           std::vector<bool> checked(n);
           for (int i = 0; i < n; ++i) checked[i] = reasons[i].empty();
-          const LinearityRatios q = CheckLinearity(
-              [&](const std::vector<double>& v, double* out) {
-                ParameterVector p = summary.final_parameters;
-                p.SetFreeUnknowns(v.data());
-                return fit.Evaluate(p.Tissue(), p.Idisp(), out, nullptr);
-              },
-              r, jac, u_best, lower, upper, summary.standard_error, checked, options.Threads());
+          const LinearityRatios q = CheckLinearity(residuals, r, jac, u_best, lower, upper,
+                                                   summary.standard_error, checked, options.Threads());
           summary.linearity_low = q.low;
           summary.linearity_high = q.high;
+          const double f = options.linearity_factor;
           for (int i = 0; i < n; ++i) {
-            if (!reasons[i].empty()) continue;
-            const double f = options.linearity_factor;
+            if (!checked[i]) continue;
             for (double ratio : {q.low[i], q.high[i]})
               if (!std::isnan(ratio) && !(ratio >= 1.0 / f && ratio <= f)) reasons[i] = "nonlinear";
           }
