@@ -564,6 +564,7 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(linearity_factor == 0 || linearity_factor >= 1))
     return fail("linearity_factor must be 0 (off) or >= 1");
   if (!(multistart_spread >= 0)) return fail("multistart_spread must be >= 0");
+  if (offset_pass_iterations < 0) return fail("offset_pass_iterations must be >= 0");
   if (line_search_gradient != "directional" && line_search_gradient != "full")
     return fail("line_search_gradient must be directional or full, got '" + line_search_gradient + "'");
   if (jacobian != "finite_differences" && jacobian != "secant" && jacobian != "tangent")
@@ -767,6 +768,67 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
                                     options.function_tolerance_variance,
                                     std::max(1, fit.num_residuals() - n)});
     };
+    // A pass before the full ones (the iDisp pass, the coarse pass), with
+    // its own callback: its iterations and steps count with the start's.
+    auto solve_first_pass = [&](const ceres::Solver::Options& pass_options, ceres::Problem* pass_problem,
+                                ProgressCallback* callback, ceres::Solver::Summary* pass_summary) {
+      ceres::Solver::Options o = pass_options;
+      o.callbacks = {callback};
+      ceres::Solve(o, pass_problem, pass_summary);
+      const int pass_iterations = static_cast<int>(pass_summary->iterations.size());
+      iterations += pass_iterations;
+      successful += pass_summary->num_successful_steps;
+      unsuccessful += pass_summary->num_unsuccessful_steps;
+      return pass_iterations;
+    };
+    std::string offset_message;
+    const ParameterVector offsets = initial.IdispsOnly();
+    if (options.offset_pass_iterations > 0 && offsets.num_free() > 0 && offsets.num_free() < n) {
+      // The iDisp pass: the fit's objective over the free iDisps alone, the
+      // tissue at this start's values; the full passes go on from its end
+      // point when its solution is usable.
+      ParameterVector at_start = initial;
+      at_start.SetFreeUnknowns(u.data());
+      const ParameterVector start_offsets = at_start.IdispsOnly();
+      std::vector<double> uo = start_offsets.FreeUnknowns();
+      const std::vector<double> lo = start_offsets.LowerUnknowns(), hi = start_offsets.UpperUnknowns();
+      SpecimenCost offset_cost(fit, start_offsets, options);
+      ceres::Problem offset_problem(po);
+      offset_problem.AddResidualBlock(&offset_cost, nullptr, uo.data());
+      for (size_t k = 0; k < uo.size(); ++k) {
+        offset_problem.SetParameterLowerBound(uo.data(), static_cast<int>(k), lo[k]);
+        offset_problem.SetParameterUpperBound(uo.data(), static_cast<int>(k), hi[k]);
+      }
+      offset_cost.set_directional_line_search(options.line_search_gradient == "directional");
+      offset_cost.RequireFiniteDifferenceJacobian();
+      ceres::Solver::Options oo = so;
+      oo.max_num_iterations = std::min(options.offset_pass_iterations, options.max_iterations);
+      oo.line_search_interpolation_type = interpolation;
+      ProgressCallback callback(options.progress, s, fit, 0, &r);
+      // Converged on the first accepted step that gains less than the
+      // window's tolerances (a window of one step: the cost of iDisps alone
+      // is nearly quadratic, its first Gauss-Newton step lands at the
+      // minimum to 1e-5 of the cost on the shipped specimens).
+      if (options.function_tolerance_window > 0)
+        callback.ConvergeOnWindow({1, options.function_tolerance, options.function_tolerance_variance,
+                                   std::max(1, fit.num_residuals() - offsets.num_free())});
+      const long offset_before = fit.simulations();
+      ceres::Solver::Summary offset_summary;
+      r.offset_iterations = solve_first_pass(oo, &offset_problem, &callback, &offset_summary);
+      r.offset_simulations = fit.simulations() - offset_before;
+      const bool usable = offset_summary.IsSolutionUsable();
+      if (usable) {
+        r.offset_cost = std::min(offset_summary.initial_cost, callback.lowest_accepted());
+        // Back into the full unknowns: the iDisps' (linear) unknowns by spec.
+        const std::vector<int>& full = initial.free_indices();
+        const std::vector<int>& sub = offsets.free_indices();
+        for (size_t j = 0; j < sub.size(); ++j)
+          for (size_t k = 0; k < full.size(); ++k)
+            if (full[k] == sub[j]) u[k] = uo[j];
+      }
+      offset_message = "iDisp pass: " + (callback.converged() ? callback.message() : offset_summary.message) +
+                       (usable ? "; " : " (not usable: the full passes begin at the start); ");
+    }
     std::string coarse_message;
     if (coarse_fit) {
       // The coarse pass: the same solve on the coarse objective (finite-
@@ -784,14 +846,8 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       so.line_search_interpolation_type = interpolation;
       ProgressCallback callback(options.progress, s, fit, 0, &r, coarse_fit.get(), true);
       converge_on_window(&callback);
-      so.callbacks.clear();
-      so.callbacks.push_back(&callback);
       ceres::Solver::Summary coarse_summary;
-      ceres::Solve(so, &coarse_problem, &coarse_summary);
-      r.coarse_iterations = static_cast<int>(coarse_summary.iterations.size());
-      iterations += r.coarse_iterations;
-      successful += coarse_summary.num_successful_steps;
-      unsuccessful += coarse_summary.num_unsuccessful_steps;
+      r.coarse_iterations = solve_first_pass(so, &coarse_problem, &callback, &coarse_summary);
       r.coarse_simulations = coarse_fit->simulations() - coarse_before;
       const bool usable = coarse_summary.IsSolutionUsable();
       if (usable) {
@@ -892,7 +948,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     r.simulations = fit.simulations() - sims_before;
     r.unknowns = u;
     r.cost = pass_cost;
-    r.message = coarse_message + secant_message + tangent_message +
+    r.message = offset_message + coarse_message + secant_message + tangent_message +
                 (fd_messages.empty() ? (tangent_message.empty() ? pass_message : "") : fd_messages);
     r.converged = ss.IsSolutionUsable() && pass_converged;
     r.usable = ss.IsSolutionUsable();

@@ -205,6 +205,17 @@ struct FitOptions {
   // at 20 ms; with the default 20 ms, factor 2 is 40 ms: 0.005 mm RMS on
   // 2R narrow, session 5.)
   int coarse_step_factor = 1;
+  // Each start begins with a pass over its iDisps alone, every tissue
+  // parameter held at the start's value (a Jacobian costs one simulation
+  // per fitted trial instead of n), of at most this many Ceres iterations;
+  // the full passes go on from its end point (0: off). iDisp moves the
+  // curve nearly as an offset (docs/benchmarks.md, "Against the thesis"),
+  // and the start set's -0.1 mm lies 0.1-0.9 mm from the fitted values: at
+  // the start that offset is most of the cost (the shipped specimens: 2R
+  // lateral wide 672.8 mm^2 at the start, 1.153 with its iDisp alone
+  // fitted; 11L 664.8 -> 0.5356; 2R medial narrow 15.39 -> 0.03282),
+  // which the first full steps otherwise spread over the stiffnesses.
+  int offset_pass_iterations = 0;
   int threads = 2;                        // parallel Jacobian columns
   // When set, asked before each parallel set of simulations for the
   // threads to use instead of `threads` (at least 1): a calibration batch
@@ -310,9 +321,10 @@ struct StartResult {
   int passes = 0;                  // Ceres solves (secant pass, 1, restarts that ran)
   int successful_steps = 0;       // Ceres's accepted / rejected trust-region steps (coarse pass's included)
   int unsuccessful_steps = 0;
-  // Where this start's simulations went: cost-only evaluations, Jacobians
-  // simulated (each n columns, plus the point unless its residuals were
-  // reused) and Jacobians answered from the cache (no simulation).
+  // Where this start's simulations went, the iDisp pass's apart
+  // (offset_simulations): cost-only evaluations, Jacobians simulated (each
+  // n columns, plus the point unless its residuals were reused) and
+  // Jacobians answered from the cache (no simulation).
   long residual_evaluations = 0;
   long jacobian_evaluations = 0;
   long secant_evaluations = 0;    // secant Jacobians (secant_columns columns each)
@@ -329,6 +341,11 @@ struct StartResult {
   long coarse_simulations = 0;
   int coarse_iterations = 0;
   double coarse_cost = NAN;
+  // The iDisp pass (FitOptions::offset_pass_iterations): its simulations
+  // (in `simulations`), iterations and end cost (mm^2); 0 and NAN without.
+  long offset_simulations = 0;
+  int offset_iterations = 0;
+  double offset_cost = NAN;
   // After every Ceres iteration (all passes): its cost (mm^2; of the
   // candidate for a rejected step, +inf-like for a failed simulation),
   // whether the step was accepted, and the fit trials' simulations since the

@@ -208,6 +208,9 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
     st.Set("tangent_fallbacks", static_cast<double>(r.tangent_fallbacks));
     st.Set("coarse_simulations", static_cast<double>(r.coarse_simulations));
     st.Set("coarse_iterations", r.coarse_iterations);
+    st.Set("offset_pass_simulations", static_cast<double>(r.offset_simulations));
+    st.Set("offset_pass_iterations", r.offset_iterations);
+    if (std::isfinite(r.offset_cost)) st.Set("offset_pass_cost_mm2", r.offset_cost);
     if (std::isfinite(r.coarse_cost)) st.Set("coarse_cost_mm2", r.coarse_cost);
     st.Set("simulations", static_cast<double>(r.simulations));
     st.Set("message", r.message);

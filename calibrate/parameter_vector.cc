@@ -149,4 +149,14 @@ ParameterSet ParameterVector::AsParameterSet(int trial) const {
   return p;
 }
 
+ParameterVector ParameterVector::IdispsOnly() const {
+  ParameterVector v = *this;
+  v.free_.clear();
+  for (int i : free_) {
+    if (i < FieldElementParameters::kCount) v.specs_[i].frozen = true;
+    else v.free_.push_back(i);
+  }
+  return v;
+}
+
 }  // namespace tessera

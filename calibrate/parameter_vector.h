@@ -60,6 +60,9 @@ class ParameterVector {
   FieldElementParameters TissueRate(int k) const;
   std::vector<double> IdispRate(int k) const;
   ParameterSet AsParameterSet(int trial) const;
+  // The same parameters with every tissue parameter held at its value here:
+  // the unknowns left are the free iDisps (none if they are frozen here).
+  ParameterVector IdispsOnly() const;
 
  private:
   double ToUnknown(const ParameterSpec& s, double v) const;

@@ -69,6 +69,7 @@ const char kUsage[] =
     "           [--restarts N] [--restart-at-noise] [--multistart-from initial|best]\n"
     "           [--jacobian finite_differences|secant|tangent] [--secant-columns N]\n"
     "           [--coarse-factor N] (first pass at N x the time step; default 1: none)\n"
+    "           [--offset-pass N] (each start first fits its iDisps alone, N iterations)\n"
     "           [--line-search-gradient directional|full] [--monotonic-steps]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
     "      trials, validates on its ramps (--fit-ramps: fits them too, holds\n"
@@ -289,7 +290,9 @@ int RunCalibrate(int argc, char** argv) {
       o.fit.linearity_factor = ParseNumber(arg, value(), 0, 1e6);
     else if (arg == "--jacobian") {
       o.fit.jacobian = value();
-    } else if (arg == "--coarse-factor")
+    } else if (arg == "--offset-pass")
+      o.fit.offset_pass_iterations = static_cast<int>(ParseNumber(arg, value(), 0, 1000));
+    else if (arg == "--coarse-factor")
       o.fit.coarse_step_factor = static_cast<int>(ParseNumber(arg, value(), 1, 16));
     else if (arg == "--secant-columns")
       o.fit.secant_columns = static_cast<int>(ParseNumber(arg, value(), 0, 100));

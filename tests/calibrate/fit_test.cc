@@ -267,10 +267,12 @@ void CheckRunStatistics(const FitSummary* summary_) {
                                       : n * r.jacobian_evaluations;
     const long jacobian_max = tangent ? fit_trials * full + (n + 1) * r.tangent_fallbacks
                                       : (n + 1) * r.jacobian_evaluations;
-    EXPECT_GE(r.simulations, r.residual_evaluations + jacobian_min + c * r.secant_evaluations +
-                                 r.directional_evaluations);
-    EXPECT_LE(r.simulations, r.residual_evaluations + jacobian_max +
-                                 (c + 1) * r.secant_evaluations + 2 * r.directional_evaluations);
+    // The counters are the full passes' (the iDisp pass's simulations apart).
+    const long passes_simulations = r.simulations - r.offset_simulations;
+    EXPECT_GE(passes_simulations, r.residual_evaluations + jacobian_min + c * r.secant_evaluations +
+                                      r.directional_evaluations);
+    EXPECT_LE(passes_simulations, r.residual_evaluations + jacobian_max +
+                                      (c + 1) * r.secant_evaluations + 2 * r.directional_evaluations);
     if (summary_->jacobian != "secant") {
       EXPECT_EQ(r.secant_evaluations, 0);
     }
@@ -448,6 +450,68 @@ TEST_F(FitCoarsePassTest, AFirstPassAtTwiceTheStepThenTheFinePasses) {
   EXPECT_LT(r.cost, FitOptions{}.near_optimal_factor * fine_only.starts[0].cost);
 }
 
+// The iDisp pass (FitOptions::offset_pass_iterations): each start first
+// fits its iDisp alone, the tissue held at the start, then the full passes.
+class FitOffsetPassTest : public TwinFitTest {
+ protected:
+  static void SetUpTestSuite() {
+    FitOptions o = TwinFitOptions();
+    o.offset_pass_iterations = 5;
+    FitTwin("fit_offset_pass_test", o);
+  }
+};
+
+TEST_F(FitOffsetPassTest, FitsTheIdispsAloneFirstThenEveryFreeParameter) {
+  ASSERT_EQ(summary_->starts.size(), 1u);
+  const StartResult& r = summary_->starts[0];
+  std::printf("iDisp pass: %d iterations, %ld simulations, cost %.7g mm^2 (start %.7g); "
+              "then to %.7g mm^2 in %ld simulations; %s\n",
+              r.offset_iterations, r.offset_simulations, r.offset_cost, summary_->initial_cost, r.cost,
+              r.simulations, r.message.c_str());
+  CheckReachesTheNoise(summary_, noise_);
+  EXPECT_GT(r.offset_iterations, 0);
+  EXPECT_LE(r.offset_iterations, 5);
+  EXPECT_NE(r.message.find("iDisp pass: "), std::string::npos) << r.message;
+  // One free iDisp: each of the pass's Jacobians is one simulation, its
+  // points one each; Ceres's line search adds at most two per iteration
+  // (a trial point and its directional slope). So at most 4 per iteration.
+  EXPECT_GT(r.offset_simulations, 0);
+  EXPECT_LE(r.offset_simulations, 4L * r.offset_iterations) << r.offset_simulations;
+  EXPECT_LT(r.offset_simulations, r.simulations);
+  // The pass ends at the minimum over iDisp alone: the fit of the same
+  // twin with the tissue frozen at its start (every other free parameter
+  // frozen) ends at the same cost. The pass stops on the first accepted
+  // step that gains less than function_tolerance (1e-4, relative), so it
+  // ends within a few times that of the frozen fit's minimum: kSameMinimum.
+  constexpr double kSameMinimum = 1e-3;
+  FitOptions frozen = TwinFitOptions();
+  frozen.frozen.insert(frozen.frozen.end(), {"k_theta", "t_z", "damping_ratio"});
+  frozen.compute_covariance = false;
+  frozen.profile_points = 0;
+  frozen.extra_starts = 0;
+  const FitSummary idisp_alone = FitSpecimen(*prepared_, frozen);
+  ASSERT_TRUE(idisp_alone.IsSolutionUsable()) << idisp_alone.message;
+  ASSERT_EQ(idisp_alone.final_parameters.num_free(), 1);
+  EXPECT_NEAR(r.offset_cost, idisp_alone.final_cost, kSameMinimum * idisp_alone.final_cost);
+  EXPECT_LT(r.offset_cost, summary_->initial_cost);
+  // The history: the pass's iterations first (costs non-increasing over
+  // its accepted steps), then the full passes from its end cost.
+  ASSERT_GT(r.history_cost.size(), static_cast<size_t>(r.offset_iterations));
+  // (Ceres's sum and the summary's differ in the last digits: kSameSum.)
+  constexpr double kSameSum = 1e-8;
+  EXPECT_NEAR(r.history_cost[0], summary_->initial_cost, kSameSum * summary_->initial_cost);
+  EXPECT_LE(r.history_cost[r.offset_iterations], r.offset_cost * (1.0 + 1e-12));
+  // The report carries the pass per start.
+  const std::string json = FitSummaryToJson("twin", *summary_).Dump();
+  EXPECT_NE(json.find("\"offset_pass_simulations\": " + std::to_string(r.offset_simulations)), std::string::npos);
+  EXPECT_NE(json.find("\"offset_pass_cost_mm2\""), std::string::npos);
+  // With nothing but iDisps free there is no iDisp pass (it would be the
+  // fit itself).
+  EXPECT_EQ(idisp_alone.starts[0].offset_iterations, 0);
+  EXPECT_EQ(idisp_alone.starts[0].offset_simulations, 0);
+  EXPECT_TRUE(std::isnan(idisp_alone.starts[0].offset_cost));
+}
+
 // Directional line-search slopes (the default) against full finite-
 // difference Jacobians at every line-search trial point, one start each from
 // the same initial set: both reach the noise, to near-optimal costs, and the
@@ -621,6 +685,10 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   EXPECT_NE(error.find("linearity_factor"), std::string::npos);
   o.linearity_factor = 0.0;  // off
   EXPECT_TRUE(o.IsValid(&error));
+  o = FitOptions();
+  o.offset_pass_iterations = -1;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("offset_pass_iterations"), std::string::npos);
   o = FitOptions();
   o.coarse_step_factor = 0;
   EXPECT_FALSE(o.IsValid(&error));
