@@ -215,6 +215,11 @@ struct FitOptions {
   // lateral wide 672.8 mm^2 at the start, 1.153 with its iDisp alone
   // fitted; 11L 664.8 -> 0.5356; 2R medial narrow 15.39 -> 0.03282),
   // which the first full steps otherwise spread over the stiffnesses.
+  // Off by default (docs/benchmarks.md, session 14): with 5, three of the
+  // five shipped fits reach the DOE's RMSE in 6 simulations, but the fits
+  // end in other minima, lower on two (11L, 14L) and higher on three; on
+  // the noise-only twins three of five end within 10 % of the noise with
+  // it or without it (other ones).
   int offset_pass_iterations = 0;
   int threads = 2;                        // parallel Jacobian columns
   // When set, asked before each parallel set of simulations for the
