@@ -667,12 +667,17 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   }
   const std::vector<double> lower = initial.LowerUnknowns(), upper = initial.UpperUnknowns();
   // The cost on the unknowns u, each within its bounds.
-  auto add_bounded = [&](ceres::Problem* problem, SpecimenCost* cost, double* u) {
+  // (add_bounded_by: a subset's unknowns, with their own bounds.)
+  auto add_bounded_by = [](ceres::Problem* problem, SpecimenCost* cost, double* u,
+                           const std::vector<double>& lo, const std::vector<double>& hi) {
     problem->AddResidualBlock(cost, nullptr, u);
-    for (int k = 0; k < n; ++k) {
-      problem->SetParameterLowerBound(u, k, lower[k]);
-      problem->SetParameterUpperBound(u, k, upper[k]);
+    for (size_t k = 0; k < lo.size(); ++k) {
+      problem->SetParameterLowerBound(u, static_cast<int>(k), lo[k]);
+      problem->SetParameterUpperBound(u, static_cast<int>(k), hi[k]);
     }
+  };
+  auto add_bounded = [&](ceres::Problem* problem, SpecimenCost* cost, double* u) {
+    add_bounded_by(problem, cost, u, lower, upper);
   };
   std::mt19937_64 rng(options.seed);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
@@ -782,23 +787,17 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       return pass_iterations;
     };
     std::string offset_message;
-    const ParameterVector offsets = initial.IdispsOnly();
+    ParameterVector at_start = initial;
+    at_start.SetFreeUnknowns(u.data());
+    const ParameterVector offsets = at_start.IdispsOnly();
     if (options.offset_pass_iterations > 0 && offsets.num_free() > 0 && offsets.num_free() < n) {
       // The iDisp pass: the fit's objective over the free iDisps alone, the
       // tissue at this start's values; the full passes go on from its end
       // point when its solution is usable.
-      ParameterVector at_start = initial;
-      at_start.SetFreeUnknowns(u.data());
-      const ParameterVector start_offsets = at_start.IdispsOnly();
-      std::vector<double> uo = start_offsets.FreeUnknowns();
-      const std::vector<double> lo = start_offsets.LowerUnknowns(), hi = start_offsets.UpperUnknowns();
-      SpecimenCost offset_cost(fit, start_offsets, options);
+      std::vector<double> uo = offsets.FreeUnknowns();
+      SpecimenCost offset_cost(fit, offsets, options);
       ceres::Problem offset_problem(po);
-      offset_problem.AddResidualBlock(&offset_cost, nullptr, uo.data());
-      for (size_t k = 0; k < uo.size(); ++k) {
-        offset_problem.SetParameterLowerBound(uo.data(), static_cast<int>(k), lo[k]);
-        offset_problem.SetParameterUpperBound(uo.data(), static_cast<int>(k), hi[k]);
-      }
+      add_bounded_by(&offset_problem, &offset_cost, uo.data(), offsets.LowerUnknowns(), offsets.UpperUnknowns());
       offset_cost.set_directional_line_search(options.line_search_gradient == "directional");
       offset_cost.RequireFiniteDifferenceJacobian();
       ceres::Solver::Options oo = so;
