@@ -1,0 +1,153 @@
+// `tessera calibrate` killed with SIGKILL in the middle of a batch (issue 4:
+// "kill -9 in the middle loses no finished fit"): the specimen that had
+// finished keeps complete, parseable results, the one being fitted leaves no
+// fit.json (its marker of a finished specimen, written last), and a rerun
+// skips the first, fits the second and tabulates both.
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include "io/specimen_yaml.h"
+#include "io/synthesize.h"
+
+namespace tessera {
+namespace fs = std::filesystem;
+namespace {
+
+std::string ReadAll(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// Runs `tessera args...` with its stdout and stderr (the batch's log lines)
+// on a pipe;
+// reads it line by line until `until` appears in a line (then SIGKILLs the
+// program) or the program ends. Returns the raw wait status; *log gets what
+// was read.
+int RunUntilLine(const std::vector<std::string>& args, const std::string& until, std::string* log,
+                 bool* killed) {
+  int fd[2];
+  if (::pipe(fd) != 0) return -1;
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(fd[1], 1);
+    ::dup2(fd[1], 2);
+    ::close(fd[0]);
+    ::close(fd[1]);
+    std::vector<char*> argv;
+    static std::string cli = TESSERA_CLI;
+    argv.push_back(cli.data());
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(cli.c_str(), argv.data());
+    ::_exit(127);
+  }
+  ::close(fd[1]);
+  *killed = false;
+  std::string line;
+  char c;
+  while (::read(fd[0], &c, 1) == 1) {
+    log->push_back(c);
+    if (c != '\n') {
+      line.push_back(c);
+      continue;
+    }
+    if (!until.empty() && line.find(until) != std::string::npos) {
+      ::kill(pid, SIGKILL);
+      *killed = true;
+      break;
+    }
+    line.clear();
+  }
+  ::close(fd[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return status;
+}
+
+class CalibrateInterruptionTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = fs::temp_directory_path() / ("tessera_interruption_test." + std::to_string(::getpid()));
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+    // Two specimens: "quick" (a 1 s sine) is fitted first and finishes in a
+    // fraction of a second; "slow" (a 4 s sine, three free parameters) is
+    // still being fitted when its first iteration's log line arrives.
+    auto base = [&](const std::string& name, double duration_s) {
+      std::ofstream(root_ / (name + "-base.yaml"))
+          << "schema_version: 1\nspecimen: " << name
+          << "\nknee: T\nside: lateral\ngeometry:\n  parametric: {}\nsegmentation:\n"
+             "  cell_angle_deg: 30\ntrials:\n  - name: "
+          << name << "-sine\n    role: fit\n    load: {shape: sine, frequency_Hz: 0.5, "
+                     "force_min_N: 4, force_max_N: 30, duration_s: "
+          << duration_s << "}\n";
+      std::ofstream(root_ / (name + ".truth.yaml"))
+          << "schema_version: 1\ntruth: " << name << "\nspecimen: " << name
+          << "-base.yaml\nparameter_set: initial\nseed: 5\n";
+      ASSERT_TRUE(Synthesize(LoadTruthYaml((root_ / (name + ".truth.yaml")).string()),
+                             (root_ / "s").string())
+                      .ok);
+    };
+    base("quick", 1.0);
+    base("slow", 4.0);
+    args_ = {"calibrate", (root_ / "s" / "quick.yaml").string(), (root_ / "s" / "slow.yaml").string(),
+             "--out", (root_ / "out").string(), "--jobs", "1", "--threads", "1", "--rest", "1",
+             "--max-iterations", "2", "--extra-starts", "0", "--confirming-starts", "1",
+             "--freeze", "k_theta_r,k_theta_z,k_r,k_rz,k_z,t_theta,t_r,toe_half_length,damping_ratio"};
+  }
+  void TearDown() override { fs::remove_all(root_); }
+  fs::path root_;
+  std::vector<std::string> args_;
+};
+
+TEST_F(CalibrateInterruptionTest, KillNineLosesNoFinishedFitAndTheRerunResumes) {
+  std::string log;
+  bool killed = false;
+  // Batch lines read "[i/N] <specimen> start s iteration k ...": kill on the
+  // slow specimen's first iteration, i.e. after quick's fit.json was written
+  // (specimens run in order with --jobs 1) and before slow's can be.
+  const int status = RunUntilLine(args_, "[2/2] slow start 1 iteration 1 ", &log, &killed);
+  ASSERT_TRUE(killed) << "the batch ended before the slow fit's first iteration:\n" << log;
+  ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << log;
+
+  const fs::path out = root_ / "out";
+  // The finished fit is whole: every file of it, fit.json parseable YAML
+  // (JSON is YAML) with its final cost; no temporary file anywhere.
+  for (const char* f : {"fit.json", "table_column.tsv", "optimized_set.yaml", "history.tsv"})
+    EXPECT_TRUE(fs::exists(out / "quick" / f)) << f;
+  const std::string quick_fit = ReadAll(out / "quick" / "fit.json");
+  const YAML::Node json = YAML::Load(quick_fit);
+  EXPECT_EQ(json["specimen"].as<std::string>(), "quick");
+  EXPECT_GE(json["final_cost_mm2"].as<double>(), 0.0);
+  // The interrupted fit has no fit.json, so it counts as not finished.
+  EXPECT_FALSE(fs::exists(out / "slow" / "fit.json"));
+  for (const auto& e : fs::recursive_directory_iterator(out))
+    EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
+
+  // The rerun skips quick (its fit.json untouched, byte for byte) and fits slow.
+  std::string log2;
+  const int status2 = RunUntilLine(args_, "", &log2, &killed);
+  ASSERT_TRUE(WIFEXITED(status2)) << log2;
+  EXPECT_EQ(WEXITSTATUS(status2), 0) << log2;
+  EXPECT_NE(log2.find("quick: fit.json exists, skipped"), std::string::npos) << log2;
+  EXPECT_NE(log2.find("calibrate: 1 fitted, 1 skipped, 0 failed"), std::string::npos) << log2;
+  EXPECT_EQ(ReadAll(out / "quick" / "fit.json"), quick_fit);
+  EXPECT_TRUE(fs::exists(out / "slow" / "fit.json")) << log2;
+  // The table covers both specimens.
+  const std::string table = ReadAll(out / "summary.csv");
+  EXPECT_NE(table.find("quick"), std::string::npos) << table;
+  EXPECT_NE(table.find("slow"), std::string::npos) << table;
+}
+
+}  // namespace
+}  // namespace tessera
