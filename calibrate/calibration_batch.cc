@@ -114,6 +114,9 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
                                     specimens[j].name + "' is also used by " +
                                     specimens[i].source_file);
   MakeDirectories(o.out_dir);
+  // What a killed run was writing when it died (its summary tables) goes;
+  // each specimen's folder is cleaned when its fit starts.
+  RemoveOrphanedTemporaries(o.out_dir);
   BatchSummary summary;
   std::mutex mutex;
   const auto t0 = std::chrono::steady_clock::now();
@@ -159,6 +162,7 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
       }
       try {
         MakeDirectories(dir.string());
+        RemoveOrphanedTemporaries(dir.string());
         const PreparedSpecimen prepared = PrepareSpecimen(d);
         const Running counted(&running);
         FitOptions fo = o.fit;

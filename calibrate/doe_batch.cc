@@ -51,6 +51,7 @@ DoeBatchSummary RunDoeBatch(const std::vector<std::string>& files, const DoeBatc
   std::vector<SpecimenDescription> specimens;
   for (const std::string& f : files) specimens.push_back(LoadSpecimenYaml(f));
   MakeDirectories(o.out_dir);
+  RemoveOrphanedTemporaries(o.out_dir);
   DoeBatchSummary summary;
   std::string table =
       "| specimen | DOE sine RMSE (mm) | DOE ramp RMSE (mm) | DOE simulations | Ceres sine RMSE (mm) | "
@@ -135,6 +136,7 @@ DoeBatchSummary RunDoeBatch(const std::vector<std::string>& files, const DoeBatc
       j.Set("rounds", rounds);
       const fs::path dir = fs::path(o.out_dir) / d.name;
       MakeDirectories(dir.string());
+      RemoveOrphanedTemporaries(dir.string());
       WriteFileAtomically((dir / "doe.json").string(), j.Dump());
       ++summary.done;
       log("DOE " + std::string(ToString(s.termination)) + ", RMS " + Fmt(s.initial_rms) + " -> " +

@@ -1,13 +1,24 @@
 #pragma once
-// Atomic output: the text is written to "<path>.tmp.<pid>" and renamed over
-// <path>, so a reader (or a batch resumed after kill -9) sees either the old
-// file or the whole new one, never a partial file.
+// Atomic output: the text is written to "<path>.tmp.<host>.<pid>" and
+// renamed over <path>, so a reader (or a batch resumed after kill -9) sees
+// either the old file or the whole new one, never a partial file.
 #include <string>
 
 namespace tessera {
 
 // @throws std::runtime_error naming the path when writing or renaming fails.
 void WriteFileAtomically(const std::string& path, const std::string& contents);
+
+// The temporary WriteFileAtomically uses for `path` in this process.
+std::string AtomicTemporaryPath(const std::string& path);
+
+// Removes the temporaries that writers killed mid-write (kill -9, a node
+// lost) left in `dir` (not its subfolders): files named
+// "<name>.tmp.<host>.<pid>" whose host is this one and whose process no
+// longer exists. Temporaries of live processes and of other hosts (a
+// cluster's shared folder) are kept. Returns how many were removed; a
+// missing folder has none.
+int RemoveOrphanedTemporaries(const std::string& dir);
 
 // The whole file as bytes; empty when it does not exist or cannot be read
 // (callers check existence where a missing file matters).

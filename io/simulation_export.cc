@@ -48,6 +48,7 @@ JsonValue ParameterSetToJson(const ParameterSet& p) {
 std::vector<std::string> WriteTrialExport(const std::string& dir, const TrialExport& e,
                                           bool with_poses) {
   MakeDirectories(dir);
+  RemoveOrphanedTemporaries(dir);
   const TrialSeries& s = e.result.series;
   const TrialSummary& sum = e.result.summary;
   std::string csv;

@@ -252,6 +252,7 @@ SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& ou
   }
   MakeDirectories(out_dir + "/data");
   MakeDirectories(out_dir + "/manifests");
+  for (const char* sub : {"", "/data", "/manifests"}) RemoveOrphanedTemporaries(out_dir + sub);
   const std::string manifest_rel = "manifests/" + truth.name + ".manifest.json";
   const RecordingOptions& rec = truth.recording;
   const NoiseOptions& noise = truth.noise;

@@ -9,6 +9,7 @@
 #include <system_error>
 
 #include "engine/units.h"
+#include "io/atomic_file.h"
 
 namespace tessera {
 namespace {
@@ -324,22 +325,9 @@ void WriteTrialCsv(const std::string& path, const RawTrial& trial,
     text += "\n";
   }
 
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("WriteTrialCsv: cannot open " + tmp + " for writing");
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::remove(tmp.c_str());
-      throw std::runtime_error("WriteTrialCsv: write to " + tmp + " failed");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error("WriteTrialCsv: cannot rename " + tmp + " to " + path);
-  }
+  // The same atomic write as every other output (a temporary renamed into
+  // place), so a killed writer leaves no partial CSV under its final name.
+  WriteFileAtomically(path, text);
 }
 
 }  // namespace tessera

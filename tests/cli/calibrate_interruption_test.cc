@@ -2,7 +2,8 @@
 // "kill -9 in the middle loses no finished fit"): the specimen that had
 // finished keeps complete, parseable results, the one being fitted leaves no
 // fit.json (its marker of a finished specimen, written last), and a rerun
-// skips the first, fits the second and tabulates both.
+// skips the first, fits the second, tabulates both and removes the
+// temporaries a writer killed mid-write leaves.
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -16,6 +17,7 @@
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include "io/atomic_file.h"
 #include "io/specimen_yaml.h"
 #include "io/synthesize.h"
 
@@ -134,6 +136,21 @@ TEST_F(CalibrateInterruptionTest, KillNineLosesNoFinishedFitAndTheRerunResumes) 
   for (const auto& e : fs::recursive_directory_iterator(out))
     EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
 
+  // A kill in the middle of a write leaves that write's temporary behind
+  // (the final name is never partial): plant two, as a dead writer would
+  // have left them, for the rerun to clear.
+  const pid_t dead = ::fork();
+  if (dead == 0) ::_exit(0);
+  ::waitpid(dead, nullptr, 0);
+  auto orphan = [&](const fs::path& final_path) {
+    std::string p = AtomicTemporaryPath(final_path.string());
+    p = p.substr(0, p.rfind('.') + 1) + std::to_string(dead);
+    std::ofstream(p) << "{\"partial";
+    return p;
+  };
+  fs::create_directories(out / "slow");
+  const std::string orphans[] = {orphan(out / "slow" / "fit.json"), orphan(out / "summary.md")};
+
   // The rerun skips quick (its fit.json untouched, byte for byte) and fits slow.
   std::string log2;
   const int status2 = RunUntilLine(args_, "", &log2, &killed);
@@ -143,6 +160,7 @@ TEST_F(CalibrateInterruptionTest, KillNineLosesNoFinishedFitAndTheRerunResumes) 
   EXPECT_NE(log2.find("calibrate: 1 fitted, 1 skipped, 0 failed"), std::string::npos) << log2;
   EXPECT_EQ(ReadAll(out / "quick" / "fit.json"), quick_fit);
   EXPECT_TRUE(fs::exists(out / "slow" / "fit.json")) << log2;
+  for (const std::string& p : orphans) EXPECT_FALSE(fs::exists(p)) << p;
   // The table covers both specimens.
   const std::string table = ReadAll(out / "summary.csv");
   EXPECT_NE(table.find("quick"), std::string::npos) << table;

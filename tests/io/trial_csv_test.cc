@@ -11,6 +11,8 @@
 #include <string>
 #include <unistd.h>
 
+#include "io/atomic_file.h"
+
 namespace tessera {
 namespace {
 
@@ -137,7 +139,7 @@ TEST_F(TrialCsvFile, RoundTripAndByteIdenticalRewrite) {
   c.command_unit = "mm";
   const std::string path = (dir_ / "out.csv").string();
   WriteTrialCsv(path, r, meta, c);
-  EXPECT_FALSE(fs::exists(path + ".tmp"));
+  EXPECT_FALSE(fs::exists(AtomicTemporaryPath(path)));
   const TrialCsv back = ReadTrialCsv(path, c);
   EXPECT_EQ(back.metadata_lines, meta);
   ASSERT_EQ(back.trial.time_s.size(), r.time_s.size());
