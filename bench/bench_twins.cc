@@ -102,10 +102,10 @@ int main(int argc, char** argv) {
         within_stated += t.rmse <= 1.1 * stated;
         within_truth += t.rmse <= 1.1 * truth_rmse;
       }
+      char over_truth[16] = "-";  // the realized noise is computed for the fit trials
+      if (sine) std::snprintf(over_truth, sizeof(over_truth), "%.3f", t.rmse / truth_rmse);
       std::printf("%-20s %-18s %9.6f %8.3f %8s %8.3f %8s\n", name.c_str(), t.trial.c_str(), t.rmse * kMm,
-                  t.rmse / stated,
-                  sine ? std::to_string(t.rmse / truth_rmse).substr(0, 5).c_str() : "-",
-                  t.rmse / t.noise_floor, t.role.c_str());
+                  t.rmse / stated, over_truth, t.rmse / t.noise_floor, t.role.c_str());
     }
     std::printf("%-20s %ld simulations, %.0f s, cost %.4g -> %.6g mm^2, %zu start(s): %s\n",
                 name.c_str(), fit.simulations, wall, fit.initial_cost, fit.final_cost,
