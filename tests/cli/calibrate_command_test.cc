@@ -1,9 +1,13 @@
-// `tessera calibrate` killed with SIGKILL in the middle of a batch (issue 4:
-// "kill -9 in the middle loses no finished fit"): the specimen that had
-// finished keeps complete, parseable results, the one being fitted leaves no
-// fit.json (its marker of a finished specimen, written last), and a rerun
-// skips the first, fits the second, tabulates both and removes the
-// temporaries a writer killed mid-write leaves.
+// `tessera calibrate` as a batch (issue 4):
+//  - killed with SIGKILL in the middle ("kill -9 in the middle loses no
+//    finished fit"): the specimen that had finished keeps complete,
+//    parseable results, the one being fitted leaves no fit.json (its marker
+//    of a finished specimen, written last), and a rerun skips the first,
+//    fits the second, tabulates both and removes the temporaries a writer
+//    killed mid-write leaves;
+//  - its progress ("specimen i of N, iteration, cost, elapsed" on a
+//    terminal, plain log lines otherwise): one line rewritten in place on a
+//    terminal, plain lines without escape codes into a pipe.
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -13,6 +17,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <pty.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
@@ -76,7 +81,7 @@ int RunUntilLine(const std::vector<std::string>& args, const std::string& until,
   return status;
 }
 
-class CalibrateInterruptionTest : public ::testing::Test {
+class CalibrateCommandTest : public ::testing::Test {
  protected:
   void SetUp() override {
     root_ = fs::temp_directory_path() / ("tessera_interruption_test." + std::to_string(::getpid()));
@@ -112,7 +117,7 @@ class CalibrateInterruptionTest : public ::testing::Test {
   std::vector<std::string> args_;
 };
 
-TEST_F(CalibrateInterruptionTest, KillNineLosesNoFinishedFitAndTheRerunResumes) {
+TEST_F(CalibrateCommandTest, KillNineLosesNoFinishedFitAndTheRerunResumes) {
   std::string log;
   bool killed = false;
   // Batch lines read "[i/N] <specimen> start s iteration k ...": kill on the
@@ -158,6 +163,9 @@ TEST_F(CalibrateInterruptionTest, KillNineLosesNoFinishedFitAndTheRerunResumes) 
   EXPECT_EQ(WEXITSTATUS(status2), 0) << log2;
   EXPECT_NE(log2.find("quick: fit.json exists, skipped"), std::string::npos) << log2;
   EXPECT_NE(log2.find("calibrate: 1 fitted, 1 skipped, 0 failed"), std::string::npos) << log2;
+  // Into a pipe, progress comes as plain lines: no terminal escape codes.
+  EXPECT_EQ(log2.find('\033'), std::string::npos) << log2;
+  EXPECT_NE(log2.find("[2/2] slow start 1 iteration 1 cost "), std::string::npos) << log2;
   EXPECT_EQ(ReadAll(out / "quick" / "fit.json"), quick_fit);
   EXPECT_TRUE(fs::exists(out / "slow" / "fit.json")) << log2;
   for (const std::string& p : orphans) EXPECT_FALSE(fs::exists(p)) << p;
@@ -165,6 +173,50 @@ TEST_F(CalibrateInterruptionTest, KillNineLosesNoFinishedFitAndTheRerunResumes) 
   const std::string table = ReadAll(out / "summary.csv");
   EXPECT_NE(table.find("quick"), std::string::npos) << table;
   EXPECT_NE(table.find("slow"), std::string::npos) << table;
+}
+
+// Runs `tessera args...` on a pseudo-terminal (isatty is true for it) and
+// returns everything it wrote there.
+std::string RunOnTerminal(const std::vector<std::string>& args, int* status) {
+  int master = -1;
+  const pid_t pid = ::forkpty(&master, nullptr, nullptr, nullptr);
+  if (pid == 0) {
+    std::vector<char*> argv;
+    static std::string cli = TESSERA_CLI;
+    argv.push_back(cli.data());
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(cli.c_str(), argv.data());
+    ::_exit(127);
+  }
+  std::string out;
+  if (pid < 0) return out;
+  char buf[4096];
+  ssize_t n;
+  // Linux ends the master's reads with EIO once the child has closed the terminal.
+  while ((n = ::read(master, buf, sizeof(buf))) > 0) out.append(buf, static_cast<size_t>(n));
+  ::close(master);
+  ::waitpid(pid, status, 0);
+  return out;
+}
+
+TEST_F(CalibrateCommandTest, OnATerminalProgressIsOneLineRewrittenInPlace) {
+  std::vector<std::string> args = args_;
+  args.erase(args.begin() + 2);  // quick only
+  ASSERT_EQ(args[1], (root_ / "s" / "quick.yaml").string());
+  int status = 0;
+  const std::string out = RunOnTerminal(args, &status);
+  ASSERT_TRUE(WIFEXITED(status)) << out;
+  EXPECT_EQ(WEXITSTATUS(status), 0) << out;
+  // Each progress line returns to the line's start and clears it ("\r",
+  // ESC [K) instead of starting a new line; the line that reports the
+  // finished fit stays.
+  EXPECT_NE(out.find("\r\033[K[1/1] quick start 1 iteration 1 cost "), std::string::npos) << out;
+  const size_t done = out.find("[1/1] quick: ");
+  ASSERT_NE(done, std::string::npos) << out;
+  EXPECT_NE(out.find('\n', done), std::string::npos) << out;
+  EXPECT_LT(out.find("iteration 1 cost"), done) << out;
+  EXPECT_NE(out.find("calibrate: 1 fitted, 0 skipped, 0 failed"), std::string::npos) << out;
 }
 
 }  // namespace
