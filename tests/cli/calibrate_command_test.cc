@@ -8,8 +8,10 @@
 //  - its progress ("specimen i of N, iteration, cost, elapsed" on a
 //    terminal, plain log lines otherwise): one line rewritten in place on a
 //    terminal, plain lines without escape codes into a pipe.
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -176,10 +178,12 @@ TEST_F(CalibrateCommandTest, KillNineLosesNoFinishedFitAndTheRerunResumes) {
 }
 
 // Runs `tessera args...` on a pseudo-terminal (isatty is true for it) and
-// returns everything it wrote there.
-std::string RunOnTerminal(const std::vector<std::string>& args, int* status) {
+// returns everything it wrote there; *opened false when the machine has no
+// pseudo-terminal to give (a sandbox without /dev/ptmx).
+std::string RunOnTerminal(const std::vector<std::string>& args, int* status, bool* opened) {
   int master = -1;
   const pid_t pid = ::forkpty(&master, nullptr, nullptr, nullptr);
+  *opened = pid >= 0;
   if (pid == 0) {
     std::vector<char*> argv;
     static std::string cli = TESSERA_CLI;
@@ -205,7 +209,9 @@ TEST_F(CalibrateCommandTest, OnATerminalProgressIsOneLineRewrittenInPlace) {
   args.erase(args.begin() + 2);  // quick only
   ASSERT_EQ(args[1], (root_ / "s" / "quick.yaml").string());
   int status = 0;
-  const std::string out = RunOnTerminal(args, &status);
+  bool opened = false;
+  const std::string out = RunOnTerminal(args, &status, &opened);
+  if (!opened) GTEST_SKIP() << "no pseudo-terminal on this machine: " << std::strerror(errno);
   ASSERT_TRUE(WIFEXITED(status)) << out;
   EXPECT_EQ(WEXITSTATUS(status), 0) << out;
   // Each progress line returns to the line's start and clears it ("\r",
