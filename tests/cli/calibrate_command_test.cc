@@ -37,6 +37,17 @@ std::string ReadAll(const fs::path& p) {
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
+// In a forked child: replaces it with `tessera args...` (exit 127 if that fails).
+[[noreturn]] void ExecTessera(const std::vector<std::string>& args) {
+  std::string cli = TESSERA_CLI;
+  std::vector<char*> argv;
+  argv.push_back(cli.data());
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  ::execv(cli.c_str(), argv.data());
+  ::_exit(127);
+}
+
 // Runs `tessera args...` with its stdout and stderr (the batch's log lines)
 // on a pipe;
 // reads it line by line until `until` appears in a line (then SIGKILLs the
@@ -52,13 +63,7 @@ int RunUntilLine(const std::vector<std::string>& args, const std::string& until,
     ::dup2(fd[1], 2);
     ::close(fd[0]);
     ::close(fd[1]);
-    std::vector<char*> argv;
-    static std::string cli = TESSERA_CLI;
-    argv.push_back(cli.data());
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(cli.c_str(), argv.data());
-    ::_exit(127);
+    ExecTessera(args);
   }
   ::close(fd[1]);
   *killed = false;
@@ -185,13 +190,7 @@ std::string RunOnTerminal(const std::vector<std::string>& args, int* status, boo
   const pid_t pid = ::forkpty(&master, nullptr, nullptr, nullptr);
   *opened = pid >= 0;
   if (pid == 0) {
-    std::vector<char*> argv;
-    static std::string cli = TESSERA_CLI;
-    argv.push_back(cli.data());
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(cli.c_str(), argv.data());
-    ::_exit(127);
+    ExecTessera(args);
   }
   std::string out;
   if (pid < 0) return out;
