@@ -16,7 +16,8 @@
 // and per validation (ramp) trial its RMSE over its noise floor. Also the
 // simulations, wall time and final cost of each fit.
 //
-// Usage: bench_twins [--out DIR] [--threads N] [--offset-pass N] [NAME ...]
+// Usage: bench_twins [--out DIR] [--threads N] [--offset-pass N]
+//                    [--jacobian NAME] [--tangent-handover R] [NAME ...]
 //   NAME: a truth in specimens/truths/ (default: the five with a sine trial:
 //   11L-medial-wide 14L-lateral-narrow 2R-lateral-narrow 2R-lateral-wide
 //   2R-medial-narrow). DIR (default /tmp/tessera_bench_twins) gets the
@@ -41,12 +42,17 @@ int main(int argc, char** argv) {
   using namespace tessera;
   std::string out = "/tmp/tessera_bench_twins";
   int threads = 2, offset_pass = 0;
+  FitOptions defaults;
+  std::string jacobian = defaults.jacobian;
+  double handover = defaults.tangent_handover_ratio;
   std::vector<std::string> names;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--out" && i + 1 < argc) out = argv[++i];
     else if (a == "--threads" && i + 1 < argc) threads = std::atoi(argv[++i]);
     else if (a == "--offset-pass" && i + 1 < argc) offset_pass = std::atoi(argv[++i]);
+    else if (a == "--jacobian" && i + 1 < argc) jacobian = argv[++i];
+    else if (a == "--tangent-handover" && i + 1 < argc) handover = std::atof(argv[++i]);
     else if (!a.empty() && a[0] == '-') {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
@@ -56,9 +62,10 @@ int main(int argc, char** argv) {
     names = {"11L-medial-wide", "14L-lateral-narrow", "2R-lateral-narrow", "2R-lateral-wide",
              "2R-medial-narrow"};
   constexpr double kMm = 1e3;  // m -> mm for printing
-  std::printf("noise-only twins, default fit options%s, %d threads; machine: 2 cores, 24 GiB\n",
+  std::printf("noise-only twins, default fit options%s, jacobian %s, tangent handover %g, %d threads; "
+              "machine: 2 cores, 24 GiB\n",
               offset_pass > 0 ? (" with --offset-pass " + std::to_string(offset_pass)).c_str() : "",
-              threads);
+              jacobian.c_str(), handover, threads);
   std::printf("%-20s %-18s %9s %8s %8s %8s %8s\n", "twin", "trial", "rmse_mm", "/stated", "/truth",
               "/floor", "role");
   int within_stated = 0, within_truth = 0, sines = 0;
@@ -88,6 +95,8 @@ int main(int argc, char** argv) {
     FitOptions o;
     o.threads = threads;
     o.offset_pass_iterations = offset_pass;
+    o.jacobian = jacobian;
+    o.tangent_handover_ratio = handover;
     const auto t0 = std::chrono::steady_clock::now();
     const FitSummary fit = FitSpecimen(prepared, o);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

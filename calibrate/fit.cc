@@ -156,6 +156,7 @@ class SpecimenCost : public ceres::CostFunction {
       if (TangentJacobian(u, residuals, jacobians[0])) {
         force_fd_ = false;
         ++jacobian_evaluations_;
+        ++tangent_jacobians_;
         return true;
       }
       // A failed simulation, or tangents beyond any physical slope: this
@@ -238,6 +239,7 @@ class SpecimenCost : public ceres::CostFunction {
 
   long residual_evaluations() const { return residual_evaluations_; }
   long tangent_fallbacks() const { return tangent_fallbacks_; }
+  long tangent_jacobians() const { return tangent_jacobians_; }
   long jacobian_evaluations() const { return jacobian_evaluations_; }
   long secant_evaluations() const { return secant_evaluations_; }
   long directional_evaluations() const { return directional_evaluations_; }
@@ -344,7 +346,7 @@ class SpecimenCost : public ceres::CostFunction {
   mutable std::vector<double> last_residual_u_, last_residual_;
   mutable std::atomic<long> residual_evaluations_{0}, jacobian_evaluations_{0},
       secant_evaluations_{0}, directional_evaluations_{0}, jacobian_cache_hits_{0},
-      residual_cache_hits_{0}, tangent_fallbacks_{0};
+      residual_cache_hits_{0}, tangent_fallbacks_{0}, tangent_jacobians_{0};
 };
 
 // A cost function that returns given residuals and Jacobian (those of the
@@ -459,7 +461,14 @@ class ProgressCallback : public ceres::IterationCallback {
   void ConvergeOnWindow(const ConvergenceWindow& rule) {
     rule_ = rule;
   }
+  // The pass converges (converged() true) on the first accepted step at or
+  // below `cost` (mm^2).
+  void EndAtOrBelow(double cost, std::string message) {
+    end_cost_ = cost;
+    end_message_ = std::move(message);
+  }
   bool converged() const { return !message_.empty(); }
+  bool ended_at_cost() const { return ended_at_cost_; }
   // The lowest cost of an accepted step (iteration 0 included) so far.
   double lowest_accepted() const { return lowest_.empty() ? INFINITY : lowest_.back(); }
   const std::string& message() const { return message_; }
@@ -475,6 +484,11 @@ class ProgressCallback : public ceres::IterationCallback {
     record_->history_coarse.push_back(in_coarse_ ? 1 : 0);
     if (f_) f_(start_, offset_ + s.iteration, s.cost, sims + coarse_sims);
     if (accepted) lowest_.push_back(std::min(lowest_accepted(), s.cost));
+    if (accepted && s.cost <= end_cost_) {
+      message_ = end_message_;
+      ended_at_cost_ = true;
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    }
     if (accepted && rule_) {
       const WindowVerdict v = CheckConvergenceWindow(lowest_, *rule_);
       if (v.converged) {
@@ -497,6 +511,9 @@ class ProgressCallback : public ceres::IterationCallback {
   std::optional<ConvergenceWindow> rule_;  // none: Ceres's own tolerances
   std::vector<double> lowest_;  // the lowest accepted cost after each accepted step
   std::string message_;         // why the window ended the pass
+  double end_cost_ = -INFINITY;  // EndAtOrBelow's
+  std::string end_message_;
+  bool ended_at_cost_ = false;
   long stall_window_ = 0, pass_start_ = 0;
   double stall_min_gain_ = 0.0;
   std::vector<std::pair<long, double>> trace_;
@@ -877,6 +894,15 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         callback.EndOnStall(static_cast<long>(n) * static_cast<long>(fit.trials().size()),
                             options.secant_min_gain);
       converge_on_window(&callback);
+      // A tangent pass hands over once its fit RMSE is within
+      // tangent_handover_ratio x the noise floor.
+      if (tangent_phase && options.tangent_handover_ratio > 0 && std::isfinite(summary.noise_floor)) {
+        const double rmse_mm = units::MToMm(options.tangent_handover_ratio * summary.noise_floor);
+        char why[128];
+        std::snprintf(why, sizeof(why), "fit RMSE within %.3g x the noise floor (%.3g mm)",
+                      options.tangent_handover_ratio, rmse_mm);
+        callback.EndAtOrBelow(0.5 * fit.num_residuals() * rmse_mm * rmse_mm, why);
+      }
       so.callbacks.clear();
       so.callbacks.push_back(&callback);
       const std::vector<double> u_before = u;
@@ -910,12 +936,16 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       if (tangent_phase) {
         tangent_message += "tangent pass: " + pass_message;
         if (!pass_converged) break;
-        if (std::isfinite(summary.noise_floor) &&
+        const bool handed_over = callback.ended_at_cost();
+        if (!handed_over && std::isfinite(summary.noise_floor) &&
             FitRmse(pass_cost) <= options.extra_start_noise_ratio * summary.noise_floor)
           break;
         char why[96];
-        std::snprintf(why, sizeof(why), "; above %.3g x the noise floor: finite differences; ",
-                      options.extra_start_noise_ratio);
+        if (handed_over)
+          std::snprintf(why, sizeof(why), "; finite differences from there; ");
+        else
+          std::snprintf(why, sizeof(why), "; above %.3g x the noise floor: finite differences; ",
+                        options.extra_start_noise_ratio);
         tangent_message += why;
         tangent_phase = false;
         continue;
@@ -944,6 +974,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     r.jacobian_cache_hits = cost->jacobian_cache_hits();
     r.residual_cache_hits = cost->residual_cache_hits();
     r.tangent_fallbacks = cost->tangent_fallbacks();
+    r.tangent_jacobians = cost->tangent_jacobians();
     r.simulations = fit.simulations() - sims_before;
     r.unknowns = u;
     r.cost = pass_cost;

@@ -6,8 +6,11 @@
 // thesis ran its ramps with the sine's optimum).
 //
 // Method: bounded trust-region Levenberg-Marquardt (ceres::Solve) on the
-// scaled unknowns of ParameterVector; the Jacobian by forward differences,
-// its columns simulated in parallel (one ODE world per thread); the trial
+// scaled unknowns of ParameterVector; each start's first pass with
+// Jacobians from forward sensitivities (one simulation with tangents per
+// trial) until its RMSE is within tangent_handover_ratio x the noise floor,
+// then the Jacobian by forward differences, its columns simulated in
+// parallel (one ODE world per thread); the trial
 // points of Ceres's projected line search get directional Jacobians (exact
 // along the line: one simulation instead of n), the points it accepts full
 // ones; a pass converges when its lowest accepted cost gains less than
@@ -164,23 +167,42 @@ struct FitOptions {
   // recomputed by forward differences in turn (1 + secant_columns
   // simulations, or secant_columns where the point's residuals are known);
   // the line search of such a pass interpolates costs only (quadratic).
-  // "tangent": every full Jacobian from forward sensitivities, one
-  // simulation with tangents per trial (RunVBlockTrial; about 1.7 times a
-  // plain one) instead of n: the derivative of each step with its contact
-  // and friction states held (less two explicit terms that made it grow
-  // without bound), so it sees none of the switching that finite
-  // differences resolve as noise (docs/integration.md). A Jacobian whose
-  // tangents fail is taken by finite differences (tangent_fallbacks), and a
-  // tangent pass that ends above extra_start_noise_ratio x the noise floor
-  // hands over to finite-difference passes from its end point.
+  // "tangent" (the default): each start's first pass takes every full
+  // Jacobian from forward sensitivities, one simulation with tangents per
+  // trial (RunVBlockTrial; about 1.7-2 times a plain one) instead of n: the
+  // derivative of each step with its contact and friction states held (less
+  // two explicit terms that made it grow without bound), so it sees none of
+  // the switching that finite differences resolve as noise
+  // (docs/integration.md). A Jacobian whose tangents fail is taken by finite
+  // differences (tangent_fallbacks). The tangent pass hands over to
+  // finite-difference passes from its end point once its fit RMSE is within
+  // tangent_handover_ratio x the noise floor, or when it converges above
+  // extra_start_noise_ratio x the floor (a stall); one that converges at the
+  // floor ends the start. Far from the optimum the smooth slope the tangents
+  // see dominates; near it the switching's slope, which 1 % differences
+  // average in, decides, and pure tangent passes stalled there (session 9).
   // Secant passes repeat, each from a finite-difference Jacobian, while one
   // lowers the cost by more than restart_min_gain; then finite-difference
   // passes go on from there (restarts as configured), so the end point and
   // the covariance rest on true Jacobians.
-  // Measured on the shipped twins (docs/benchmarks.md): secant reaches the
-  // DOE's RMSE 1.3-2.4x sooner on three of five, but ends in other minima
-  // (two lower, two higher), so it is not the default.
-  std::string jacobian = "finite_differences";
+  // Measured on the shipped specimens and their noise-only twins
+  // (docs/benchmarks.md): secant reaches the DOE's RMSE 1.3-2.4x sooner on
+  // three of five, but ends in other minima (two lower, two higher), so it
+  // is an option. Tangent with the handover at 10 x the floor (session 16)
+  // reaches the DOE's RMSE within a fifth of the DOE's simulations on all
+  // five shipped specimens (finite differences: two), in 5 % fewer
+  // simulations in all, ending lower on three, equal on one and higher on
+  // one (11L: 1.32 x); on the twins 9 % fewer simulations, three sine
+  // RMSEs within 4 % of the finite-difference fits', two higher (11L 1.31
+  // against 1.10 x the noise, 2R medial narrow 1.17 against 1.08).
+  std::string jacobian = "tangent";
+  // jacobian "tangent": the tangent pass ends once its fit RMSE is within
+  // this many noise floors, and finite-difference passes go on from there
+  // (0: it runs to its convergence). 10, chosen before it was measured: an
+  // order of magnitude above the noise, where the smooth slope still
+  // dominates, and below the DOE's final RMSE on every shipped specimen
+  // (12.8-27 x their floors), which the tangent pass thus reaches cheaply.
+  double tangent_handover_ratio = 10.0;
   int secant_columns = 2;
   // A secant pass also ends when the last n * (fit trials) simulations (what
   // one finite-difference Jacobian costs) lowered its cost by less than this
@@ -339,6 +361,9 @@ struct StartResult {
   // jacobian "tangent": Jacobians whose tangents failed or grew without
   // bound and were taken by finite differences instead.
   long tangent_fallbacks = 0;
+  // Full Jacobians taken from tangents (in jacobian_evaluations; the others
+  // there are finite-difference ones).
+  long tangent_jacobians = 0;
   long simulations = 0;           // of this start (each simulates every fit trial)
   // The coarse pass (FitOptions::coarse_step_factor): its simulations (at
   // the coarse step; not in `simulations`), iterations and end cost (of the

@@ -206,6 +206,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
     st.Set("jacobian_cache_hits", static_cast<double>(r.jacobian_cache_hits));
     st.Set("residual_cache_hits", static_cast<double>(r.residual_cache_hits));
     st.Set("tangent_fallbacks", static_cast<double>(r.tangent_fallbacks));
+    st.Set("tangent_jacobian_evaluations", static_cast<double>(r.tangent_jacobians));
     st.Set("coarse_simulations", static_cast<double>(r.coarse_simulations));
     st.Set("coarse_iterations", r.coarse_iterations);
     st.Set("offset_pass_simulations", static_cast<double>(r.offset_simulations));
@@ -345,7 +346,7 @@ std::string FitHistoryTsv(const FitSummary& s) {
   std::string out =
       "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\ttangent_simulations\t"
       "simulation_equivalents\tcoarse_simulations\tcoarse\n";
-  const double weight = std::isfinite(s.tangent_cost_ratio) ? s.tangent_cost_ratio : 1.0;
+  const double weight = kTangentSimulationWeight;
   const double coarse_weight = std::isfinite(s.coarse_cost_ratio) ? s.coarse_cost_ratio : 1.0;
   char buf[200];
   for (size_t k = 0; k < s.starts.size(); ++k) {

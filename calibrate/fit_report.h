@@ -31,11 +31,18 @@ std::string FitTableColumnToText(const FitTableColumn& c);
 // header; accepted 1 or 0 (a rejected step's cost is its candidate's); rmse
 // over the fit trials' residuals; simulations at the fit's time step since
 // the fit began, how many of them carried tangents, their cost in plain
-// simulations: the plain ones, each tangent one weighted by the fit's
-// measured tangent_cost_ratio, each coarse-pass one by its
-// coarse_cost_ratio; the coarse-pass simulations so far; coarse 1 where the
+// simulations: the plain ones, each tangent one weighted by
+// kTangentSimulationWeight (a fixed weight, so that the history of a given
+// build and input does not depend on the machine's speed; the fit's
+// measured ratio is fit.json's tangent_cost_ratio), each coarse-pass one by
+// its measured coarse_cost_ratio; the coarse-pass simulations so far; coarse 1 where the
 // iteration was a coarse pass's, whose cost is the coarse model's).
 std::string FitHistoryTsv(const FitSummary& s);
+// A simulation with tangents of all 12 free parameters in plain
+// simulations: the upper end of the measured wall-time ratios (1.65 on the
+// 2R lateral narrow sine, session 9; 1.74-2.00 in the shipped fits at the
+// default step, session 16), so that comparisons never favour tangents.
+constexpr double kTangentSimulationWeight = 2.0;
 // From such a text: the simulations after which the RMSE of an accepted
 // point of a fine pass (not a coarse one's) first reached `rmse_mm` or less
 // (simulations -1 when it never did); histories without the tangent or

@@ -67,7 +67,9 @@ const char kUsage[] =
     "           [--tolerance-window N] [--tolerance-variance K]\n"
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
     "           [--restarts N] [--restart-at-noise] [--multistart-from initial|best]\n"
-    "           [--jacobian finite_differences|secant|tangent] [--secant-columns N]\n"
+    "           [--jacobian tangent|finite_differences|secant] [--secant-columns N]\n"
+    "           [--tangent-handover R] (tangent: finite differences once the RMSE is\n"
+    "           within R x the noise floor; default 10, 0: at the tangent pass's end)\n"
     "           [--coarse-factor N] (first pass at N x the time step; default 1: none)\n"
     "           [--offset-pass N] (each start first fits its iDisps alone, N iterations)\n"
     "           [--line-search-gradient directional|full] [--monotonic-steps]\n"
@@ -288,6 +290,8 @@ int RunCalibrate(int argc, char** argv) {
       o.fit.confirming_starts = static_cast<int>(ParseNumber(arg, value(), 1, 100));
     else if (arg == "--linearity-factor")
       o.fit.linearity_factor = ParseNumber(arg, value(), 0, 1e6);
+    else if (arg == "--tangent-handover")
+      o.fit.tangent_handover_ratio = ParseNumber(arg, value(), 0, 1e6);
     else if (arg == "--jacobian") {
       o.fit.jacobian = value();
     } else if (arg == "--offset-pass")

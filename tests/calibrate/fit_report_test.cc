@@ -14,7 +14,7 @@ namespace {
 FitSummary TwoStartSummary() {
   FitSummary s{ParameterVector(ParameterSet{}, {"a"}, {}, ParameterBounds{})};
   s.fit_residuals = 200;
-  s.tangent_cost_ratio = 1.5;
+  s.tangent_cost_ratio = 1.5;  // measured; the history weighs kTangentSimulationWeight
   StartResult first, second;
   first.history_cost = {100.0, 1.0, 0.0004, 0.01};
   first.history_accepted = {1, 1, 0, 1};  // a rejected candidate below the target
@@ -39,7 +39,8 @@ TEST(FitReport, HistoryHasOneLinePerIterationWithTheRmseOfTheCost) {
   // RMSE = sqrt(2 cost / m): cost 0.01 mm^2 over m = 200 residuals gives
   // sqrt(1e-4) = 0.01 mm; cost 100 gives 1 mm. A start without recorded
   // tangent counts has none; the tangent start's 3 tangent simulations
-  // weigh 1.5 each: 41 - 3 + 3 * 1.5 = 42.5 equivalents. The third start's
+  // weigh kTangentSimulationWeight = 2 each (not the measured 1.5): 41 - 3
+  // + 3 * 2 = 44 equivalents. The third start's
   // coarse simulations weigh 0.5 each: 41 + 0.5 * 10 = 46, 41 + 0.5 * 20 =
   // 51, 54 + 0.5 * 20 = 64; its rows carry the coarse flag of their pass.
   EXPECT_EQ(tsv,
@@ -50,7 +51,7 @@ TEST(FitReport, HistoryHasOneLinePerIterationWithTheRmseOfTheCost) {
             "1\t2\t0\t0.0004\t0.002\t15\t0\t15\t0\t0\n"
             "1\t3\t1\t0.01\t0.01\t27\t0\t27\t0\t0\n"
             "2\t0\t1\t50\t0.7071067812\t28\t0\t28\t0\t0\n"
-            "2\t1\t1\t0.0025\t0.005\t41\t3\t42.5\t0\t0\n"
+            "2\t1\t1\t0.0025\t0.005\t41\t3\t44\t0\t0\n"
             "3\t0\t1\t20\t0.4472135955\t41\t0\t46\t10\t1\n"
             "3\t1\t1\t0.0001\t0.001\t41\t0\t51\t20\t1\n"
             "3\t2\t1\t0.0016\t0.004\t54\t0\t64\t20\t0\n");
@@ -64,7 +65,7 @@ TEST(FitReport, SimulationsToReachIsTheFirstIterationAtOrBelowTheTarget) {
   const SimulationsReached second = SimulationsToReach(tsv, 0.006);  // only the second start
   EXPECT_EQ(second.simulations, 41);
   EXPECT_EQ(second.tangent_simulations, 3);
-  EXPECT_DOUBLE_EQ(second.equivalents, 42.5);
+  EXPECT_DOUBLE_EQ(second.equivalents, 44.0);
   // The coarse pass's 0.001 mm is the coarse model's: not reached there,
   // but at the third start's fine iteration.
   EXPECT_EQ(SimulationsToReach(tsv, 0.001).simulations, -1);  // never by a fine pass

@@ -261,12 +261,12 @@ void CheckRunStatistics(const FitSummary* summary_) {
     const int c = std::min(n, FitOptions{}.secant_columns);
     long fit_trials = 0;
     for (const TrialFit& t : summary_->trials) fit_trials += t.role == "fit" ? 1 : 0;
-    const bool tangent = summary_->jacobian == "tangent";
-    const long full = r.jacobian_evaluations - r.tangent_fallbacks;
-    const long jacobian_min = tangent ? fit_trials * full + n * r.tangent_fallbacks
-                                      : n * r.jacobian_evaluations;
-    const long jacobian_max = tangent ? fit_trials * full + (n + 1) * r.tangent_fallbacks
-                                      : (n + 1) * r.jacobian_evaluations;
+    // (The tangent mode's finite-difference Jacobians: its fallbacks and
+    // those of the passes after its handover.)
+    if (summary_->jacobian != "tangent") EXPECT_EQ(r.tangent_jacobians, 0);
+    const long differences = r.jacobian_evaluations - r.tangent_jacobians;
+    const long jacobian_min = fit_trials * r.tangent_jacobians + n * differences;
+    const long jacobian_max = fit_trials * r.tangent_jacobians + (n + 1) * differences;
     // The counters are the full passes' (the iDisp pass's simulations apart).
     const long passes_simulations = r.simulations - r.offset_simulations;
     EXPECT_GE(passes_simulations, r.residual_evaluations + jacobian_min + c * r.secant_evaluations +
@@ -314,6 +314,32 @@ TEST_F(FitTest, SyntheticTwin) {
   {
     SCOPED_TRACE("run statistics");
     CheckRunStatistics(summary_);
+  }
+  {
+    // The default Jacobians: each start's first pass from tangents until
+    // its fit RMSE is within tangent_handover_ratio (10) x the noise floor,
+    // finite differences after that. The first start begins at the initial
+    // set, far above the floor, so it hands over; every start took both.
+    SCOPED_TRACE("a tangent pass, then finite differences");
+    const FitOptions defaults;
+    EXPECT_EQ(summary_->jacobian, "tangent");
+    ASSERT_GT(defaults.tangent_handover_ratio, 0.0);
+    const double rmse0_mm = std::sqrt(2.0 * summary_->initial_cost / summary_->fit_residuals);
+    ASSERT_GT(rmse0_mm, defaults.tangent_handover_ratio * units::MToMm(summary_->noise_floor));
+    const StartResult& first = summary_->starts.front();
+    EXPECT_NE(first.message.find("fit RMSE within 10 x the noise floor"), std::string::npos) << first.message;
+    EXPECT_NE(first.message.find("finite differences from there"), std::string::npos) << first.message;
+    for (const StartResult& r : summary_->starts) {
+      EXPECT_GT(r.tangent_jacobians, 0);
+      EXPECT_GT(r.jacobian_evaluations, r.tangent_jacobians);
+      // After the handover no simulation carries tangents.
+      const long tangent_end = r.history_tangent_simulations.back();
+      size_t i = 0;
+      while (r.history_tangent_simulations[i] < tangent_end) ++i;
+      for (size_t k = i; k < r.history_tangent_simulations.size(); ++k)
+        EXPECT_EQ(r.history_tangent_simulations[k], tangent_end);
+      EXPECT_LT(i + 1, r.history_tangent_simulations.size());  // finite-difference iterations follow
+    }
   }
 }
 
@@ -381,6 +407,7 @@ class FitTangentTest : public TwinFitTest {
   static void SetUpTestSuite() {
     FitOptions o = TwinFitOptions();
     o.jacobian = "tangent";
+    o.tangent_handover_ratio = 0;  // the tangent pass to its own convergence
     FitTwin("fit_tangent_test", o);
   }
 };
