@@ -586,6 +586,8 @@ bool FitOptions::IsValid(std::string* error) const {
     return fail("line_search_gradient must be directional or full, got '" + line_search_gradient + "'");
   if (jacobian != "finite_differences" && jacobian != "secant" && jacobian != "tangent")
     return fail("jacobian must be finite_differences, secant or tangent, got '" + jacobian + "'");
+  if (!(tangent_handover_ratio >= 0 && std::isfinite(tangent_handover_ratio)))
+    return fail("tangent_handover_ratio must be >= 0 (0: off)");
   if (secant_columns < 0) return fail("secant_columns must be >= 0");
   if (!(secant_min_gain >= 0 && secant_min_gain < 1)) return fail("secant_min_gain must be in [0, 1)");
   if (multistart_from != "initial" && multistart_from != "best")

@@ -189,8 +189,9 @@ struct FitOptions {
   // (docs/benchmarks.md): secant reaches the DOE's RMSE 1.3-2.4x sooner on
   // three of five, but ends in other minima (two lower, two higher), so it
   // is an option. Tangent with the handover at 10 x the floor (session 16)
-  // reaches the DOE's RMSE within a fifth of the DOE's simulations on all
-  // five shipped specimens (finite differences: two), in 5 % fewer
+  // reaches the DOE's RMSE within a fifth of the DOE's simulations on four
+  // of five shipped specimens, a tangent simulation counted as 2 plain ones
+  // (2R lateral wide: 1/4.8; finite differences: two of five), in 5 % fewer
   // simulations in all, ending lower on three, equal on one and higher on
   // one (11L: 1.32 x); on the twins 9 % fewer simulations, three sine
   // RMSEs within 4 % of the finite-difference fits', two higher (11L 1.31

@@ -752,6 +752,12 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("multistart_from"), std::string::npos);
   o = FitOptions();
+  o.tangent_handover_ratio = -1;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("tangent_handover_ratio"), std::string::npos);
+  o.tangent_handover_ratio = 0.0;  // off: the tangent pass to its convergence
+  EXPECT_TRUE(o.IsValid(&error));
+  o = FitOptions();
   o.jacobian = "broyden";
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("jacobian"), std::string::npos);

@@ -174,6 +174,8 @@ TEST(CliTest, BadRestAndNewFitOptionsAreBadInput) {
         "calibrate " + good + " --out /tmp/x --linearity-factor 0.5",
         "calibrate " + good + " --out /tmp/x --linearity-factor -1",
         "calibrate " + good + " --out /tmp/x --tolerance-window -1",
+        "calibrate " + good + " --out /tmp/x --tangent-handover -1",
+        "calibrate " + good + " --out /tmp/x --tangent-handover x",
         "doe " + good + " --out /tmp/x --rest -1"}) {
     const CliRun r = Tessera(bad);
     EXPECT_EQ(r.status, 2) << bad << ": " << r.output;
