@@ -6,11 +6,9 @@
 // thesis ran its ramps with the sine's optimum).
 //
 // Method: bounded trust-region Levenberg-Marquardt (ceres::Solve) on the
-// scaled unknowns of ParameterVector; each start's first pass with
-// Jacobians from forward sensitivities (one simulation with tangents per
-// trial) until its RMSE is within tangent_handover_ratio x the noise floor,
-// then the Jacobian by forward differences, its columns simulated in
-// parallel (one ODE world per thread); the trial
+// scaled unknowns of ParameterVector; the Jacobian by forward differences,
+// its columns simulated in parallel (one ODE world per thread), or (jacobian
+// "tangent") from forward sensitivities in each start's first pass; the trial
 // points of Ceres's projected line search get directional Jacobians (exact
 // along the line: one simulation instead of n), the points it accepts full
 // ones; a pass converges when its lowest accepted cost gains less than
@@ -160,14 +158,14 @@ struct FitOptions {
   // got K_theta intervals of +-0.2 % and +-9 % from the fit's Jacobian, of
   // +-9 % and +-8 % from central 0.1.
   double covariance_step = 0.1;
-  // "finite_differences": every Jacobian by forward differences (n
+  // "finite_differences" (the default): every Jacobian by forward differences (n
   // simulations). "secant": after a pass's first, each Jacobian is the last
   // one updated by Broyden's secant formula along the step (and along every
   // trial step whose cost was simulated), with secant_columns of its columns
   // recomputed by forward differences in turn (1 + secant_columns
   // simulations, or secant_columns where the point's residuals are known);
   // the line search of such a pass interpolates costs only (quadratic).
-  // "tangent" (the default): each start's first pass takes every full
+  // "tangent": each start's first pass takes every full
   // Jacobian from forward sensitivities, one simulation with tangents per
   // trial (RunVBlockTrial; about 1.7-2 times a plain one) instead of n: the
   // derivative of each step with its contact and friction states held (less
@@ -195,8 +193,12 @@ struct FitOptions {
   // simulations in all, ending lower on three, equal on one and higher on
   // one (11L: 1.32 x); on the twins 9 % fewer simulations, three sine
   // RMSEs within 4 % of the finite-difference fits', two higher (11L 1.31
-  // against 1.10 x the noise, 2R medial narrow 1.17 against 1.08).
-  std::string jacobian = "tangent";
+  // against 1.10 x the noise, 2R medial narrow 1.17 against 1.08). But with
+  // it the nightly twins' multistart fits (tests/nightly/
+  // determined_truth_test.cc) end with ramps that reject their sines'
+  // minima, so nothing is called determined there: finite differences stay
+  // the default.
+  std::string jacobian = "finite_differences";
   // jacobian "tangent": the tangent pass ends once its fit RMSE is within
   // this many noise floors, and finite-difference passes go on from there
   // (0: it runs to its convergence). 10, chosen before it was measured: an

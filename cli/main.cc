@@ -67,7 +67,7 @@ const char kUsage[] =
     "           [--tolerance-window N] [--tolerance-variance K]\n"
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
     "           [--restarts N] [--restart-at-noise] [--multistart-from initial|best]\n"
-    "           [--jacobian tangent|finite_differences|secant] [--secant-columns N]\n"
+    "           [--jacobian finite_differences|secant|tangent] [--secant-columns N]\n"
     "           [--tangent-handover R] (tangent: finite differences once the RMSE is\n"
     "           within R x the noise floor; default 10, 0: at the tangent pass's end)\n"
     "           [--coarse-factor N] (first pass at N x the time step; default 1: none)\n"

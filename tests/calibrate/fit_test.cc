@@ -315,31 +315,43 @@ TEST_F(FitTest, SyntheticTwin) {
     SCOPED_TRACE("run statistics");
     CheckRunStatistics(summary_);
   }
-  {
-    // The default Jacobians: each start's first pass from tangents until
-    // its fit RMSE is within tangent_handover_ratio (10) x the noise floor,
-    // finite differences after that. The first start begins at the initial
-    // set, far above the floor, so it hands over; every start took both.
-    SCOPED_TRACE("a tangent pass, then finite differences");
-    const FitOptions defaults;
-    EXPECT_EQ(summary_->jacobian, "tangent");
-    ASSERT_GT(defaults.tangent_handover_ratio, 0.0);
-    const double rmse0_mm = std::sqrt(2.0 * summary_->initial_cost / summary_->fit_residuals);
-    ASSERT_GT(rmse0_mm, defaults.tangent_handover_ratio * units::MToMm(summary_->noise_floor));
-    const StartResult& first = summary_->starts.front();
-    EXPECT_NE(first.message.find("fit RMSE within 10 x the noise floor"), std::string::npos) << first.message;
-    EXPECT_NE(first.message.find("finite differences from there"), std::string::npos) << first.message;
-    for (const StartResult& r : summary_->starts) {
-      EXPECT_GT(r.tangent_jacobians, 0);
-      EXPECT_GT(r.jacobian_evaluations, r.tangent_jacobians);
-      // After the handover no simulation carries tangents.
-      const long tangent_end = r.history_tangent_simulations.back();
-      size_t i = 0;
-      while (r.history_tangent_simulations[i] < tangent_end) ++i;
-      for (size_t k = i; k < r.history_tangent_simulations.size(); ++k)
-        EXPECT_EQ(r.history_tangent_simulations[k], tangent_end);
-      EXPECT_LT(i + 1, r.history_tangent_simulations.size());  // finite-difference iterations follow
-    }
+}
+
+// The same twin with tangent Jacobians handed over to finite differences
+// (jacobian "tangent", tangent_handover_ratio 10: each start's first pass
+// from tangents until its fit RMSE is within 10 x the noise floor, finite
+// differences after that). It reaches the noise as the default fit does;
+// the first start begins at the initial set, far above the floor, so it
+// hands over; every start took both kinds of Jacobian.
+class FitTangentHandoverTest : public TwinFitTest {
+ protected:
+  static void SetUpTestSuite() {
+    FitOptions o = TwinFitOptions();
+    o.jacobian = "tangent";
+    FitTwin("fit_tangent_handover_test", o);
+  }
+};
+
+TEST_F(FitTangentHandoverTest, TangentsFarFromTheOptimumThenFiniteDifferences) {
+  CheckReachesTheNoise(summary_, noise_);
+  const FitOptions defaults;
+  EXPECT_EQ(summary_->jacobian, "tangent");
+  ASSERT_EQ(defaults.tangent_handover_ratio, 10.0);
+  const double rmse0_mm = std::sqrt(2.0 * summary_->initial_cost / summary_->fit_residuals);
+  ASSERT_GT(rmse0_mm, defaults.tangent_handover_ratio * units::MToMm(summary_->noise_floor));
+  const StartResult& first = summary_->starts.front();
+  EXPECT_NE(first.message.find("fit RMSE within 10 x the noise floor"), std::string::npos) << first.message;
+  EXPECT_NE(first.message.find("finite differences from there"), std::string::npos) << first.message;
+  for (const StartResult& r : summary_->starts) {
+    EXPECT_GT(r.tangent_jacobians, 0);
+    EXPECT_GT(r.jacobian_evaluations, r.tangent_jacobians);
+    // After the handover no simulation carries tangents.
+    const long tangent_end = r.history_tangent_simulations.back();
+    size_t i = 0;
+    while (r.history_tangent_simulations[i] < tangent_end) ++i;
+    for (size_t k = i; k < r.history_tangent_simulations.size(); ++k)
+      EXPECT_EQ(r.history_tangent_simulations[k], tangent_end);
+    EXPECT_LT(i + 1, r.history_tangent_simulations.size());  // finite-difference iterations follow
   }
 }
 
