@@ -41,15 +41,9 @@ int main(int argc, char** argv) {
       const double idisp = t.initial_displacement.value_or(opt.initial_displacement);
       const TrialResult a = RunVBlockTrial(p.rig, aligned, opt.tissue, idisp, t.load, coarse);
       const TrialResult b = RunVBlockTrial(p.rig, aligned, opt.tissue, idisp, t.load, fine);
-      double s = 0.0, mx = 0.0;
-      const size_t n = std::min(a.series.displacement.size(), b.series.displacement.size());
-      for (size_t i = 0; i < n; ++i) {
-        const double d = a.series.displacement[i] - b.series.displacement[i];
-        s += d * d;
-        mx = std::max(mx, std::abs(d));
-      }
+      const CurveDifference d = DifferenceOf(a.series.displacement, b.series.displacement);
       std::printf("%-20s %-18s %10.5f %12.6f %12.6f\n", p.description.name.c_str(),
-                  t.name.c_str(), h, units::MToMm(std::sqrt(s / n)), units::MToMm(mx));
+                  t.name.c_str(), h, units::MToMm(d.rms), units::MToMm(d.max));
     }
   }
   return 0;

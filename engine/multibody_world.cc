@@ -198,6 +198,10 @@ FieldElementState MultibodyWorld::Impl::ElementState(const Element& e) const {
   s.qdot.head<3>() = R_WEj.transpose() * (v_i - v_j);
   s.qdot.tail<3>() = R_WEj.transpose() * (w_i - w_j);
   s.evaluation = EvaluateFieldElement(e.parameters, s.q, s.qdot);
+  if (e.has_branch) {
+    s.maxwell_state = e.branch_state;
+    s.maxwell_force = MaxwellForce(e.branch, s.q, e.branch_state);
+  }
   return s;
 }
 
@@ -207,8 +211,51 @@ FieldElementState MultibodyWorld::GetFieldElementState(int element) const {
 
 double MultibodyWorld::FieldElementEnergy() const {
   double u = 0.0;
-  for (const Element& e : impl_->elements) u += impl_->ElementState(e).evaluation.energy;
+  for (const Element& e : impl_->elements) {
+    const FieldElementState s = impl_->ElementState(e);
+    u += s.evaluation.energy;
+    if (e.has_branch) u += MaxwellEnergy(e.branch, s.q, e.branch_state);
+  }
   return u;
+}
+
+void MultibodyWorld::SetFieldElementMaxwellBranch(int element, const MaxwellBranch& branch) {
+  std::string error;
+  if (!branch.IsValid(&error))
+    throw std::invalid_argument("MultibodyWorld::SetFieldElementMaxwellBranch: " + error);
+  Element& e = impl_->elements.at(element);
+  if (branch.empty()) {
+    e.has_branch = false;
+    e.branch = MaxwellBranch{};
+    e.branch_state.setZero();
+    return;
+  }
+  if (impl_->method != StepMethod::kBandedImplicit)
+    throw std::invalid_argument(
+        "MultibodyWorld::SetFieldElementMaxwellBranch: needs StepMethod::kBandedImplicit");
+  if (impl_->tangent_columns > 0)
+    throw std::invalid_argument(
+        "MultibodyWorld::SetFieldElementMaxwellBranch: Maxwell branches have no tangents "
+        "(EnableTangents is on)");
+  e.has_branch = true;
+  e.branch = branch;
+  e.branch_state = impl_->PoseOf(e).q;
+}
+
+void MultibodyWorld::RelaxMaxwellBranches() {
+  for (Element& e : impl_->elements)
+    if (e.has_branch) e.branch_state = impl_->PoseOf(e).q;
+}
+
+bool MultibodyWorld::Impl::HasMaxwellBranches() const {
+  for (const Element& e : elements)
+    if (e.has_branch) return true;
+  return false;
+}
+
+void MultibodyWorld::Impl::AdvanceMaxwellBranches(double h) {
+  for (Element& e : elements)
+    if (e.has_branch) e.branch_state = AdvanceMaxwellState(e.branch, e.branch_state, PoseOf(e).q, h);
 }
 
 void MultibodyWorld::Impl::UpdateElementRows(Element& e, double h) {
@@ -574,6 +621,8 @@ void MultibodyWorld::Impl::EnableElementJoints(bool enable) {
 void MultibodyWorld::SetStepMethod(StepMethod method) {
   if (method != StepMethod::kBandedImplicit && impl_->tangent_columns > 0)
     throw std::invalid_argument("MultibodyWorld::SetStepMethod: tangents need kBandedImplicit");
+  if (method != StepMethod::kBandedImplicit && impl_->HasMaxwellBranches())
+    throw std::invalid_argument("MultibodyWorld::SetStepMethod: Maxwell branches need kBandedImplicit");
   impl_->method = method;
   impl_->EnableElementJoints(method == StepMethod::kOdeRows);
 }
@@ -593,6 +642,7 @@ StepStatus MultibodyWorld::Step(double h) {
     status.message = error.what();
   }
   if (!status.ok) return status;
+  m.AdvanceMaxwellBranches(h);
   m.time += h;
   ++m.statistics.steps;
   m.contact_results.clear();

@@ -57,6 +57,7 @@
 #include <Eigen/Geometry>
 
 #include "engine/field_element.h"
+#include "engine/maxwell_branch.h"
 #include "engine/penalty_contact.h"
 
 namespace tessera {
@@ -94,7 +95,12 @@ struct ContactResult {
 struct FieldElementState {
   Vector6d q = Vector6d::Zero();       // [m, rad] Ei relative to Ej, in Ej
   Vector6d qdot = Vector6d::Zero();    // [m/s, rad/s]
-  FieldElementEvaluation evaluation;
+  FieldElementEvaluation evaluation;  // the element's own law (Eq. 1-3)
+  // Its Maxwell branch, when it has one (zero otherwise): the branch's
+  // force f_b = k (q - s) (sign of evaluation.elastic: I receives -f_b) and
+  // the dashpot's extension s, in Ej.
+  Vector6d maxwell_force = Vector6d::Zero();
+  Vector6d maxwell_state = Vector6d::Zero();
 };
 
 struct StepStatus {
@@ -161,8 +167,21 @@ class MultibodyWorld {
   void SetFieldElementParameters(int element, const FieldElementParameters& p);
   int num_field_elements() const;
   FieldElementState GetFieldElementState(int element) const;
-  // Sum of U over elements (J) and of damping power (W).
+  // Sum over elements of the elastic energy U (J), Maxwell branches'
+  // stored energy included.
   double FieldElementEnergy() const;
+  // A Maxwell branch in parallel with the element's law (engine/
+  // maxwell_branch.h; an unmodelled effect, docs/effects.md), starting
+  // relaxed: its dashpot at the element's deformation now. Each step
+  // carries it linearly implicitly (over a step, a spring of stiffness
+  // k / (1 + h / tau) in the element's rows) and then advances its state
+  // from the bodies' new poses. An empty branch removes it. Needs
+  // StepMethod::kBandedImplicit and no tangents (the branch's state has no
+  // parameter tangent): throws std::invalid_argument otherwise, or for an
+  // invalid branch.
+  void SetFieldElementMaxwellBranch(int element, const MaxwellBranch& branch);
+  // Every branch's dashpot to its element's deformation now (no branch force).
+  void RelaxMaxwellBranches();
 
   // Ball joint between body a and body b (-1: world) at p_WoJ_W. Returns the
   // joint index. Joint feedback is always on.

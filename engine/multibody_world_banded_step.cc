@@ -45,7 +45,14 @@ SoftCoupling MultibodyWorld::Impl::ElementCoupling(const Element& e, double h) c
   const Eigen::Vector3d &p_WoBi_W = x.p_WoBi_W, &p_WoBj_W = x.p_WoBj_W;
   const Eigen::Vector3d &p_WoEio_W = x.p_WoEio_W, &p_WoEjo_W = x.p_WoEjo_W;
   const Eigen::Matrix3d& R_WEj = x.R_WEj;
-  const FieldElementEvaluation ev = EvaluateFieldElement(e.parameters, x.q, Vector6d::Zero());
+  FieldElementEvaluation ev = EvaluateFieldElement(e.parameters, x.q, Vector6d::Zero());
+  if (e.has_branch) {
+    // The Maxwell branch over this step: a spring k / (1 + h / tau) about
+    // its dashpot state, in parallel with the law (engine/maxwell_branch.h).
+    const MaxwellBranchStepTerms b = MaxwellBranchStep(e.branch, x.q, e.branch_state, h);
+    ev.elastic += b.force_at_start;
+    ev.tangent_stiffness.diagonal() += b.stiffness;
+  }
   // Row impedance h K_t + C in Ej; kept positive semi-definite (a negative
   // tangent would make the step matrix indefinite).
   Matrix6d A_E = h * ev.tangent_stiffness + ev.damping;

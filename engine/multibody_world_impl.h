@@ -73,6 +73,10 @@ struct Element {
   FieldElementParameters parameters;
   // d(parameters)/d(column) per tangent column (EnableTangents).
   std::vector<FieldElementParameters> parameter_tangent;
+  // Maxwell branch (SetFieldElementMaxwellBranch) and its dashpot state s.
+  bool has_branch = false;
+  MaxwellBranch branch;
+  Vector6d branch_state = Vector6d::Zero();
   dJointID translation[3] = {nullptr, nullptr, nullptr};
   dJointID rotation = nullptr;
 };
@@ -212,6 +216,9 @@ struct MultibodyWorld::Impl {
   void EnableElementJoints(bool enable);
 
   ElementPose PoseOf(const Element& e) const;
+  bool HasMaxwellBranches() const;
+  // After a step of length h: every branch's state from the new poses.
+  void AdvanceMaxwellBranches(double h);
   FieldElementState ElementState(const Element& e) const;
 };
 

@@ -259,6 +259,8 @@ void MultibodyWorld::EnableTangents(int columns) {
   if (columns < 0) throw std::invalid_argument("MultibodyWorld::EnableTangents: columns must be >= 0");
   if (columns > 0 && impl_->method != StepMethod::kBandedImplicit)
     throw std::invalid_argument("MultibodyWorld::EnableTangents: needs StepMethod::kBandedImplicit");
+  if (columns > 0 && impl_->HasMaxwellBranches())
+    throw std::invalid_argument("MultibodyWorld::EnableTangents: Maxwell branches have no tangents");
   Impl& m = *impl_;
   m.tangent_columns = columns;
   m.pose_tangent.clear();

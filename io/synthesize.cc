@@ -123,7 +123,8 @@ TruthDescription LoadTruthYaml(const std::string& path) {
     o.load_quantum = r.Number(n, "load_quantum_N", "noise.", o.load_quantum, 0, false);
   }
   if (const YAML::Node n = root["effects"]) {
-    // effects: [{tester_control_error: {time_constant_s: 0.45, dead_time_s: 0}}, ...]
+    // effects: [{tester_control_error: {time_constant_s: 0.45, dead_time_s: 0}},
+    //           {viscoelastic_relaxation: {stiffness_ratio: 0.3, relaxation_time_s: 2}}]
     if (!n.IsSequence()) r.Fail(n, "effects", "wrong type: expected a list of named effects");
     for (size_t i = 0; i < n.size(); ++i) {
       const YAML::Node item = n[i];
@@ -139,13 +140,18 @@ TruthDescription LoadTruthYaml(const std::string& path) {
           double v;
           if (!YAML::convert<double>::decode(it->second, v))
             r.Fail(it->second, p + "." + e.name + "." + key, "wrong type: expected a number");
-          // Keys carry units: *_s in seconds (SI already); strip the suffix.
-          if (key.size() > 2 && key.compare(key.size() - 2, 2, "_s") == 0) {
-            key = key.substr(0, key.size() - 2);
-          } else {
-            r.Fail(it->first, p + "." + e.name + "." + key, "unknown key (parameters carry units, e.g. time_constant_s)");
+          // Keys carry units (time_constant_s; dimensionless ones bare,
+          // stiffness_ratio), all SI already: the catalogue's key table.
+          const std::string name = EffectSet::ParameterFromKey(e.name, key);
+          if (name.empty()) {
+            const std::vector<std::string> keys = EffectSet::ParameterKeys(e.name);
+            if (keys.empty()) break;  // an unknown effect: reported below
+            std::string known;
+            for (const std::string& k : keys) known += (known.empty() ? "" : ", ") + k;
+            r.Fail(it->first, p + "." + e.name + "." + key,
+                   "unknown key (parameters carry units; known: " + known + ")");
           }
-          e.parameters[key] = v;
+          e.parameters[name] = v;
         }
       }
       try {
@@ -243,6 +249,10 @@ SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& ou
   options.time_step = truth.time_step;
   options.rest_duration = truth.rest;
   options.output_period = 1.0 / truth.recording.sample_rate;
+  // The effects inside the model (the tester's control error acts on the
+  // load below, with the recording's post period).
+  options.effects = effects;
+  options.effects.tester_control_error.reset();
   const AlignmentSummary aligned =
       AlignInVBlock(prepared.rig, SelectParameterSet(base, "initial").tissue, options);
   if (!aligned.ok) {
@@ -273,7 +283,7 @@ SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& ou
     JsonValue j = JsonValue::Object();
     j.Set("name", e.name);
     JsonValue p = JsonValue::Object();
-    for (const auto& [k, v] : e.parameters) p.Set(k + "_s", v);
+    for (const auto& [k, v] : e.parameters) p.Set(EffectSet::ParameterKey(e.name, k), v);
     j.Set("parameters", p);
     eff.Append(j);
   }

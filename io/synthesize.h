@@ -71,6 +71,11 @@ struct TruthDescription {
   std::vector<std::string> trials; // empty: all of the base specimen's trials
   RecordingOptions recording;
   NoiseOptions noise;
+  // `effects:` of the truth YAML, a list of `name: {key: value}` with keys
+  // carrying units (EffectSet::ParameterKey: time_constant_s, dead_time_s,
+  // stiffness_ratio, relaxation_time_s). The tester's control error acts on
+  // the applied load; the others inside the truth's model (RigOptions::
+  // effects).
   std::vector<EffectEntry> effects;
   // Error measures skip this long after the trigger (written into the
   // synthesized specimen's preprocessing): the transient's tail.

@@ -677,5 +677,129 @@ TEST(MultibodyWorldStepMethodTest, WithFrictionTheDiskHoldsMoreThanThePyramid) {
   EXPECT_NEAR(slide_banded, slide_ode, 0.25 * slide_free);
 }
 
+// ---------------------------------------------------------------------------
+// A Maxwell branch on the element (engine/maxwell_branch.h): creep under a
+// constant pull, the standard linear solid's closed form.
+
+struct CreepRun {
+  std::vector<double> x;       // m, I's displacement along theta after each step
+  std::vector<double> energy;  // J, FieldElementEnergy after each step
+  double final_branch_force = 0.0;
+};
+
+// J kinematic at the origin, I free 1 mm away along x = theta, an element
+// with K_theta = K and a branch k on theta (tau); I pulled by F from rest,
+// the branch relaxed at the start.
+CreepRun RunCreep(double h, int steps, bool with_branch = true) {
+  MultibodyWorld world;
+  const int fixed = world.AddKinematicBody(Eigen::Vector3d::Zero());
+  world.SetKinematicVelocity(fixed, Eigen::Vector3d::Zero());
+  const Eigen::Vector3d p0(MmToM(1.0), 0, 0);
+  const int body = world.AddBody(SmallBody(p0));
+  FieldElementParameters params = OnlyKTheta(400e3);  // N/m
+  params.damping_ratio = 1e-8;  // s: C/(h K) <= 1e-5, no lag worth a test
+  params.t_theta = params.t_r = params.t_z = 1e-3;
+  world.AddFieldElement(body, fixed, 0.5 * p0, Eigen::Matrix3d::Identity(), params);
+  if (with_branch) {
+    MaxwellBranch b;
+    b.stiffness(0) = 200e3;  // N/m
+    b.relaxation_time = 0.5;  // s
+    world.SetFieldElementMaxwellBranch(0, b);
+  }
+  world.SetAppliedForce(body, Eigen::Vector3d(0.4, 0, 0));  // N
+  CreepRun run;
+  for (int n = 0; n < steps; ++n) {
+    const StepStatus st = world.Step(h);
+    EXPECT_TRUE(st.ok) << st.message;
+    if (!st.ok) break;
+    run.x.push_back(world.GetBodyState(body).p_WoBo_W.x() - p0.x());
+    run.energy.push_back(world.FieldElementEnergy());
+  }
+  run.final_branch_force = world.GetFieldElementState(0).maxwell_force(0);
+  return run;
+}
+
+TEST(MultibodyWorldMaxwellTest, CreepFollowsTheDiscreteStandardLinearSolid) {
+  // Quasi-static (m / h^2 = 0.1 N/m and C / h = 4e-4 N/m beside K = 4e5):
+  // K x + f_b = F with the branch's step law f_b(n+1) = k' (x(n+1) - s(n)),
+  // k' = k / (1 + h/tau), and s(n+1) = (s(n) + (h/tau) x(n+1)) / (1 + h/tau):
+  //     x(n+1) = (F + k' s(n)) / (K + k'),
+  // from x = F / (K + k') at the first step towards F / K.
+  const double K = 400e3, k = 200e3, tau = 0.5, F = 0.4, h = 0.01;
+  const CreepRun run = RunCreep(h, 300);
+  const double kp = k / (1.0 + h / tau);
+  double s = 0.0;
+  // The mass and damping terms above, relative 1e-5 of x ~ 1e-6 m, and the
+  // positions' round-off at 1 mm (1e-19 m): a wrong step stiffness (k
+  // instead of k', 2 % of the branch) would miss by 1e-8 m.
+  constexpr double kDiscreteTolerance = 1e-11;  // m
+  for (size_t n = 0; n < run.x.size(); ++n) {
+    const double x = (F + kp * s) / (K + kp);
+    EXPECT_NEAR(run.x[n], x, kDiscreteTolerance) << "step " << n;
+    s = (s + (h / tau) * x) / (1.0 + h / tau);
+  }
+  // After 3 s (4 creep times tau (K + k)/K = 0.75 s): within exp(-4) of F/K.
+  EXPECT_NEAR(run.x.back(), F / K, 0.02 * (F / K - F / (K + k)));
+  EXPECT_NEAR(run.final_branch_force, k * (run.x.back() - s), 1e-9);
+}
+
+TEST(MultibodyWorldMaxwellTest, CreepConvergesToTheContinuousSolidAtFirstOrder) {
+  // Continuous quasi-static solid: s' = (F/K - s) / tau_c, tau_c = tau (K +
+  // k) / K, s(0) = 0, and x = (F + k s) / (K + k):
+  //     x(t) = F/K - (F/K - F/(K + k)) exp(-t / tau_c).
+  const double K = 400e3, k = 200e3, tau = 0.5, F = 0.4, t = 0.75;
+  const double tau_c = tau * (K + k) / K;
+  const double exact = F / K - (F / K - F / (K + k)) * std::exp(-t / tau_c);
+  const double e1 = RunCreep(0.01, 75).x.back() - exact;
+  const double e2 = RunCreep(0.005, 150).x.back() - exact;
+  EXPECT_LT(std::abs(e1), 0.01 * (F / K));  // 1 % of the creep's end value
+  constexpr double kFirstOrderRatioTolerance = 0.1;
+  EXPECT_NEAR(e1 / e2, 2.0, 2.0 * kFirstOrderRatioTolerance);
+}
+
+TEST(MultibodyWorldMaxwellTest, ThePullDoesMoreWorkThanIsStored) {
+  // The work of the constant pull, F x(t), against the stored energy (the
+  // element's and the branch's): their difference is what the dashpot and
+  // the scheme dissipated, never negative and never decreasing.
+  const double F = 0.4;
+  const CreepRun run = RunCreep(0.01, 200);
+  double previous = 0.0;
+  for (size_t n = 0; n < run.x.size(); ++n) {
+    const double dissipated = F * run.x[n] - run.energy[n];
+    EXPECT_GE(dissipated, previous - 1e-18) << "step " << n;  // J, round-off of 1e-7 J terms
+    previous = dissipated;
+  }
+  EXPECT_GT(previous, 0.0);
+}
+
+TEST(MultibodyWorldMaxwellTest, AnEmptyBranchChangesNothingAndLimitsAreEnforced) {
+  // Without a branch, an empty one set and the plain world step identically.
+  const CreepRun plain = RunCreep(0.01, 50, false);
+  const Eigen::Vector3d p0(MmToM(1.0), 0, 0);
+  MultibodyWorld world;
+  const int fixed = world.AddKinematicBody(Eigen::Vector3d::Zero());
+  const int body = world.AddBody(SmallBody(p0));
+  FieldElementParameters params = OnlyKTheta(400e3);
+  params.damping_ratio = 1e-8;
+  params.t_theta = params.t_r = params.t_z = 1e-3;
+  world.AddFieldElement(body, fixed, 0.5 * p0, Eigen::Matrix3d::Identity(), params);
+  world.SetFieldElementMaxwellBranch(0, MaxwellBranch{});
+  world.SetAppliedForce(body, Eigen::Vector3d(0.4, 0, 0));
+  ASSERT_TRUE(StepN(world, 0.01, 50));
+  EXPECT_EQ(world.GetBodyState(body).p_WoBo_W.x() - p0.x(), plain.x.back());
+  // Limits: no tangents and no ODE rows with a branch, no invalid branch.
+  MaxwellBranch b;
+  b.stiffness(0) = 1e3;
+  world.SetFieldElementMaxwellBranch(0, b);
+  EXPECT_THROW(world.EnableTangents(2), std::invalid_argument);
+  EXPECT_THROW(world.SetStepMethod(StepMethod::kOdeRows), std::invalid_argument);
+  b.relaxation_time = 0.0;
+  EXPECT_THROW(world.SetFieldElementMaxwellBranch(0, b), std::invalid_argument);
+  world.SetFieldElementMaxwellBranch(0, MaxwellBranch{});
+  world.EnableTangents(2);
+  b.relaxation_time = 1.0;
+  EXPECT_THROW(world.SetFieldElementMaxwellBranch(0, b), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace tessera

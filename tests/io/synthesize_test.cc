@@ -121,6 +121,67 @@ TEST_F(SynthesizeTest, TruthParametersReproduceTheDataToTheSurvivingNoise) {
       << "rmse " << e.rmse << " m, noise " << summary_->surviving_displacement_noise << " m";
 }
 
+TEST(SynthesizeEffectTest, ViscoelasticDataAreFittedAtTheNoiseOnlyByAModelWithTheEffect) {
+  // Data synthesized with a Maxwell branch on every element (fixtures/
+  // effects.h) and simulated back with the truth's parameters: with the
+  // effect in the model the residual is the surviving noise (within 10 %,
+  // as above); with the effect withheld the model misfits the ramp by far
+  // more (the branch stiffens the loading: measured 5.8 x the noise).
+  const fs::path dir =
+      fs::temp_directory_path() / ("tessera_synthesize_ve_test." + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  WriteTruth(dir / "in", 3);
+  std::ofstream(dir / "in" / "ve.truth.yaml")
+      << "schema_version: 1\ntruth: ve\nspecimen: base.yaml\nseed: 3\n"
+      << "effects:\n  - viscoelastic_relaxation: {stiffness_ratio: 0.5, relaxation_time_s: 1}\n";
+  const TruthDescription truth = LoadTruthYaml((dir / "in" / "ve.truth.yaml").string());
+  const SynthesisSummary summary = Synthesize(truth, (dir / "out").string());
+  ASSERT_TRUE(summary.ok) << summary.message;
+  const std::string manifest = ReadAll(dir / "out" / "manifests" / "ve.manifest.json");
+  EXPECT_NE(manifest.find("\"stiffness_ratio\""), std::string::npos) << manifest;
+  EXPECT_NE(manifest.find("\"relaxation_time_s\""), std::string::npos) << manifest;
+
+  const SpecimenDescription d = LoadSpecimenYaml((dir / "out" / "ve.yaml").string());
+  const PreparedSpecimen p = PrepareSpecimen(d);
+  const AlignmentSummary aligned =
+      AlignInVBlock(p.rig, SelectParameterSet(d, "initial").tissue, RigOptions{});
+  const ParameterSet set = SelectParameterSet(d, "optimized");
+  const MeasuredTrial m = LoadMeasuredTrial(*d.trials.at(0).data);
+  ASSERT_TRUE(m.trial.summary.ok()) << m.trial.summary.message;
+  auto rmse = [&](const RigOptions& o) {
+    const TrialResult r = RunVBlockTrial(p.rig, aligned, set.tissue, set.initial_displacement,
+                                         MeasuredLoadProfile(m), o);
+    EXPECT_TRUE(r.summary.ok()) << r.summary.message;
+    return CompareWithMeasured(r.series, m).rmse;
+  };
+  RigOptions with;
+  with.effects = EffectSet::FromEntries(truth.effects);
+  const double noise = summary.surviving_displacement_noise;
+  const double fit_with = rmse(with), fit_without = rmse(RigOptions{});
+  std::printf("RMSE / surviving noise: %.3f with the effect, %.3f without\n", fit_with / noise,
+              fit_without / noise);
+  EXPECT_NEAR(fit_with / noise, 1.0, 0.10);
+  EXPECT_GT(fit_without / noise, 3.0);
+  fs::remove_all(dir);
+}
+
+TEST(TruthYamlTest, EffectParameterKeysCarryTheirUnits) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("tessera_truth_keys_test." + std::to_string(::getpid()));
+  WriteTruth(dir, 1);
+  std::ofstream(dir / "bad.truth.yaml")
+      << "schema_version: 1\ntruth: x\nspecimen: base.yaml\neffects:\n"
+      << "  - viscoelastic_relaxation: {stiffness_ratio: 0.3,\n      relaxation_time: 2}\n";
+  try {
+    LoadTruthYaml((dir / "bad.truth.yaml").string());
+    FAIL() << "no exception";
+  } catch (const SpecimenYamlError& e) {
+    EXPECT_EQ(e.line(), 6);
+    EXPECT_NE(std::string(e.what()).find("relaxation_time_s"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir);
+}
+
 TEST(TruthYamlTest, BadEffectNamesFileLineAndKey) {
   const fs::path dir =
       fs::temp_directory_path() / ("tessera_truth_yaml_test." + std::to_string(::getpid()));
