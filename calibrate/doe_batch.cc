@@ -10,6 +10,7 @@
 #include "engine/units.h"
 #include "io/atomic_file.h"
 #include "io/json_writer.h"
+#include "io/simulation_export.h"
 #include "io/specimen_pipeline.h"
 #include "io/specimen_yaml.h"
 
@@ -105,6 +106,9 @@ DoeBatchSummary RunDoeBatch(const std::vector<std::string>& files, const DoeBatc
       j.Set("evaluations", static_cast<double>(s.evaluations));
       j.Set("failures", static_cast<double>(s.failures));
       j.Set("wall_time_s", s.wall_time);
+      j.Set("time_step_s", o.rig.time_step);
+      j.Set("rest_s", o.rig.rest_duration);
+      j.Set("model_effects", EffectSetToJson(o.rig.effects));
       JsonValue params = JsonValue::Array();
       for (size_t i = 0; i < s.final_parameters.specs().size(); ++i) {
         const ParameterSpec& q = s.final_parameters.specs()[i];

@@ -586,6 +586,10 @@ bool FitOptions::IsValid(std::string* error) const {
     return fail("line_search_gradient must be directional or full, got '" + line_search_gradient + "'");
   if (jacobian != "finite_differences" && jacobian != "secant" && jacobian != "tangent")
     return fail("jacobian must be finite_differences, secant or tangent, got '" + jacobian + "'");
+  if (jacobian == "tangent" && rig.effects.viscoelastic_relaxation &&
+      rig.effects.viscoelastic_relaxation->stiffness_ratio > 0)
+    return fail("jacobian tangent: the model's effect viscoelastic_relaxation has no tangents "
+                "(use finite_differences or secant)");
   if (!(tangent_handover_ratio >= 0 && std::isfinite(tangent_handover_ratio)))
     return fail("tangent_handover_ratio must be >= 0 (0: off)");
   if (secant_columns < 0) return fail("secant_columns must be >= 0");
@@ -634,6 +638,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   summary.line_search_gradient = options.line_search_gradient;
   summary.time_step = options.rig.time_step;
   summary.rest = options.rig.rest_duration;
+  summary.model_effects = options.rig.effects;
   summary.fit_residuals = fit.num_residuals();
   summary.held_out_trials = validate != nullptr;
   summary.confirming_starts = options.confirming_starts;

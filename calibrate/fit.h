@@ -428,6 +428,7 @@ struct FitSummary {
   double noise_floor = NAN;
   int extra_starts = 0;
   double rest = 0.0;               // s, RigOptions::rest_duration of every simulation
+  EffectSet model_effects;         // RigOptions::effects of every simulation (fit.json "model_effects")
   std::vector<TrialFit> trials;    // fit and validation trials, final set
   std::vector<TrialFit> initial_trials;  // the same with the start set
   std::vector<StartResult> starts;

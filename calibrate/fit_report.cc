@@ -9,6 +9,7 @@
 #include <cstdio>
 
 #include "engine/units.h"
+#include "io/simulation_export.h"
 
 namespace tessera {
 std::string FormatCell(double v) {
@@ -71,6 +72,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("line_search_gradient", s.line_search_gradient);
   j.Set("time_step_s", s.time_step);
   j.Set("rest_s", s.rest);
+  j.Set("model_effects", EffectSetToJson(s.model_effects));
   j.Set("noise_floor_mm", units::MToMm(s.noise_floor));
   j.Set("extra_starts", s.extra_starts);
   j.Set("initial_cost_mm2", s.initial_cost);

@@ -36,6 +36,18 @@ class UsageError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
+// --effect SPEC (repeatable): one more effect switched on in the model.
+// @throws UsageError for a bad specification or a repeated effect.
+void AddEffect(const std::string& spec, std::vector<tessera::EffectEntry>* entries,
+               tessera::EffectSet* set) {
+  try {
+    entries->push_back(tessera::ParseEffectSpec(spec));
+    *set = tessera::EffectSet::FromEntries(*entries);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--effect: ") + e.what());
+  }
+}
+
 // The value after option argv[*i]; advances *i. @throws UsageError at the end.
 std::string OptionValue(int argc, char** argv, int* i) {
   if (*i + 1 >= argc) throw UsageError(std::string(argv[*i]) + " needs a value");
@@ -51,7 +63,7 @@ const char kUsage[] =
     "           (default: optimized where the specimen has it, else\n"
     "           nominal_average, else initial; FILE: a parameter-set file,\n"
     "           e.g. calibrate's DIR/<specimen>/optimized_set.yaml)\n"
-    "           [--time-step S] [--rest S] [--poses]\n"
+    "           [--time-step S] [--rest S] [--poses] [--effect SPEC]\n"
     "      Aligns each specimen in its v-block (initial parameters, thesis 3.3)\n"
     "      and runs its trials; writes DIR/<trial>.csv and DIR/<trial>.json.\n"
     "  synthesize TRUTH.yaml --out DIR\n"
@@ -73,12 +85,13 @@ const char kUsage[] =
     "           [--coarse-factor N] (first pass at N x the time step; default 1: none)\n"
     "           [--offset-pass N] (each start first fits its iDisps alone, N iterations)\n"
     "           [--line-search-gradient directional|full] [--monotonic-steps]\n"
+    "           [--effect SPEC]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
     "      trials, validates on its ramps (--fit-ramps: fits them too, holds\n"
     "      none out); DIR/<specimen>/fit.json and\n"
     "      DIR/summary.{csv,md}. Resumes: finished specimens are skipped.\n"
     "  doe SPECIMEN.yaml [...] --out DIR [--threads N] [--time-step S] [--max-rounds N]\n"
-    "           [--rest S] [--variant thesis|lean]\n"
+    "           [--rest S] [--variant thesis|lean] [--effect SPEC]\n"
     "      The thesis's design of experiments (3.4) from the initial set: 2-level\n"
     "      resolution IV screening, a 155-run CCD on the 9 stiffnesses and DR\n"
     "      (--variant lean: skipped), central composite designs on the significant\n"
@@ -89,6 +102,11 @@ const char kUsage[] =
     "  --rest S (simulate, calibrate, doe): seconds the block rests at the\n"
     "      profile's initial force after iDisp, before the profile (default 8;\n"
     "      0: the thesis's sequence, the profile right after iDisp).\n"
+    "  --effect SPEC (simulate, calibrate, doe; repeatable): an unmodelled effect\n"
+    "      switched on in the model (docs/effects.md), SPEC = NAME or\n"
+    "      NAME:KEY=VALUE,... with the keys of a truth file, units in the key:\n"
+    "      viscoelastic_relaxation:stiffness_ratio=0.3,relaxation_time_s=2,\n"
+    "      tester_control_error:time_constant_s=0.45,dead_time_s=0.\n"
     "  help     this text (also: tessera <command> --help)\n";
 
 struct SimulateArgs {
@@ -99,6 +117,8 @@ struct SimulateArgs {
   double time_step = tessera::RigOptions{}.time_step;
   double rest = tessera::RigOptions{}.rest_duration;
   bool poses = false;
+  std::vector<tessera::EffectEntry> effect_entries;
+  tessera::EffectSet effects;
 };
 
 double ParseNumber(const std::string& flag, const std::string& v, double lo, double hi) {
@@ -131,6 +151,8 @@ SimulateArgs ParseSimulate(int argc, char** argv) {
       a.rest = ParseNumber(arg, value("--rest"), 0, 600);
     } else if (arg == "--poses") {
       a.poses = true;
+    } else if (arg == "--effect") {
+      AddEffect(value("--effect"), &a.effect_entries, &a.effects);
     } else if (!arg.empty() && arg[0] == '-') {
       throw UsageError("unknown option '" + arg + "'");
     } else {
@@ -193,6 +215,7 @@ int RunSimulate(const SimulateArgs& args) {
   options.time_step = args.time_step;
   options.rest_duration = args.rest;
   options.record_poses = args.poses;
+  options.effects = args.effects;
   int failures = 0, runs = 0;
   for (const SpecimenDescription& d : descriptions) {
     const PreparedSpecimen prepared = PrepareSpecimen(d);
@@ -214,6 +237,7 @@ int RunSimulate(const SimulateArgs& args) {
       e.parameters.initial_displacement = chosen.InitialDisplacement(t);
       e.alignment = aligned;
       e.synthetic = d.synthetic;
+      e.effects = EffectSetToJson(options.effects);
       LoadProfile drive = t.load;
       const auto m = measured_trials.find(&t);
       const MeasuredTrial* measured = m == measured_trials.end() ? nullptr : &m->second;
@@ -255,6 +279,7 @@ int RunCalibrate(int argc, char** argv) {
   BatchOptions o;
   o.fit.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   int threads = 0;
+  std::vector<EffectEntry> effect_entries;
   for (int i = 2; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&] { return OptionValue(argc, argv, &i); };
@@ -306,6 +331,8 @@ int RunCalibrate(int argc, char** argv) {
       o.fit.nonmonotonic_steps = false;
     } else if (arg == "--line-search-gradient") {
       o.fit.line_search_gradient = value();
+    } else if (arg == "--effect") {
+      AddEffect(value(), &effect_entries, &o.fit.rig.effects);
     } else if (arg == "--freeze") {
       std::stringstream ss(value());
       std::string name;
@@ -340,6 +367,7 @@ int RunDoe(int argc, char** argv) {
   using namespace tessera;
   std::vector<std::string> files;
   DoeBatchOptions o;
+  std::vector<EffectEntry> effect_entries;
   for (int i = 2; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&] { return OptionValue(argc, argv, &i); };
@@ -347,6 +375,7 @@ int RunDoe(int argc, char** argv) {
     else if (arg == "--threads") o.doe.threads = static_cast<int>(ParseNumber(arg, value(), 1, 64));
     else if (arg == "--time-step") o.rig.time_step = ParseNumber(arg, value(), 1e-5, 0.1);
     else if (arg == "--rest") o.rig.rest_duration = ParseNumber(arg, value(), 0, 600);
+    else if (arg == "--effect") AddEffect(value(), &effect_entries, &o.rig.effects);
     else if (arg == "--max-rounds") o.doe.max_rounds = static_cast<int>(ParseNumber(arg, value(), 1, 100));
     else if (arg == "--variant") {
       const std::string v = value();

@@ -7,6 +7,19 @@
 #include "io/atomic_file.h"
 
 namespace tessera {
+
+JsonValue EffectSetToJson(const EffectSet& effects) {
+  JsonValue out = JsonValue::Array();
+  for (const EffectEntry& e : effects.ToEntries()) {
+    JsonValue j = JsonValue::Object();
+    j.Set("name", e.name);
+    JsonValue p = JsonValue::Object();
+    for (const auto& [k, v] : e.parameters) p.Set(EffectSet::ParameterKey(e.name, k), v);
+    j.Set("parameters", p);
+    out.Append(j);
+  }
+  return out;
+}
 namespace {
 
 const char* TerminationName(TrialTermination t) {

@@ -15,6 +15,10 @@
 
 namespace tessera {
 
+// An effect set as JSON: [{"name": ..., "parameters": {key: value}}], keys
+// with their units (EffectSet::ParameterKey), values SI.
+JsonValue EffectSetToJson(const EffectSet& effects);
+
 struct TrialExport {
   std::string specimen;
   std::string trial;
@@ -27,7 +31,7 @@ struct TrialExport {
   // with measured_displacement_mm and residual_mm) and what preprocessing did.
   std::optional<ErrorMeasures> errors;
   JsonValue preprocessing;
-  JsonValue effects = JsonValue::Array();  // effects switched on in the model
+  JsonValue effects = JsonValue::Array();  // effects switched on in the model (EffectSetToJson)
 };
 
 // The parameter set in the thesis's units (the keys of specimens/SCHEMA.md).

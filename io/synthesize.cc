@@ -278,16 +278,7 @@ SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& ou
   manifest.Set("seed", static_cast<double>(truth.seed));
   manifest.Set("time_step_s", truth.time_step);
   manifest.Set("rest_s", truth.rest);
-  JsonValue eff = JsonValue::Array();
-  for (const EffectEntry& e : effects.ToEntries()) {
-    JsonValue j = JsonValue::Object();
-    j.Set("name", e.name);
-    JsonValue p = JsonValue::Object();
-    for (const auto& [k, v] : e.parameters) p.Set(EffectSet::ParameterKey(e.name, k), v);
-    j.Set("parameters", p);
-    eff.Append(j);
-  }
-  manifest.Set("effects", eff);
+  manifest.Set("effects", EffectSetToJson(effects));
   JsonValue nj = JsonValue::Object();
   nj.Set("displacement_sd_mm", units::MToMm(noise.displacement_sd));
   nj.Set("displacement_quantum_mm", units::MToMm(noise.displacement_quantum));

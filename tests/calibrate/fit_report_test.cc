@@ -106,6 +106,16 @@ TEST(FitReport, JsonAndTableCarryTheValidationCheckAndTheReasons) {
   EXPECT_EQ(FitTableColumnToText(MakeFitTableColumn("x", s)).find("validation check"), std::string::npos);
 }
 
+TEST(FitReport, JsonRecordsTheEffectsInTheModel) {
+  FitSummary s = TwoStartSummary();
+  EXPECT_NE(FitSummaryToJson("x", s).Dump().find("\"model_effects\": []"), std::string::npos);
+  s.model_effects.viscoelastic_relaxation = ViscoelasticRelaxation{0.25, 3.0};
+  const std::string json = FitSummaryToJson("x", s).Dump();
+  EXPECT_NE(json.find("\"viscoelastic_relaxation\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"relaxation_time_s\": 3"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"stiffness_ratio\": 0.25"), std::string::npos) << json;
+}
+
 TEST(FitReport, JsonCarriesTheLinearityRatiosWhereChecked) {
   // Checked (k_theta, the first unknown): both ends written; unchecked
   // (NAN) or one end at a bound: nothing for that end.

@@ -751,6 +751,13 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   o.covariance_step = 0.0;  // the fit's own Jacobian
   EXPECT_TRUE(o.IsValid(&error));
   o = FitOptions();
+  o.jacobian = "tangent";
+  o.rig.effects.viscoelastic_relaxation = ViscoelasticRelaxation{0.3, 2.0};
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("viscoelastic_relaxation"), std::string::npos);
+  o.jacobian = "finite_differences";  // the effect has no tangents, differences do
+  EXPECT_TRUE(o.IsValid(&error));
+  o = FitOptions();
   o.line_search_gradient = "exact";
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("line_search_gradient"), std::string::npos);

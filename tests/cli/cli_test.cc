@@ -231,3 +231,32 @@ TEST(CliTest, BadTrialDataIsBadInputWithRowAndColumn) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(CliTest, EffectsSwitchedOnInTheModelAreRecordedAndBadOnesAreBadInput) {
+  const std::string good = TempYaml("good.yaml", kGood);
+  const auto out = ScratchFolder() / "effect";
+  std::filesystem::remove_all(out);
+  const CliRun r = Tessera("simulate " + good + " --params initial --out " + out.string() +
+                           " --effect viscoelastic_relaxation:stiffness_ratio=0.3,relaxation_time_s=2");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string text = ReadText(out / "cli-ramp.json");
+  EXPECT_NE(text.find("\"viscoelastic_relaxation\""), std::string::npos) << text;
+  EXPECT_NE(text.find("\"relaxation_time_s\": 2"), std::string::npos) << text;
+  for (const std::string& bad :
+       {"simulate " + good + " --out /tmp/x --effect grip_slipp",
+        "simulate " + good + " --out /tmp/x --effect viscoelastic_relaxation:relaxation_time=2",
+        "simulate " + good + " --out /tmp/x --effect viscoelastic_relaxation:relaxation_time_s=0",
+        "simulate " + good + " --out /tmp/x --effect viscoelastic_relaxation:stiffness_ratio=x",
+        "simulate " + good + " --out /tmp/x --effect viscoelastic_relaxation --effect viscoelastic_relaxation",
+        "calibrate " + good + " --out /tmp/x --effect nosuch",
+        "calibrate " + good + " --out /tmp/x --jacobian tangent --effect viscoelastic_relaxation:stiffness_ratio=0.3",
+        "doe " + good + " --out /tmp/x --effect tester_control_error:tau_s=1"}) {
+    const CliRun b = Tessera(bad);
+    EXPECT_EQ(b.status, 2) << bad << ": " << b.output;
+    EXPECT_NE(b.output.find("effect"), std::string::npos) << bad << ": " << b.output;
+  }
+}
+
+}  // namespace
