@@ -5,9 +5,11 @@
 // specimen's sines share the nominal profile), runs
 // the model without effects and with each effect setting, and prints the
 // RMS and max displacement difference and the change of the maximum (mm).
-// Usage: bench_effects [--ratio R --tau S ...] [SPECIMEN.yaml ...]
+// Usage: bench_effects [--ratio R --tau S ...] [--grip F ...] [SPECIMEN.yaml ...]
 //   --ratio R --tau S: one viscoelastic_relaxation setting (repeatable in
-//   pairs; default: the grid ratio 0.1 / 0.3 / 1 x tau 0.5 / 2 / 8 s).
+//   pairs); --grip F: one grip_slip setting (slip force F N, the default
+//   slip damping). Default: viscoelastic ratio 0.1 / 0.3 / 1 x tau 0.5 / 2
+//   / 8 s, and grips of 15 and 20 N.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -25,12 +27,13 @@
 int main(int argc, char** argv) {
   using namespace tessera;
   std::vector<std::pair<double, double>> settings;  // (ratio, tau)
-  std::vector<double> ratios, taus;
+  std::vector<double> ratios, taus, grips;
   std::vector<std::string> files;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--ratio" && i + 1 < argc) ratios.push_back(std::atof(argv[++i]));
     else if (a == "--tau" && i + 1 < argc) taus.push_back(std::atof(argv[++i]));
+    else if (a == "--grip" && i + 1 < argc) grips.push_back(std::atof(argv[++i]));
     else files.push_back(a);
   }
   if (ratios.size() != taus.size()) {
@@ -38,9 +41,27 @@ int main(int argc, char** argv) {
     return 2;
   }
   for (size_t k = 0; k < ratios.size(); ++k) settings.emplace_back(ratios[k], taus[k]);
-  if (settings.empty())
+  if (settings.empty() && grips.empty()) {
     for (double r : {0.1, 0.3, 1.0})
       for (double tau : {0.5, 2.0, 8.0}) settings.emplace_back(r, tau);
+    grips = {15.0, 20.0};
+  }
+  // Every setting as (label, effect set).
+  std::vector<std::pair<std::string, EffectSet>> effects;
+  for (const auto& [ratio, tau] : settings) {
+    char name[64];
+    std::snprintf(name, sizeof name, "viscoelastic ratio %.2g tau %.2g s", ratio, tau);
+    EffectSet e;
+    e.viscoelastic_relaxation = ViscoelasticRelaxation{ratio, tau};
+    effects.emplace_back(name, e);
+  }
+  for (double f : grips) {
+    char name[64];
+    std::snprintf(name, sizeof name, "grip slip %.3g N", f);
+    EffectSet e;
+    e.grip_slip = GripSlip{f, GripSlip{}.slip_damping};
+    effects.emplace_back(name, e);
+  }
   if (files.empty()) files = ModelledSpecimenFiles();
   std::printf("%-20s %-18s %-34s %10s %10s %12s\n", "specimen", "trial", "effect", "rms_mm",
               "max_mm", "d_peak_mm");
@@ -59,12 +80,11 @@ int main(int argc, char** argv) {
                     base.summary.message.c_str());
         continue;
       }
-      for (const auto& [ratio, tau] : settings) {
+      for (const auto& [label, effect] : effects) {
         RigOptions o;
-        o.effects.viscoelastic_relaxation = ViscoelasticRelaxation{ratio, tau};
+        o.effects = effect;
         const TrialResult r = RunVBlockTrial(p.rig, aligned, opt.tissue, idisp, t.load, o);
-        char name[64];
-        std::snprintf(name, sizeof name, "viscoelastic ratio %.2g tau %.2g s", ratio, tau);
+        const char* name = label.c_str();
         if (!r.summary.ok()) {
           std::printf("%-20s %-18s %-34s failed: %s\n", p.description.name.c_str(),
                       t.name.c_str(), name, r.summary.message.c_str());

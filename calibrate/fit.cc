@@ -586,10 +586,9 @@ bool FitOptions::IsValid(std::string* error) const {
     return fail("line_search_gradient must be directional or full, got '" + line_search_gradient + "'");
   if (jacobian != "finite_differences" && jacobian != "secant" && jacobian != "tangent")
     return fail("jacobian must be finite_differences, secant or tangent, got '" + jacobian + "'");
-  if (jacobian == "tangent" && rig.effects.viscoelastic_relaxation &&
-      rig.effects.viscoelastic_relaxation->stiffness_ratio > 0)
-    return fail("jacobian tangent: the model's effect viscoelastic_relaxation has no tangents "
-                "(use finite_differences or secant)");
+  if (jacobian == "tangent" && rig.effects.HasEffectWithoutTangents())
+    return fail("jacobian tangent: the model's effects (viscoelastic_relaxation, grip_slip) have "
+                "no tangents (use finite_differences or secant)");
   if (!(tangent_handover_ratio >= 0 && std::isfinite(tangent_handover_ratio)))
     return fail("tangent_handover_ratio must be >= 0 (0: off)");
   if (secant_columns < 0) return fail("secant_columns must be >= 0");

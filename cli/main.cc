@@ -106,6 +106,7 @@ const char kUsage[] =
     "      switched on in the model (docs/effects.md), SPEC = NAME or\n"
     "      NAME:KEY=VALUE,... with the keys of a truth file, units in the key:\n"
     "      viscoelastic_relaxation:stiffness_ratio=0.3,relaxation_time_s=2,\n"
+    "      grip_slip:slip_force_N=20,slip_damping_N_s_per_m=1e5,\n"
     "      tester_control_error:time_constant_s=0.45,dead_time_s=0.\n"
     "  help     this text (also: tessera <command> --help)\n";
 

@@ -391,6 +391,42 @@ void MultibodyWorld::Impl::SetBallFrictionRows(BallJoint& b, bool bounded_fricti
   }
 }
 
+void MultibodyWorld::SetBallJointSlipForce(int joint, double slip_force, double slip_damping) {
+  if (!(slip_force > 0.0))
+    throw std::invalid_argument("MultibodyWorld::SetBallJointSlipForce: slip_force must be > 0 (N)");
+  if (!(slip_damping >= 0.0) || !std::isfinite(slip_damping))
+    throw std::invalid_argument(
+        "MultibodyWorld::SetBallJointSlipForce: slip_damping must be finite and >= 0 (N*s/m)");
+  if (impl_->method != StepMethod::kBandedImplicit)
+    throw std::invalid_argument("MultibodyWorld::SetBallJointSlipForce: needs StepMethod::kBandedImplicit");
+  if (impl_->tangent_columns > 0)
+    throw std::invalid_argument("MultibodyWorld::SetBallJointSlipForce: grips have no tangents");
+  BallJoint& b = impl_->balls.at(joint);
+  b.slip_force = slip_force;
+  b.slip_damping = slip_damping;
+  b.slip_steps = 0;
+  dJointDisable(b.joint);  // its rows are the banded solve's now
+}
+
+int MultibodyWorld::BallJointSlipSteps(int joint) const { return impl_->balls.at(joint).slip_steps; }
+
+bool MultibodyWorld::Impl::HasGrips() const {
+  for (const BallJoint& b : balls)
+    if (b.slip_force > 0.0) return true;
+  return false;
+}
+
+void MultibodyWorld::Impl::ReanchorSlidGrips() {
+  for (BallJoint& b : balls) {
+    if (!(b.slip_force > 0.0) || !b.slid) continue;
+    dVector3 p;
+    dJointGetBallAnchor(b.joint, p);  // the anchor on body a (the horn), in W
+    dJointSetBallAnchor(b.joint, p[0], p[1], p[2]);
+    ++b.slip_steps;
+    b.slid = false;
+  }
+}
+
 Eigen::Vector3d MultibodyWorld::BallJointForceOnA(int joint) const {
   return ToEigen(impl_->balls.at(joint).feedback.f1);
 }
@@ -623,6 +659,8 @@ void MultibodyWorld::SetStepMethod(StepMethod method) {
     throw std::invalid_argument("MultibodyWorld::SetStepMethod: tangents need kBandedImplicit");
   if (method != StepMethod::kBandedImplicit && impl_->HasMaxwellBranches())
     throw std::invalid_argument("MultibodyWorld::SetStepMethod: Maxwell branches need kBandedImplicit");
+  if (method != StepMethod::kBandedImplicit && impl_->HasGrips())
+    throw std::invalid_argument("MultibodyWorld::SetStepMethod: grips need kBandedImplicit");
   impl_->method = method;
   impl_->EnableElementJoints(method == StepMethod::kOdeRows);
 }
@@ -643,6 +681,7 @@ StepStatus MultibodyWorld::Step(double h) {
   }
   if (!status.ok) return status;
   m.AdvanceMaxwellBranches(h);
+  m.ReanchorSlidGrips();
   m.time += h;
   ++m.statistics.steps;
   m.contact_results.clear();

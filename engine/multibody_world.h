@@ -195,6 +195,22 @@ class MultibodyWorld {
   // below transition_velocity (rad/s of relative rotation), mu_dynamic above.
   void SetBallJointFriction(int joint, double mu_static, double mu_dynamic,
                             double arm, double transition_velocity);
+  // Grip slip (an unmodelled effect, docs/effects.md): the joint's three
+  // translational rows become bounded, |F_k| <= slip_force (N) on each world
+  // axis k, with a damper slip_damping (N*s/m, >= 0) per axis in parallel,
+  // so a horn pulled harder than that slides in the vise, carrying
+  // slip_force + slip_damping * v_k; after a step in which any row reached
+  // its bound the joint is re-anchored where the horn now is, so the slip
+  // is never recovered. Below the bound the joint is as rigid as before (the
+  // same rows, solved in the banded step instead of ODE's; the damper sees
+  // no relative velocity). Without damping a load above the hold of both
+  // horns pulls the specimen out of the vises (the force-controlled block
+  // runs away). Needs StepMethod::kBandedImplicit and no tangents;
+  // slip_force > 0 (infinity: a grip that never slips). Throws
+  // std::invalid_argument otherwise.
+  void SetBallJointSlipForce(int joint, double slip_force, double slip_damping = 0.0);
+  // Steps since the grip was set in which it slid (0 for other joints).
+  int BallJointSlipSteps(int joint) const;
   // Force and torque on body a from the joint in the last step (N, N*m, W).
   Eigen::Vector3d BallJointForceOnA(int joint) const;
   Eigen::Vector3d BallJointTorqueOnA(int joint) const;

@@ -161,6 +161,10 @@ void MultibodyWorld::Impl::CollectHardRows(double h) {
       row.J_b = Jb.row(r).transpose();
       row.rhs = erp / h * (p2(r) - p1(r));
       row.cfm = cfm;
+      if (b.slip_force > 0.0) {  // a grip: bounded per world axis
+        row.lo = -b.slip_force;
+        row.hi = b.slip_force;
+      }
       hard_rows.push_back(row);
     }
   }
@@ -255,7 +259,25 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
   CollectBodies();
   couplings.clear();
   for (const Element& e : elements) couplings.push_back(ElementCoupling(e, h));
-  const size_t n_elements = couplings.size();
+  // Grips' slip dampers: c per world axis between the horn's anchor point
+  // and the vise, in parallel with the bounded rows (a sticking grip has no
+  // relative velocity for them to act on).
+  for (const BallJoint& bj : balls) {
+    if (!(bj.slip_force > 0.0) || !(bj.slip_damping > 0.0)) continue;
+    dVector3 a1, a2;
+    dJointGetBallAnchor(bj.joint, a1);
+    dJointGetBallAnchor2(bj.joint, a2);
+    SoftCoupling c;
+    c.body_a = bj.body_a;
+    c.body_b = bj.body_b;
+    c.J_a = PointJacobian(ToEigen(a1) - ToEigen(dBodyGetPosition(bodies[bj.body_a])));
+    if (bj.body_b >= 0)
+      c.J_b = -PointJacobian(ToEigen(a2) - ToEigen(dBodyGetPosition(bodies[bj.body_b])));
+    c.A = bj.slip_damping * RowMatrix::Identity(3, 3);
+    c.f0 = RowVector::Zero(3);
+    couplings.push_back(std::move(c));
+  }
+  const size_t n_elements = couplings.size();  // and grip dampers
   // Vise friction: bounded rows of the banded solve, whose torques are then
   // applied to ODE's bodies like the soft forces. (ODE's own bounded rows see
   // the horn segment's bare inertia, about 1e-12 kg*m^2, and its LCP pivots
@@ -317,6 +339,40 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
   }
   std::vector<SolverVector6> wrench =
       ImplicitForceSolver::SoftWrenches(solver_bodies, couplings, sol);
+  // Grips (SetBallJointSlipForce): their rows (3 per ball joint, the first
+  // hard rows) are solved here only, so their forces are applied like the
+  // soft ones, and reported as the joint's feedback.
+  for (size_t k = 0; k < balls.size(); ++k) {
+    BallJoint& bj = balls[k];
+    if (!(bj.slip_force > 0.0)) continue;
+    Eigen::Vector3d f = Eigen::Vector3d::Zero();
+    bj.slid = false;
+    for (int r = 0; r < 3; ++r) {
+      const size_t row_index = 3 * k + r;
+      const HardRow& row = hard_rows[row_index];
+      const double lambda = sol.lambda_hard[row_index];
+      wrench[row.body_a] += row.J_a * lambda;
+      if (row.body_b >= 0) wrench[row.body_b] += row.J_b * lambda;
+      f(r) = lambda;
+      bj.slid = bj.slid || std::abs(lambda) >= bj.slip_force * (1.0 - 1e-12);
+    }
+    // ODE's feedback convention: force and torque about the centre of mass
+    // on a (f1, t1) and on b (f2, t2); written after dWorldStep, which does
+    // not touch a disabled joint's.
+    dVector3 a1, a2;
+    dJointGetBallAnchor(bj.joint, a1);
+    dJointGetBallAnchor2(bj.joint, a2);
+    const Eigen::Vector3d t_a = (ToEigen(a1) - ToEigen(dBodyGetPosition(bodies[bj.body_a]))).cross(f);
+    Eigen::Vector3d t_b = Eigen::Vector3d::Zero();
+    if (bj.body_b >= 0) t_b = (ToEigen(a2) - ToEigen(dBodyGetPosition(bodies[bj.body_b]))).cross(-f);
+    bj.grip_feedback = dJointFeedback{};
+    for (int r = 0; r < 3; ++r) {
+      bj.grip_feedback.f1[r] = f(r);
+      bj.grip_feedback.t1[r] = t_a(r);
+      bj.grip_feedback.f2[r] = -f(r);
+      bj.grip_feedback.t2[r] = t_b(r);
+    }
+  }
   // The bounded rows' forces are applied like the soft ones: vise friction
   // torques and contact friction forces.
   for (size_t k = first_friction_row; k < hard_rows.size(); ++k) {
@@ -339,6 +395,8 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
     status.message = "dWorldStep failed (out of memory)";
     return status;
   }
+  for (BallJoint& bj : balls)
+    if (bj.slip_force > 0.0) bj.feedback = bj.grip_feedback;
   for (size_t i = 0; i < bodies.size(); ++i) {
     if (solver_bodies[i].kinematic) continue;
     SolverVector6 u;

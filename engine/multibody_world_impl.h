@@ -101,6 +101,14 @@ struct BallJoint {
   // -sign * fmax, no row).
   int slide_sign[3] = {0, 0, 0};
   double fmax = 0.0;                                          // N*m, this step
+  // Grip slip (SetBallJointSlipForce): > 0 makes the joint's rows bounded
+  // rows of the banded solve (the ODE joint disabled), |F| <= slip_force per
+  // world axis; slid: this step reached the bound somewhere.
+  double slip_force = 0.0;  // N, 0: an ordinary (ODE) joint
+  double slip_damping = 0.0;  // N*s/m per world axis, in parallel
+  bool slid = false;
+  int slip_steps = 0;
+  dJointFeedback grip_feedback{};  // this step's, from the banded solve
   Eigen::Vector3d explicit_torque = Eigen::Vector3d::Zero();  // on a, this step
 };
 
@@ -217,6 +225,9 @@ struct MultibodyWorld::Impl {
 
   ElementPose PoseOf(const Element& e) const;
   bool HasMaxwellBranches() const;
+  bool HasGrips() const;
+  // After a step: grips that slid re-anchored where their horn now is.
+  void ReanchorSlidGrips();
   // After a step of length h: every branch's state from the new poses.
   void AdvanceMaxwellBranches(double h);
   FieldElementState ElementState(const Element& e) const;

@@ -261,6 +261,8 @@ void MultibodyWorld::EnableTangents(int columns) {
     throw std::invalid_argument("MultibodyWorld::EnableTangents: needs StepMethod::kBandedImplicit");
   if (columns > 0 && impl_->HasMaxwellBranches())
     throw std::invalid_argument("MultibodyWorld::EnableTangents: Maxwell branches have no tangents");
+  if (columns > 0 && impl_->HasGrips())
+    throw std::invalid_argument("MultibodyWorld::EnableTangents: grips have no tangents");
   Impl& m = *impl_;
   m.tangent_columns = columns;
   m.pose_tangent.clear();

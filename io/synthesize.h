@@ -73,7 +73,8 @@ struct TruthDescription {
   NoiseOptions noise;
   // `effects:` of the truth YAML, a list of `name: {key: value}` with keys
   // carrying units (EffectSet::ParameterKey: time_constant_s, dead_time_s,
-  // stiffness_ratio, relaxation_time_s). The tester's control error acts on
+  // stiffness_ratio, relaxation_time_s, slip_force_N,
+  // slip_damping_N_s_per_m). The tester's control error acts on
   // the applied load; the others inside the truth's model (RigOptions::
   // effects).
   std::vector<EffectEntry> effects;

@@ -681,6 +681,22 @@ TEST(MultibodyWorldStepMethodTest, WithFrictionTheDiskHoldsMoreThanThePyramid) {
 // A Maxwell branch on the element (engine/maxwell_branch.h): creep under a
 // constant pull, the standard linear solid's closed form.
 
+// A kinematic body J at rest at the origin and a free body I (returned)
+// 1 mm away along x = theta, joined by an element of K_theta = K (N/m) with
+// its markers halfway, negligible damping (DR = 1e-8 s: C / (h K) <= 1e-5)
+// and light rotational springs. I's start position is kPulledStart.
+const Eigen::Vector3d kPulledStart(1e-3, 0, 0);  // m
+int AddPulledElement(MultibodyWorld& world, double K) {
+  const int fixed = world.AddKinematicBody(Eigen::Vector3d::Zero());
+  world.SetKinematicVelocity(fixed, Eigen::Vector3d::Zero());
+  const int body = world.AddBody(SmallBody(kPulledStart));
+  FieldElementParameters params = OnlyKTheta(K);
+  params.damping_ratio = 1e-8;
+  params.t_theta = params.t_r = params.t_z = 1e-3;
+  world.AddFieldElement(body, fixed, 0.5 * kPulledStart, Eigen::Matrix3d::Identity(), params);
+  return body;
+}
+
 struct CreepRun {
   std::vector<double> x;       // m, I's displacement along theta after each step
   std::vector<double> energy;  // J, FieldElementEnergy after each step
@@ -692,14 +708,8 @@ struct CreepRun {
 // the branch relaxed at the start.
 CreepRun RunCreep(double h, int steps, bool with_branch = true) {
   MultibodyWorld world;
-  const int fixed = world.AddKinematicBody(Eigen::Vector3d::Zero());
-  world.SetKinematicVelocity(fixed, Eigen::Vector3d::Zero());
-  const Eigen::Vector3d p0(MmToM(1.0), 0, 0);
-  const int body = world.AddBody(SmallBody(p0));
-  FieldElementParameters params = OnlyKTheta(400e3);  // N/m
-  params.damping_ratio = 1e-8;  // s: C/(h K) <= 1e-5, no lag worth a test
-  params.t_theta = params.t_r = params.t_z = 1e-3;
-  world.AddFieldElement(body, fixed, 0.5 * p0, Eigen::Matrix3d::Identity(), params);
+  const Eigen::Vector3d p0 = kPulledStart;
+  const int body = AddPulledElement(world, 400e3);
   if (with_branch) {
     MaxwellBranch b;
     b.stiffness(0) = 200e3;  // N/m
@@ -775,14 +785,9 @@ TEST(MultibodyWorldMaxwellTest, ThePullDoesMoreWorkThanIsStored) {
 TEST(MultibodyWorldMaxwellTest, AnEmptyBranchChangesNothingAndLimitsAreEnforced) {
   // Without a branch, an empty one set and the plain world step identically.
   const CreepRun plain = RunCreep(0.01, 50, false);
-  const Eigen::Vector3d p0(MmToM(1.0), 0, 0);
+  const Eigen::Vector3d p0 = kPulledStart;
   MultibodyWorld world;
-  const int fixed = world.AddKinematicBody(Eigen::Vector3d::Zero());
-  const int body = world.AddBody(SmallBody(p0));
-  FieldElementParameters params = OnlyKTheta(400e3);
-  params.damping_ratio = 1e-8;
-  params.t_theta = params.t_r = params.t_z = 1e-3;
-  world.AddFieldElement(body, fixed, 0.5 * p0, Eigen::Matrix3d::Identity(), params);
+  const int body = AddPulledElement(world, 400e3);
   world.SetFieldElementMaxwellBranch(0, MaxwellBranch{});
   world.SetAppliedForce(body, Eigen::Vector3d(0.4, 0, 0));
   ASSERT_TRUE(StepN(world, 0.01, 50));
@@ -799,6 +804,115 @@ TEST(MultibodyWorldMaxwellTest, AnEmptyBranchChangesNothingAndLimitsAreEnforced)
   world.EnableTangents(2);
   b.relaxation_time = 1.0;
   EXPECT_THROW(world.SetFieldElementMaxwellBranch(0, b), std::invalid_argument);
+}
+
+// ---------------------------------------------------------------------------
+// Grip slip (SetBallJointSlipForce): a ball joint that slides beyond a force.
+
+struct GripRun {
+  std::vector<double> force;  // N, the pull on I along x at each step
+  std::vector<double> x;      // m, I's displacement along x after each step
+  std::vector<double> grip;   // N, the grip's force on I along x
+  int slip_steps = 0;
+};
+
+// J kinematic at the origin, I 1 mm away along x with an element (K along
+// x) to J, and held at its centre by a ball joint to the world, a grip of
+// slip force F_s (0: the ordinary rigid ODE joint). I is pulled along x by
+// a force ramped 0 -> F_max -> 0 over 2 n steps.
+GripRun RunGrip(double slip_force, double f_max, int n) {
+  MultibodyWorld world;
+  const Eigen::Vector3d p0 = kPulledStart;
+  const int body = AddPulledElement(world, 400e3);
+  const int grip = world.AddBallJoint(body, -1, p0);
+  if (slip_force > 0.0) world.SetBallJointSlipForce(grip, slip_force);
+  GripRun run;
+  for (int k = 1; k <= 2 * n; ++k) {
+    const double f = f_max * (k <= n ? k : 2 * n - k) / n;
+    world.SetAppliedForce(body, Eigen::Vector3d(f, 0, 0));
+    const StepStatus st = world.Step(0.01);
+    EXPECT_TRUE(st.ok) << st.message;
+    if (!st.ok) break;
+    run.force.push_back(f);
+    run.x.push_back(world.GetBodyState(body).p_WoBo_W.x() - p0.x());
+    run.grip.push_back(world.BallJointForceOnA(grip).x());
+  }
+  run.slip_steps = world.BallJointSlipSteps(grip);
+  return run;
+}
+
+TEST(MultibodyWorldGripTest, SlipIsElasticPerfectlyPlasticAndNeverRecovered) {
+  // Quasi-static (m / h^2 and C / h are 1e-6 and 1e-9 of K): the grip holds
+  // while |F - K x| <= F_s, else slides until |F - K x| = F_s. Loading to
+  // F_max: x = max(0, F - F_s) / K. Unloading from x_max = (F_max - F_s)/K:
+  // held until F < K x_max - F_s, then x = (F + F_s) / K, ending at F_s/K
+  // for F = 0 (the slip back stops at the threshold; the rest is kept).
+  const double K = 400e3, F_s = 0.1, F_max = 0.3;  // N/m, N, N
+  const int n = 60;
+  const GripRun run = RunGrip(F_s, F_max, n);
+  ASSERT_EQ(run.x.size(), 2u * n);
+  const double x_max = (F_max - F_s) / K;
+  constexpr double kQuasiStaticTolerance = 1e-12;  // m (1e-6 of x_max)
+  for (size_t k = 0; k < run.x.size(); ++k) {
+    const double F = run.force[k];
+    const double expected = k < static_cast<size_t>(n)
+                                ? std::max(0.0, F - F_s) / K
+                                : std::min(x_max, (F + F_s) / K);
+    EXPECT_NEAR(run.x[k], expected, kQuasiStaticTolerance) << "step " << k << ", F = " << F;
+    // The grip carries F - K x, at most F_s on its axis (action = -reaction
+    // with the element: their sum balances the pull).
+    EXPECT_LE(std::abs(run.grip[k]), F_s * (1.0 + 1e-9)) << k;
+    EXPECT_NEAR(run.grip[k] - K * run.x[k] + F, 0.0, 1e-6) << k;
+  }
+  EXPECT_NEAR(run.x.back(), F_s / K, kQuasiStaticTolerance);
+  // It slid on the way up (F > F_s) and on the way down (F < K x_max - F_s).
+  EXPECT_GT(run.slip_steps, n / 2);
+}
+
+TEST(MultibodyWorldGripTest, AGripThatNeverSlipsIsTheRigidJoint) {
+  // Slip force infinite: the same rows as ODE's rigid ball joint, solved in
+  // the banded step instead; I stays put (the pull goes into the joint) and
+  // both report the same reaction.
+  const GripRun grip = RunGrip(INFINITY, 0.3, 20), rigid = RunGrip(0.0, 0.3, 20);
+  ASSERT_EQ(grip.x.size(), rigid.x.size());
+  for (size_t k = 0; k < grip.x.size(); ++k) {
+    EXPECT_NEAR(grip.x[k], rigid.x[k], 1e-12) << k;
+    EXPECT_NEAR(grip.grip[k], rigid.grip[k], 1e-6) << k;
+  }
+  EXPECT_EQ(grip.slip_steps, 0);
+  // Limits: no ODE rows, no tangents, a positive force.
+  MultibodyWorld world;
+  const int body = world.AddBody(SmallBody(Eigen::Vector3d::Zero()));
+  const int joint = world.AddBallJoint(body, -1, Eigen::Vector3d::Zero());
+  EXPECT_THROW(world.SetBallJointSlipForce(joint, 0.0), std::invalid_argument);
+  EXPECT_THROW(world.SetBallJointSlipForce(joint, NAN), std::invalid_argument);
+  world.SetBallJointSlipForce(joint, 1.0);
+  EXPECT_THROW(world.SetStepMethod(StepMethod::kOdeRows), std::invalid_argument);
+  EXPECT_THROW(world.EnableTangents(1), std::invalid_argument);
+}
+
+TEST(MultibodyWorldGripTest, SlipDampingSetsTheSlideRate) {
+  // The pull F > F_s from rest, a slip damper c: each step the grip carries
+  // F_s + c v and the element K (x(n) + h v) (linearly implicit), so
+  //     v = (F - F_s - K x(n)) / (h K + c),   x(n+1) = x(n) + h v,
+  // towards (F - F_s) / K with the time constant c / K (+ h).
+  const double K = 400e3, F_s = 0.1, F = 0.3, c = 4e3, h = 0.01;
+  MultibodyWorld world;
+  const Eigen::Vector3d p0 = kPulledStart;
+  const int body = AddPulledElement(world, K);
+  const int grip = world.AddBallJoint(body, -1, p0);
+  world.SetBallJointSlipForce(grip, F_s, c);
+  EXPECT_THROW(world.SetBallJointSlipForce(grip, F_s, -1.0), std::invalid_argument);
+  world.SetAppliedForce(body, Eigen::Vector3d(F, 0, 0));
+  double x = 0.0;
+  // m / h = 1e-3 N*s/m beside h K + c = 8e3: 1e-7 of the step.
+  constexpr double kTolerance = 1e-12;  // m
+  for (int n = 0; n < 20; ++n) {
+    ASSERT_TRUE(world.Step(h).ok);
+    x += h * (F - F_s - K * x) / (h * K + c);
+    EXPECT_NEAR(world.GetBodyState(body).p_WoBo_W.x() - p0.x(), x, kTolerance) << "step " << n;
+  }
+  EXPECT_NEAR(x, (F - F_s) / K, 1e-3 * (F - F_s) / K);  // 20 steps of 2 time constants
 }
 
 }  // namespace
