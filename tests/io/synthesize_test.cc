@@ -121,27 +121,34 @@ TEST_F(SynthesizeTest, TruthParametersReproduceTheDataToTheSurvivingNoise) {
       << "rmse " << e.rmse << " m, noise " << summary_->surviving_displacement_noise << " m";
 }
 
-TEST(SynthesizeEffectTest, ViscoelasticDataAreFittedAtTheNoiseOnlyByAModelWithTheEffect) {
-  // Data synthesized with a Maxwell branch on every element (fixtures/
-  // effects.h) and simulated back with the truth's parameters: with the
-  // effect in the model the residual is the surviving noise (within 10 %,
-  // as above); with the effect withheld the model misfits the ramp by far
-  // more (the branch stiffens the loading: measured 5.8 x the noise).
-  const fs::path dir =
-      fs::temp_directory_path() / ("tessera_synthesize_ve_test." + std::to_string(::getpid()));
+// Data synthesized with an effect in the truth's model, simulated back with
+// the truth's parameters: with the effect in the model the residual is the
+// surviving noise (within 10 %, as above); with the effect withheld the
+// model misfits the ramp by far more. The diagnosis's premise, per effect.
+struct WithheldEffectCase {
+  const char* name;
+  const char* effect_yaml;  // the truth's effects: entry
+  const char* manifest_key;  // a parameter key the manifest must carry
+};
+
+class SynthesizeEffectTest : public ::testing::TestWithParam<WithheldEffectCase> {};
+
+TEST_P(SynthesizeEffectTest, DataAreFittedAtTheNoiseOnlyByAModelWithTheEffect) {
+  const WithheldEffectCase& c = GetParam();
+  const fs::path dir = fs::temp_directory_path() /
+                       ("tessera_synthesize_" + std::string(c.name) + "." + std::to_string(::getpid()));
   fs::remove_all(dir);
   WriteTruth(dir / "in", 3);
-  std::ofstream(dir / "in" / "ve.truth.yaml")
-      << "schema_version: 1\ntruth: ve\nspecimen: base.yaml\nseed: 3\n"
-      << "effects:\n  - viscoelastic_relaxation: {stiffness_ratio: 0.5, relaxation_time_s: 1}\n";
-  const TruthDescription truth = LoadTruthYaml((dir / "in" / "ve.truth.yaml").string());
+  std::ofstream(dir / "in" / "fx.truth.yaml")
+      << "schema_version: 1\ntruth: fx\nspecimen: base.yaml\nseed: 3\n"
+      << "effects:\n  - " << c.effect_yaml << "\n";
+  const TruthDescription truth = LoadTruthYaml((dir / "in" / "fx.truth.yaml").string());
   const SynthesisSummary summary = Synthesize(truth, (dir / "out").string());
   ASSERT_TRUE(summary.ok) << summary.message;
-  const std::string manifest = ReadAll(dir / "out" / "manifests" / "ve.manifest.json");
-  EXPECT_NE(manifest.find("\"stiffness_ratio\""), std::string::npos) << manifest;
-  EXPECT_NE(manifest.find("\"relaxation_time_s\""), std::string::npos) << manifest;
+  const std::string manifest = ReadAll(dir / "out" / "manifests" / "fx.manifest.json");
+  EXPECT_NE(manifest.find("\"" + std::string(c.manifest_key) + "\""), std::string::npos) << manifest;
 
-  const SpecimenDescription d = LoadSpecimenYaml((dir / "out" / "ve.yaml").string());
+  const SpecimenDescription d = LoadSpecimenYaml((dir / "out" / "fx.yaml").string());
   const PreparedSpecimen p = PrepareSpecimen(d);
   const AlignmentSummary aligned =
       AlignInVBlock(p.rig, SelectParameterSet(d, "initial").tissue, RigOptions{});
@@ -158,12 +165,25 @@ TEST(SynthesizeEffectTest, ViscoelasticDataAreFittedAtTheNoiseOnlyByAModelWithTh
   with.effects = EffectSet::FromEntries(truth.effects);
   const double noise = summary.surviving_displacement_noise;
   const double fit_with = rmse(with), fit_without = rmse(RigOptions{});
-  std::printf("RMSE / surviving noise: %.3f with the effect, %.3f without\n", fit_with / noise,
-              fit_without / noise);
+  std::printf("%s: RMSE / surviving noise %.3f with the effect, %.3f without\n", c.name,
+              fit_with / noise, fit_without / noise);
   EXPECT_NEAR(fit_with / noise, 1.0, 0.10);
   EXPECT_GT(fit_without / noise, 3.0);
   fs::remove_all(dir);
 }
+
+// Measured: viscoelastic 1.02 with, 5.8 without (the branch stiffens the
+// loading); grip slip 1.02 with, 149 without (an 8 N grip slides all the
+// way up the ramp to 48 N, and the slip stays).
+INSTANTIATE_TEST_SUITE_P(
+    Effects, SynthesizeEffectTest,
+    ::testing::Values(
+        WithheldEffectCase{"viscoelastic",
+                           "viscoelastic_relaxation: {stiffness_ratio: 0.5, relaxation_time_s: 1}",
+                           "relaxation_time_s"},
+        WithheldEffectCase{"grip", "grip_slip: {slip_force_N: 8, slip_damping_N_s_per_m: 1e5}",
+                           "slip_force_N"}),
+    [](const ::testing::TestParamInfo<WithheldEffectCase>& i) { return std::string(i.param.name); });
 
 TEST(TruthYamlTest, EffectParameterKeysCarryTheirUnits) {
   const fs::path dir =
