@@ -245,6 +245,16 @@ FitTableColumn MakeFitTableColumn(const std::string& specimen, const FitSummary&
     add("validation check (RMSE / noise floor: validation vs fit)", "",
         Fmt(s.validation_noise_ratio) + " vs " + Fmt(s.fit_noise_ratio) +
             (s.validation_consistent ? ": consistent" : ": inconsistent, no parameter determined"));
+  if (!s.model_effects.empty()) {
+    // The effects the model had (--effect): the fit is of that model.
+    std::string effects;
+    for (const EffectEntry& e : s.model_effects.ToEntries()) {
+      effects += (effects.empty() ? "" : "; ") + e.name;
+      for (const auto& [k, v] : e.parameters)
+        effects += " " + EffectSet::ParameterKey(e.name, k) + "=" + Fmt(v);
+    }
+    add("effects in the model", effects, effects);
+  }
   add("simulations", "", std::to_string(s.simulations));
   add("wall time (s)", "", Fmt(s.wall_time));
   for (size_t t = 0; t < s.trials.size(); ++t) {

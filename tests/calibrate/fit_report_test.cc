@@ -114,6 +114,13 @@ TEST(FitReport, JsonRecordsTheEffectsInTheModel) {
   EXPECT_NE(json.find("\"viscoelastic_relaxation\""), std::string::npos) << json;
   EXPECT_NE(json.find("\"relaxation_time_s\": 3"), std::string::npos) << json;
   EXPECT_NE(json.find("\"stiffness_ratio\": 0.25"), std::string::npos) << json;
+  // The table says so too (and not for a model without effects).
+  const std::string table = FitTableColumnToText(MakeFitTableColumn("x", s));
+  EXPECT_NE(table.find("effects in the model\tviscoelastic_relaxation relaxation_time_s=3 stiffness_ratio=0.25"),
+            std::string::npos)
+      << table;
+  EXPECT_EQ(FitTableColumnToText(MakeFitTableColumn("x", TwoStartSummary())).find("effects in the model"),
+            std::string::npos);
 }
 
 TEST(FitReport, JsonCarriesTheLinearityRatiosWhereChecked) {
