@@ -198,10 +198,7 @@ FieldElementState MultibodyWorld::Impl::ElementState(const Element& e) const {
   s.qdot.head<3>() = R_WEj.transpose() * (v_i - v_j);
   s.qdot.tail<3>() = R_WEj.transpose() * (w_i - w_j);
   s.evaluation = EvaluateFieldElement(e.parameters, s.q, s.qdot);
-  if (e.has_branch) {
-    s.maxwell_state = e.branch_state;
-    s.maxwell_force = MaxwellForce(e.branch, s.q, e.branch_state);
-  }
+  if (!e.branch.empty()) s.maxwell_force = MaxwellForce(e.branch, s.q, e.branch_state);
   return s;
 }
 
@@ -214,7 +211,7 @@ double MultibodyWorld::FieldElementEnergy() const {
   for (const Element& e : impl_->elements) {
     const FieldElementState s = impl_->ElementState(e);
     u += s.evaluation.energy;
-    if (e.has_branch) u += MaxwellEnergy(e.branch, s.q, e.branch_state);
+    if (!e.branch.empty()) u += MaxwellEnergy(e.branch, s.q, e.branch_state);
   }
   return u;
 }
@@ -225,7 +222,6 @@ void MultibodyWorld::SetFieldElementMaxwellBranch(int element, const MaxwellBran
     throw std::invalid_argument("MultibodyWorld::SetFieldElementMaxwellBranch: " + error);
   Element& e = impl_->elements.at(element);
   if (branch.empty()) {
-    e.has_branch = false;
     e.branch = MaxwellBranch{};
     e.branch_state.setZero();
     return;
@@ -237,25 +233,19 @@ void MultibodyWorld::SetFieldElementMaxwellBranch(int element, const MaxwellBran
     throw std::invalid_argument(
         "MultibodyWorld::SetFieldElementMaxwellBranch: Maxwell branches have no tangents "
         "(EnableTangents is on)");
-  e.has_branch = true;
   e.branch = branch;
   e.branch_state = impl_->PoseOf(e).q;
 }
 
-void MultibodyWorld::RelaxMaxwellBranches() {
-  for (Element& e : impl_->elements)
-    if (e.has_branch) e.branch_state = impl_->PoseOf(e).q;
-}
-
 bool MultibodyWorld::Impl::HasMaxwellBranches() const {
   for (const Element& e : elements)
-    if (e.has_branch) return true;
+    if (!e.branch.empty()) return true;
   return false;
 }
 
 void MultibodyWorld::Impl::AdvanceMaxwellBranches(double h) {
   for (Element& e : elements)
-    if (e.has_branch) e.branch_state = AdvanceMaxwellState(e.branch, e.branch_state, PoseOf(e).q, h);
+    if (!e.branch.empty()) e.branch_state = AdvanceMaxwellState(e.branch, e.branch_state, PoseOf(e).q, h);
 }
 
 void MultibodyWorld::Impl::UpdateElementRows(Element& e, double h) {
@@ -412,13 +402,13 @@ int MultibodyWorld::BallJointSlipSteps(int joint) const { return impl_->balls.at
 
 bool MultibodyWorld::Impl::HasGrips() const {
   for (const BallJoint& b : balls)
-    if (b.slip_force > 0.0) return true;
+    if (b.grip()) return true;
   return false;
 }
 
 void MultibodyWorld::Impl::ReanchorSlidGrips() {
   for (BallJoint& b : balls) {
-    if (!(b.slip_force > 0.0) || !b.slid) continue;
+    if (!b.grip() || !b.slid) continue;
     dVector3 p;
     dJointGetBallAnchor(b.joint, p);  // the anchor on body a (the horn), in W
     dJointSetBallAnchor(b.joint, p[0], p[1], p[2]);

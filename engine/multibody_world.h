@@ -96,11 +96,9 @@ struct FieldElementState {
   Vector6d q = Vector6d::Zero();       // [m, rad] Ei relative to Ej, in Ej
   Vector6d qdot = Vector6d::Zero();    // [m/s, rad/s]
   FieldElementEvaluation evaluation;  // the element's own law (Eq. 1-3)
-  // Its Maxwell branch, when it has one (zero otherwise): the branch's
-  // force f_b = k (q - s) (sign of evaluation.elastic: I receives -f_b) and
-  // the dashpot's extension s, in Ej.
+  // Its Maxwell branch's force f_b = k (q - s), in Ej (sign of
+  // evaluation.elastic: I receives -f_b); zero without a branch.
   Vector6d maxwell_force = Vector6d::Zero();
-  Vector6d maxwell_state = Vector6d::Zero();
 };
 
 struct StepStatus {
@@ -180,8 +178,6 @@ class MultibodyWorld {
   // parameter tangent): throws std::invalid_argument otherwise, or for an
   // invalid branch.
   void SetFieldElementMaxwellBranch(int element, const MaxwellBranch& branch);
-  // Every branch's dashpot to its element's deformation now (no branch force).
-  void RelaxMaxwellBranches();
 
   // Ball joint between body a and body b (-1: world) at p_WoJ_W. Returns the
   // joint index. Joint feedback is always on.

@@ -46,7 +46,7 @@ SoftCoupling MultibodyWorld::Impl::ElementCoupling(const Element& e, double h) c
   const Eigen::Vector3d &p_WoEio_W = x.p_WoEio_W, &p_WoEjo_W = x.p_WoEjo_W;
   const Eigen::Matrix3d& R_WEj = x.R_WEj;
   FieldElementEvaluation ev = EvaluateFieldElement(e.parameters, x.q, Vector6d::Zero());
-  if (e.has_branch) {
+  if (!e.branch.empty()) {
     // The Maxwell branch over this step: a spring k / (1 + h / tau) about
     // its dashpot state, in parallel with the law (engine/maxwell_branch.h).
     const MaxwellBranchStepTerms b = MaxwellBranchStep(e.branch, x.q, e.branch_state, h);
@@ -161,7 +161,7 @@ void MultibodyWorld::Impl::CollectHardRows(double h) {
       row.J_b = Jb.row(r).transpose();
       row.rhs = erp / h * (p2(r) - p1(r));
       row.cfm = cfm;
-      if (b.slip_force > 0.0) {  // a grip: bounded per world axis
+      if (b.grip()) {  // bounded per world axis
         row.lo = -b.slip_force;
         row.hi = b.slip_force;
       }
@@ -263,7 +263,7 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
   // and the vise, in parallel with the bounded rows (a sticking grip has no
   // relative velocity for them to act on).
   for (const BallJoint& bj : balls) {
-    if (!(bj.slip_force > 0.0) || !(bj.slip_damping > 0.0)) continue;
+    if (!bj.grip() || !(bj.slip_damping > 0.0)) continue;
     dVector3 a1, a2;
     dJointGetBallAnchor(bj.joint, a1);
     dJointGetBallAnchor2(bj.joint, a2);
@@ -344,33 +344,28 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
   // soft ones, and reported as the joint's feedback.
   for (size_t k = 0; k < balls.size(); ++k) {
     BallJoint& bj = balls[k];
-    if (!(bj.slip_force > 0.0)) continue;
-    Eigen::Vector3d f = Eigen::Vector3d::Zero();
+    if (!bj.grip()) continue;
+    // The rows' wrenches J^T lambda are the joint's force and its torque
+    // about each centre of mass: ODE's feedback (f1, t1 on a; f2, t2 on b),
+    // written after dWorldStep, which does not touch a disabled joint's.
+    SolverVector6 on_a = SolverVector6::Zero(), on_b = SolverVector6::Zero();
     bj.slid = false;
     for (int r = 0; r < 3; ++r) {
       const size_t row_index = 3 * k + r;
       const HardRow& row = hard_rows[row_index];
       const double lambda = sol.lambda_hard[row_index];
-      wrench[row.body_a] += row.J_a * lambda;
-      if (row.body_b >= 0) wrench[row.body_b] += row.J_b * lambda;
-      f(r) = lambda;
+      on_a += row.J_a * lambda;
+      on_b += row.J_b * lambda;
       bj.slid = bj.slid || std::abs(lambda) >= bj.slip_force * (1.0 - 1e-12);
     }
-    // ODE's feedback convention: force and torque about the centre of mass
-    // on a (f1, t1) and on b (f2, t2); written after dWorldStep, which does
-    // not touch a disabled joint's.
-    dVector3 a1, a2;
-    dJointGetBallAnchor(bj.joint, a1);
-    dJointGetBallAnchor2(bj.joint, a2);
-    const Eigen::Vector3d t_a = (ToEigen(a1) - ToEigen(dBodyGetPosition(bodies[bj.body_a]))).cross(f);
-    Eigen::Vector3d t_b = Eigen::Vector3d::Zero();
-    if (bj.body_b >= 0) t_b = (ToEigen(a2) - ToEigen(dBodyGetPosition(bodies[bj.body_b]))).cross(-f);
+    wrench[bj.body_a] += on_a;
+    if (bj.body_b >= 0) wrench[bj.body_b] += on_b;
     bj.grip_feedback = dJointFeedback{};
     for (int r = 0; r < 3; ++r) {
-      bj.grip_feedback.f1[r] = f(r);
-      bj.grip_feedback.t1[r] = t_a(r);
-      bj.grip_feedback.f2[r] = -f(r);
-      bj.grip_feedback.t2[r] = t_b(r);
+      bj.grip_feedback.f1[r] = on_a(r);
+      bj.grip_feedback.t1[r] = on_a(3 + r);
+      bj.grip_feedback.f2[r] = on_b(r);
+      bj.grip_feedback.t2[r] = on_b(3 + r);
     }
   }
   // The bounded rows' forces are applied like the soft ones: vise friction
@@ -396,7 +391,7 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
     return status;
   }
   for (BallJoint& bj : balls)
-    if (bj.slip_force > 0.0) bj.feedback = bj.grip_feedback;
+    if (bj.grip()) bj.feedback = bj.grip_feedback;
   for (size_t i = 0; i < bodies.size(); ++i) {
     if (solver_bodies[i].kinematic) continue;
     SolverVector6 u;

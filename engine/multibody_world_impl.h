@@ -73,8 +73,8 @@ struct Element {
   FieldElementParameters parameters;
   // d(parameters)/d(column) per tangent column (EnableTangents).
   std::vector<FieldElementParameters> parameter_tangent;
-  // Maxwell branch (SetFieldElementMaxwellBranch) and its dashpot state s.
-  bool has_branch = false;
+  // Maxwell branch (SetFieldElementMaxwellBranch; empty: none) and its
+  // dashpot state s.
   MaxwellBranch branch;
   Vector6d branch_state = Vector6d::Zero();
   dJointID translation[3] = {nullptr, nullptr, nullptr};
@@ -109,6 +109,7 @@ struct BallJoint {
   bool slid = false;
   int slip_steps = 0;
   dJointFeedback grip_feedback{};  // this step's, from the banded solve
+  bool grip() const { return slip_force > 0.0; }
   Eigen::Vector3d explicit_torque = Eigen::Vector3d::Zero();  // on a, this step
 };
 
