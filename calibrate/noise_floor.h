@@ -16,19 +16,22 @@
 // those of r.
 //
 // A model's curve can itself have fast features that the data's filter
-// removed from the data: the v-block rig resamples its 20 ms steps to the
-// 100 Hz samples linearly, a kink every other sample (an alternating error
-// of about a h^2 / 16, a the curve's acceleration). D^3 of a noise-free
-// 0.2 Hz sine so resampled is 1.1e-4-2.2e-4 mm (robust SD; the four
-// modelled sines at their thesis sets), against 2.7e-4 mm for the
+// removed from the data: the v-block rig resamples its steps h to the
+// 100 Hz samples linearly, a kink every h (a periodic chord error of about
+// a h^2 / 8 at most, a the curve's acceleration). At h = 20 ms (an
+// alternating error of a h^2 / 16) D^3 of a noise-free 0.2 Hz sine so
+// resampled is 1.1e-4-2.2e-4 mm (robust SD; the four modelled sines at
+// their thesis sets), against 2.7e-4 mm for the
 // surviving noise's: left in the residual, it raised the estimate by up
 // to 19 % (the 14L noise-only twin's sine at its fit's end: 1.16 against
 // 0.97 x the stated noise; docs/benchmarks.md, session 12). The two-curve
 // form below therefore passes the simulated curve through the data's
 // filter first and estimates from F(simulated) - measured, whose slow part
 // is that of simulated - measured (F passes 0.2 Hz with gain 1 - 2e-7)
-// and whose fast part is the data's noise alone (the chord error, an
-// alternating series, is at the Nyquist frequency, where F's gain is 0).
+// and whose fast part is the data's noise alone (the chord error is
+// periodic in h: at 20 ms an alternating series at the Nyquist frequency,
+// where F's gain is 0; at 40 ms (--time-step 0.04) its fundamental is 25 Hz,
+// where the 10 Hz filter's gain is 1 / (1 + 2.5^4) = 0.025).
 // What is left is the estimator's scatter: at the noise-only twins'
 // truths, D^3's spread over the residual's RMS is 0.113-0.154 across the
 // 14 trials (0.129-0.149 on the sines) against G_3 = 0.136, so one

@@ -75,21 +75,14 @@ TEST(NoiseFloorTest, GainMatchesTheFilteredSeries) {
   EXPECT_LT(g, 0.2 * std::sqrt(20.0));
 }
 
-TEST(NoiseFloorTest, ASimulatedCurveResampledFromCoarserStepsIsFilteredFirst) {
-  // The v-block rig steps 20 ms and resamples linearly to the 100 Hz
-  // samples: every other simulated sample lies on a chord, off the smooth
-  // curve by about a h^2 / 8 (a = A w^2 the acceleration of A sin(w t)),
-  // an alternating error of amplitude a h^2 / 16 whose third differences
-  // (8 times it) the residual's D^3 sees beside the noise's. With
-  // A = 500 sigma (about a 1 mm sine over 0.002 mm of noise, the shipped
-  // trials' proportions) that error's D^3 is about 0.16 sigma, the filtered
-  // noise's G_3 sigma = 0.13 sigma: the residual alone overstates the noise
-  // by far more than the estimator's scatter. Through the data's filter the
-  // chord error is gone (an alternating series is at 50 Hz, the Nyquist
-  // frequency, where the filter's gain is 0), the 0.2 Hz curve stays
-  // (gain 1 - 2e-7), and the estimate is the noise's within
-  // kRelativeTolerance.
-  constexpr double kTraceTolerance = 1e-3;  // relative; measured 1e-5
+// A simulated curve stepped every `samples_per_step` samples of 10 ms and
+// resampled linearly to the 100 Hz samples, as the v-block rig does: the
+// samples between steps lie on chords. Returns {residual estimate,
+// two-curve estimate, estimate from the noise alone, the noise's RMS}.
+struct ChordCase {
+  double from_residual, two_curve, from_noise_alone, sigma;
+};
+ChordCase EstimatesWithChords(int samples_per_step) {
   const FilterCoefficients f = DesignButterworthLowPass(10.0, 100.0, 2);
   const int n = 20000;
   const std::vector<double> e = FiltFilt(f, WhiteNoise(n, 1.0, 1));
@@ -100,26 +93,64 @@ TEST(NoiseFloorTest, ASimulatedCurveResampledFromCoarserStepsIsFilteredFirst) {
   for (int i = 0; i < n; ++i) {
     const double t = 0.01 * i;
     truth[i] = curve(t);
-    // Steps at even samples; odd samples on the chord between them.
-    simulated[i] = i % 2 == 0 ? truth[i] : 0.5 * (curve(t - 0.01) + curve(t + 0.01));
+    // Steps at multiples of samples_per_step; the samples between on the
+    // chord from the step before to the step after.
+    const int j = i % samples_per_step;
+    const double u = static_cast<double>(j) / samples_per_step;
+    simulated[i] = j == 0 ? truth[i]
+                          : (1.0 - u) * curve(t - 0.01 * j) +
+                                u * curve(t + 0.01 * (samples_per_step - j));
   }
   // The data: the smooth truth plus white noise, filtered as the
   // preprocessing does (FiltFilt is linear: F(truth) + the filtered noise).
   const std::vector<double> filtered_truth = FiltFilt(f, truth);
   for (int i = 0; i < n; ++i) measured[i] = filtered_truth[i] + e[i];
   for (int i = 0; i < n; ++i) residual[i] = simulated[i] - measured[i];
-  EXPECT_GT(EstimateNoiseFloor(residual.data(), n, f), (1.0 + 4.0 * kRelativeTolerance) * sigma);
-  // The two-curve estimate is the noise's own (the chord error, at 50 Hz,
-  // is where the filter's gain is 0; what is left of the curve is smooth):
-  // it equals the estimate from the noise alone to far within that
-  // estimate's scatter.
-  const double from_noise_alone = EstimateNoiseFloor(e.data(), n, f);
-  EXPECT_NEAR(from_noise_alone, sigma, kRelativeTolerance * sigma);
-  EXPECT_NEAR(EstimateNoiseFloor(simulated.data(), measured.data(), n, f), from_noise_alone,
-              kTraceTolerance * sigma);
   // Without a filter the two-curve form is the residual's.
   EXPECT_EQ(EstimateNoiseFloor(simulated.data(), measured.data(), n, FilterCoefficients{}),
             EstimateNoiseFloor(residual.data(), n, FilterCoefficients{}));
+  return {EstimateNoiseFloor(residual.data(), n, f),
+          EstimateNoiseFloor(simulated.data(), measured.data(), n, f),
+          EstimateNoiseFloor(e.data(), n, f), sigma};
+}
+
+TEST(NoiseFloorTest, ASimulatedCurveResampledFromCoarserStepsIsFilteredFirst) {
+  // At the rig's default h = 20 ms (2 samples per step) every other simulated sample lies on
+  // a chord, off the smooth curve by about a h^2 / 8 (a = A w^2 the
+  // acceleration of A sin(w t)), an alternating error of amplitude
+  // a h^2 / 16 whose third differences (8 times it) the residual's D^3 sees
+  // beside the noise's. With A = 500 sigma (about a 1 mm sine over 0.002 mm
+  // of noise, the shipped trials' proportions) that error's D^3 is about
+  // 0.16 sigma, the filtered noise's G_3 sigma = 0.13 sigma: the residual
+  // alone overstates the noise by far more than the estimator's scatter.
+  // Through the data's filter the chord error is gone (an alternating
+  // series is at 50 Hz, the Nyquist frequency, where the filter's gain is
+  // 0), the 0.2 Hz curve stays (gain 1 - 2e-7), and the estimate is the
+  // noise's within kTraceTolerance.
+  constexpr double kTraceTolerance = 1e-3;  // relative; measured 1e-5
+  const ChordCase c = EstimatesWithChords(2);
+  EXPECT_GT(c.from_residual, (1.0 + 4.0 * kRelativeTolerance) * c.sigma);
+  EXPECT_NEAR(c.from_noise_alone, c.sigma, kRelativeTolerance * c.sigma);
+  EXPECT_NEAR(c.two_curve, c.from_noise_alone, kTraceTolerance * c.sigma);
+}
+
+TEST(NoiseFloorTest, ChordsOfFortyMillisecondStepsAreFilteredToo) {
+  // At h = 40 ms (--time-step 0.04; 4 samples per step) the chord error
+  // a h^2 u (1 - u) / 2 at u = 0, 1/4, 1/2, 3/4 of a step (0, 3/32, 1/8,
+  // 3/32 of a h^2 = 500 w^2 h^2 sigma = 1.26 sigma at the sine's peaks)
+  // has a 25 Hz fundamental of amplitude 2 x 0.125 / 4 x 1.26 = 0.079 sigma
+  // there and a 50 Hz harmonic of 0.02 sigma. The residual alone sees it
+  // (its D^3, (2 sin(pi/4))^3 = 2.8 times the 25 Hz amplitude and 8 times
+  // the 50 Hz one, is of the noise's G_3 sigma = 0.13 sigma). The filter
+  // passes 1 / (1 + 2.5^4) = 0.025 of the 25 Hz part (0.002 sigma at the
+  // peaks, D^3 RMS about 0.0028 sigma over the sine) and none of the 50 Hz
+  // one; added in quadrature to 0.13 sigma that is a relative excess of
+  // (0.0028 / 0.13)^2 / 2 = 2e-4, within kTraceTolerance.
+  constexpr double kTraceTolerance = 2e-3;  // relative
+  const ChordCase c = EstimatesWithChords(4);
+  EXPECT_GT(c.from_residual, (1.0 + 4.0 * kRelativeTolerance) * c.sigma);
+  EXPECT_NEAR(c.from_noise_alone, c.sigma, kRelativeTolerance * c.sigma);
+  EXPECT_NEAR(c.two_curve, c.from_noise_alone, kTraceTolerance * c.sigma);
 }
 
 TEST(NoiseFloorTest, TooFewSamplesIsNan) {
