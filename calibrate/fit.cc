@@ -680,12 +680,17 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     summary.noise_floor = count > 0 ? std::sqrt(sum / count) : NAN;
   }
 
+  auto stamp_wall_time = [&]() {
+    summary.wall_time =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
   const int n = initial.num_free();
   if (n == 0) {
     summary.termination = FitTermination::kConverged;
     summary.message = "every parameter is frozen";
     summary.trials = summary.initial_trials;
     summary.final_cost = summary.initial_cost;
+    stamp_wall_time();
     return summary;
   }
   const std::vector<double> lower = initial.LowerUnknowns(), upper = initial.UpperUnknowns();
@@ -997,6 +1002,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     summary.trials = summary.initial_trials;
     summary.final_cost = summary.initial_cost;
     count_simulations();
+    stamp_wall_time();
     return summary;
   }
   summary.termination =
@@ -1245,8 +1251,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     }
   }
   count_simulations();
-  summary.wall_time =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  stamp_wall_time();
   return summary;
 }
 

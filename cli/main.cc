@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "calibrate/calibration_batch.h"
+#include "calibrate/ceres_logging.h"
 #include "calibrate/doe_batch.h"
 #include "engine/units.h"
 #include "fixtures/vblock_rig.h"
@@ -444,6 +445,9 @@ int main(int argc, char** argv) {
     return kExitOk;
   }
   const std::string command = argv[1];
+  // Every solve's end is in the summaries; Ceres's glog lines are not
+  // wanted among the progress lines (calibrate/ceres_logging.h).
+  tessera::SetCeresLogging(false);
   try {
     if (command == "simulate") return RunSimulate(ParseSimulate(argc, argv));
     if (command == "synthesize") return RunSynthesize(argc, argv);

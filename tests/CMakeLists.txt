@@ -29,6 +29,8 @@ tessera_test_folder(engine)
 tessera_test_folder(fixtures)
 tessera_test_folder(io)
 tessera_test_folder(calibrate)
+# ceres_logging_test.cc solves a small Ceres problem of its own.
+target_link_libraries(tessera_calibrate_tests PRIVATE Ceres::ceres)
 tessera_test_folder(cli)
 # nightly: statistical checks too long for the CI tier (minutes each).
 tessera_test_folder(nightly nightly)

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <memory>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -701,6 +702,25 @@ TEST_F(FitJointTest, FitsTheRampTooWithItsOwnIdisp) {
   const std::string json = FitSummaryToJson("twin", *summary_).Dump();
   EXPECT_NE(json.find("\"held_out_trials\": false"), std::string::npos);
   EXPECT_NE(json.find("no validation trial was held out"), std::string::npos);
+}
+
+TEST(FitFrozenTest, EveryParameterFrozenEndsAtTheStartWithItsWallTime) {
+  // With nothing free the fit only evaluates its start: converged, the
+  // initial cost as the final one, and the time that took (every return of
+  // FitSpecimen stamps it; before session 18 this one reported 0 s).
+  const fs::path root = fs::temp_directory_path() / ("tessera_frozen." + std::to_string(::getpid()));
+  double noise = 0.0;
+  std::unique_ptr<PreparedSpecimen> twin(MakeTwin(root, &noise));
+  ASSERT_NE(twin, nullptr);
+  FitOptions o = TwinFitOptions();
+  o.frozen.insert(o.frozen.end(), {"k_theta", "t_z", "damping_ratio", "initial_displacement"});
+  const FitSummary fit = FitSpecimen(*twin, o);
+  fs::remove_all(root);
+  EXPECT_EQ(fit.termination, FitTermination::kConverged);
+  EXPECT_NE(fit.message.find("every parameter is frozen"), std::string::npos) << fit.message;
+  EXPECT_EQ(fit.final_cost, fit.initial_cost);
+  EXPECT_GT(fit.initial_cost, 0.0);
+  EXPECT_GT(fit.wall_time, 0.0);
 }
 
 TEST(FitOptionsTest, RejectsBadOptions) {
