@@ -14,8 +14,8 @@
 namespace tessera {
 
 // enabled = false: glog drops every message below FATAL (Ceres's
-// termination lines included); true: glog's default (everything from INFO,
-// ERROR and above to stderr).
+// termination lines included); true: glog's default minimum severity
+// (INFO: every message Ceres logs is written).
 void SetCeresLogging(bool enabled);
 
 }  // namespace tessera
