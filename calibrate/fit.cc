@@ -17,6 +17,7 @@
 #include "calibrate/linearity_check.h"
 #include "calibrate/noise_floor.h"
 #include "calibrate/parallel_for.h"
+#include "calibrate/point_evaluation.h"
 #include "calibrate/secant_update.h"
 
 #include "engine/units.h"
@@ -25,7 +26,9 @@ namespace tessera {
 namespace {
 
 // The specimen's residuals as one Ceres cost function of the free unknowns.
-// Jacobian by forward differences, columns in parallel; or (secant mode,
+// Jacobian by forward differences, every (probe, trial) pair in parallel,
+// a probe of one trial's iDisp simulating that trial only
+// (EvaluateAtPoints); or (secant mode,
 // FitOptions::jacobian) the last Jacobian updated by Broyden's rank-one
 // secant formula along the step from its point,
 //   J = J_prev + (r - r_prev - J_prev s) s^T / (s^T s),   s = u - u_prev,
@@ -183,18 +186,15 @@ class SpecimenCost : public ceres::CostFunction {
       ++secant_evaluations_;
     else
       ++jacobian_evaluations_;
-    // Task 0: the point (unless reused); task 1 + i: probe i.
-    const int first_task = have_r0 ? 1 : 0;
-    const int tasks = static_cast<int>(probes.size()) + 1 - first_task;
-    std::vector<std::vector<double>> rc(probes.size(), std::vector<double>(m));
-    std::vector<char> ok(probes.size() + 1, 1);
-    ParallelFor(tasks, options_.Threads(), [&](int task) {
-      const int k = task + first_task;
-      ParameterVector p = parameters_;
-      p.SetFreeUnknowns(k == 0 ? u.data() : probes[k - 1].v.data());
-      double* out = k == 0 ? r0.data() : rc[k - 1].data();
-      ok[k] = objective_.Evaluate(p.Tissue(), p.Idisp(), out, nullptr) ? 1 : 0;
-    });
+    // Point 0: u (not simulated when its residuals are known); 1 + i: probe
+    // i, which simulates only the trials whose inputs it changes.
+    std::vector<std::vector<double>> points{u}, out;
+    for (const Probe& p : probes) points.push_back(p.v);
+    if (have_r0) out.push_back(r0);
+    std::vector<char> ok;
+    EvaluateAtPoints(objective_, parameters_, points, 0, have_r0, options_.Threads(), &out, &ok);
+    r0 = std::move(out[0]);
+    std::vector<std::vector<double>> rc(out.begin() + 1, out.end());
     if (!want_jacobian) {
       std::lock_guard<std::mutex> lock(cache_mutex_);
       last_residual_ok_ = ok[0] != 0;
@@ -371,12 +371,14 @@ class FixedJacobianCost : public ceres::CostFunction {
 // Residuals (m of them) at u and their Jacobian by central differences of
 // step h (scaled unknowns): column k is (r(u + h e_k) - r(u - h e_k)) / 2h,
 // one-sided with the full step 2h where a bound leaves no room; 2n + 1
-// evaluations of `residuals` (one simulation of each trial) in parallel.
-// False if one fails.
-bool CentralJacobian(const std::function<bool(const std::vector<double>&, double*)>& residuals,
-                     int m, const std::vector<double>& u, const std::vector<double>& lower,
+// points of `objective`'s trials (EvaluateAtPoints: a trial whose inputs a
+// point leaves at u's is not simulated again) in parallel. False if one
+// fails.
+bool CentralJacobian(const SpecimenObjective& objective, const ParameterVector& parameters,
+                     const std::vector<double>& u, const std::vector<double>& lower,
                      const std::vector<double>& upper, double h, int threads,
                      std::vector<double>* r, std::vector<double>* jac) {
+  const int m = objective.num_residuals();
   const int n = static_cast<int>(u.size());
   std::vector<std::vector<double>> points(2 * n + 1, u);
   for (int k = 0; k < n; ++k) {
@@ -386,10 +388,9 @@ bool CentralJacobian(const std::function<bool(const std::vector<double>&, double
     points[1 + 2 * k][k] = hi;
     points[2 + 2 * k][k] = lo;
   }
-  std::vector<std::vector<double>> out(points.size(), std::vector<double>(m));
-  std::vector<char> ok(points.size(), 0);
-  ParallelFor(static_cast<int>(points.size()), threads,
-              [&](int i) { ok[i] = residuals(points[i], out[i].data()) ? 1 : 0; });
+  std::vector<std::vector<double>> out;
+  std::vector<char> ok;
+  EvaluateAtPoints(objective, parameters, points, 0, false, threads, &out, &ok);
   for (char o : ok)
     if (!o) return false;
   *r = out[0];
@@ -1069,15 +1070,19 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     bool jacobian_ok = false;
     std::unique_ptr<FixedJacobianCost> fixed;
     // The fit trials' residuals at scaled unknowns v about the optimum (the
-    // covariance's differences and the linearity check's interval ends).
+    // linearity check's interval ends, in parallel there): a trial whose
+    // inputs v leaves at the optimum's gets its residuals r there
+    // (EvaluateAtPoints; r is set below before the check runs).
     auto residuals = [&](const std::vector<double>& v, double* out) {
-      ParameterVector p = summary.final_parameters;
-      p.SetFreeUnknowns(v.data());
-      return fit.Evaluate(p.Tissue(), p.Idisp(), out, nullptr);
+      std::vector<std::vector<double>> res{r};
+      std::vector<char> ok;
+      EvaluateAtPoints(fit, summary.final_parameters, {u_best, v}, 0, true, 1, &res, &ok);
+      std::copy(res[1].begin(), res[1].end(), out);
+      return ok[1] != 0;
     };
     if (options.covariance_step > 0.0) {
-      jacobian_ok = CentralJacobian(residuals, m, u_best, lower, upper, options.covariance_step,
-                                    options.Threads(), &r, &jac);
+      jacobian_ok = CentralJacobian(fit, summary.final_parameters, u_best, lower, upper,
+                                    options.covariance_step, options.Threads(), &r, &jac);
       fixed = std::make_unique<FixedJacobianCost>(r, jac, n);
       problem.AddResidualBlock(fixed.get(), nullptr, u_best.data());
     } else {
@@ -1235,19 +1240,18 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       summary.profile_k_theta_factor.assign(np, NAN);
       summary.profile_t_z_factor.assign(np, NAN);
       summary.profile_cost.assign(np, NAN);
-      ParallelFor(np, options.Threads(), [&](int p) {
+      std::vector<std::vector<double>> points(np, u_best), r;
+      for (int p = 0; p < np; ++p) {
         const double s = np == 1 ? 0.0 : -span + 2.0 * span * p / (np - 1);
-        std::vector<double> v = u_best;
-        v[ik] += s * dir(0);
-        v[it] += s * dir(1);
-        ParameterVector pv = summary.final_parameters;
-        pv.SetFreeUnknowns(v.data());
-        std::vector<double> r(fit.num_residuals());
-        const bool ok = fit.Evaluate(pv.Tissue(), pv.Idisp(), r.data(), nullptr);
+        points[p][ik] += s * dir(0);
+        points[p][it] += s * dir(1);
         summary.profile_k_theta_factor[p] = std::exp(s * dir(0));
         summary.profile_t_z_factor[p] = std::exp(s * dir(1));
-        summary.profile_cost[p] = ok ? HalfSumOfSquares(r) : NAN;
-      });
+      }
+      std::vector<char> ok;
+      EvaluateAtPoints(fit, summary.final_parameters, points, -1, false, options.Threads(), &r,
+                       &ok);
+      for (int p = 0; p < np; ++p) summary.profile_cost[p] = ok[p] ? HalfSumOfSquares(r[p]) : NAN;
     }
   }
   count_simulations();

@@ -246,7 +246,9 @@ struct FitOptions {
   // the noise-only twins three of five end within 10 % of the noise with
   // it or without it (other ones).
   int offset_pass_iterations = 0;
-  int threads = 2;                        // parallel Jacobian columns
+  // Simulations in parallel: a Jacobian's probes and a joint fit's trials,
+  // each (point, trial) pair one task (calibrate/point_evaluation.h).
+  int threads = 2;
   // When set, asked before each parallel set of simulations for the
   // threads to use instead of `threads` (at least 1): a calibration batch
   // shares its cores among the fits still running, so the last fit of a
