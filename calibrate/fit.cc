@@ -658,9 +658,10 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   auto evaluate_all = [&](const ParameterVector& p, std::vector<TrialFit>* out, double* cost) {
     std::vector<TrialEvaluation> ev;
     std::vector<double> r(fit.num_residuals());
-    fit.Evaluate(p.Tissue(), p.Idisp(), r.data(), &ev);
+    const bool ok = fit.Evaluate(p.Tissue(), p.Idisp(), r.data(), &ev);
     *out = TrialFits(ev, fit, "fit");
-    if (cost) *cost = HalfSumOfSquares(r);
+    // A failed trial leaves its residuals unset: no cost, not a low one.
+    if (cost) *cost = ok ? HalfSumOfSquares(r) : NAN;
     if (validate) {
       validate->Evaluate(p.Tissue(), ValidationIdisp(*validate, p), nullptr, &ev);
       const std::vector<TrialFit> v = TrialFits(ev, *validate, "validate");
@@ -691,6 +692,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     summary.message = "every parameter is frozen";
     summary.trials = summary.initial_trials;
     summary.final_cost = summary.initial_cost;
+    count_simulations();
     stamp_wall_time();
     return summary;
   }
@@ -902,9 +904,14 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       // A secant pass that gains less per a Jacobian's worth of simulations
       // than secant_min_gain hands over (a long curved valley, where the
       // secant model mispredicts its steps).
-      if (secant_phase)
-        callback.EndOnStall(static_cast<long>(n) * static_cast<long>(fit.trials().size()),
-                            options.secant_min_gain);
+      if (secant_phase) {
+        // One finite-difference Jacobian's simulations (EvaluateAtPoints:
+        // an iDisp's probe simulates its own trial only).
+        long jacobian_simulations = 0;
+        for (int i : initial.free_indices())
+          jacobian_simulations += i < FieldElementParameters::kCount ? fit.num_trials() : 1;
+        callback.EndOnStall(jacobian_simulations, options.secant_min_gain);
+      }
       converge_on_window(&callback);
       // A tangent pass hands over once its fit RMSE is within
       // tangent_handover_ratio x the noise floor.
@@ -989,7 +996,9 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     r.tangent_jacobians = cost->tangent_jacobians();
     r.simulations = fit.simulations() - sims_before;
     r.unknowns = u;
-    r.cost = pass_cost;
+    // An unusable start has no cost (Ceres reports an initial cost of -1
+    // when the start point's first evaluation fails).
+    r.cost = ss.IsSolutionUsable() ? pass_cost : NAN;
     r.message = offset_message + coarse_message + secant_message + tangent_message +
                 (fd_messages.empty() ? (tangent_message.empty() ? pass_message : "") : fd_messages);
     r.converged = ss.IsSolutionUsable() && pass_converged;
@@ -1017,7 +1026,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     summary.near_optimal_min.assign(n, INFINITY);
     summary.near_optimal_max.assign(n, -INFINITY);
     for (const StartResult& r : summary.starts) {
-      if (!(r.cost <= options.near_optimal_factor * summary.starts[best].cost)) continue;
+      if (!r.usable || !(r.cost <= options.near_optimal_factor * summary.starts[best].cost)) continue;
       ++summary.near_optimal_starts;
       ParameterVector pv = initial;
       pv.SetFreeUnknowns(r.unknowns.data());
@@ -1245,8 +1254,14 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         const double s = np == 1 ? 0.0 : -span + 2.0 * span * p / (np - 1);
         points[p][ik] += s * dir(0);
         points[p][it] += s * dir(1);
-        summary.profile_k_theta_factor[p] = std::exp(s * dir(0));
-        summary.profile_t_z_factor[p] = std::exp(s * dir(1));
+        // The factors of the values simulated (SetFreeUnknowns clamps a
+        // point to the bounds).
+        ParameterVector pv = summary.final_parameters;
+        pv.SetFreeUnknowns(points[p].data());
+        summary.profile_k_theta_factor[p] =
+            pv.specs()[free[ik]].value / summary.final_parameters.specs()[free[ik]].value;
+        summary.profile_t_z_factor[p] =
+            pv.specs()[free[it]].value / summary.final_parameters.specs()[free[it]].value;
       }
       std::vector<char> ok;
       EvaluateAtPoints(fit, summary.final_parameters, points, -1, false, options.Threads(), &r,

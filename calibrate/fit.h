@@ -207,8 +207,9 @@ struct FitOptions {
   // (12.8-27 x their floors), which the tangent pass thus reaches cheaply.
   double tangent_handover_ratio = 10.0;
   int secant_columns = 2;
-  // A secant pass also ends when the last n * (fit trials) simulations (what
-  // one finite-difference Jacobian costs) lowered its cost by less than this
+  // A secant pass also ends when the last simulations of one
+  // finite-difference Jacobian (each free tissue parameter's probe simulates
+  // every fit trial, each iDisp's its own trial) lowered its cost by less than this
   // fraction: then finite differences make more progress per simulation.
   double secant_min_gain = 0.1;
   // With a factor above 1, each start's first pass runs at
@@ -369,7 +370,7 @@ struct StartResult {
   // Full Jacobians taken from tangents (in jacobian_evaluations; the others
   // there are finite-difference ones).
   long tangent_jacobians = 0;
-  long simulations = 0;           // of this start (each simulates every fit trial)
+  long simulations = 0;           // of this start, one per trial simulated
   // The coarse pass (FitOptions::coarse_step_factor): its simulations (at
   // the coarse step; not in `simulations`), iterations and end cost (of the
   // coarse model, mm^2); 0 and NAN without one.

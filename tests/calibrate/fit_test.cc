@@ -223,9 +223,16 @@ void CheckRunStatistics(const FitSummary* summary_) {
   EXPECT_NEAR(summary_->profile_cost[1], summary_->final_cost, 1e-9 * summary_->final_cost + 1e-12);
   // Accounting of every start: each iteration's cost is in the history, the
   // last one the start's final cost; the simulations are those of the
-  // evaluations: a cost-only one simulates once, a Jacobian n columns plus
-  // at most the point (its residuals may be reused); cache hits none.
+  // evaluations: a cost-only one simulates each fit trial once, a Jacobian
+  // each fit trial per free tissue column and its own trial per iDisp
+  // column (calibrate/point_evaluation.h), plus at most the point (its
+  // residuals may be reused); cache hits none.
   const int n = summary_->final_parameters.num_free();
+  long fit_trials = 0;
+  for (const TrialFit& t : summary_->trials) fit_trials += t.role == "fit" ? 1 : 0;
+  long per_jacobian = 0;
+  for (int i : summary_->final_parameters.free_indices())
+    per_jacobian += i < FieldElementParameters::kCount ? fit_trials : 1;
   long simulations = 0;
   for (const StartResult& r : summary_->starts) {
     ASSERT_EQ(r.history_cost.size(), static_cast<size_t>(r.iterations));
@@ -260,20 +267,23 @@ void CheckRunStatistics(const FitSummary* summary_) {
     // A tangent Jacobian simulates each fit trial once, with tangents, the
     // point included (a fallback to differences as a forward-difference one).
     const int c = std::min(n, FitOptions{}.secant_columns);
-    long fit_trials = 0;
-    for (const TrialFit& t : summary_->trials) fit_trials += t.role == "fit" ? 1 : 0;
     // (The tangent mode's finite-difference Jacobians: its fallbacks and
     // those of the passes after its handover.)
-    if (summary_->jacobian != "tangent") EXPECT_EQ(r.tangent_jacobians, 0);
+    if (summary_->jacobian != "tangent") {
+      EXPECT_EQ(r.tangent_jacobians, 0);
+    }
     const long differences = r.jacobian_evaluations - r.tangent_jacobians;
-    const long jacobian_min = fit_trials * r.tangent_jacobians + n * differences;
-    const long jacobian_max = fit_trials * r.tangent_jacobians + (n + 1) * differences;
+    const long jacobian_min = fit_trials * r.tangent_jacobians + per_jacobian * differences;
+    const long jacobian_max = fit_trials * r.tangent_jacobians + (per_jacobian + fit_trials) * differences;
     // The counters are the full passes' (the iDisp pass's simulations apart).
+    // A secant or directional probe simulates one trial at least, every fit
+    // trial at most.
     const long passes_simulations = r.simulations - r.offset_simulations;
-    EXPECT_GE(passes_simulations, r.residual_evaluations + jacobian_min + c * r.secant_evaluations +
-                                      r.directional_evaluations);
-    EXPECT_LE(passes_simulations, r.residual_evaluations + jacobian_max +
-                                      (c + 1) * r.secant_evaluations + 2 * r.directional_evaluations);
+    EXPECT_GE(passes_simulations, fit_trials * r.residual_evaluations + jacobian_min +
+                                      c * r.secant_evaluations + r.directional_evaluations);
+    EXPECT_LE(passes_simulations, fit_trials * r.residual_evaluations + jacobian_max +
+                                      (c + 1) * fit_trials * r.secant_evaluations +
+                                      2 * fit_trials * r.directional_evaluations);
     if (summary_->jacobian != "secant") {
       EXPECT_EQ(r.secant_evaluations, 0);
     }
@@ -672,7 +682,6 @@ class FitJointTest : public TwinFitTest {
  protected:
   static void SetUpTestSuite() {
     FitOptions o = TwinFitOptions();
-    o.profile_points = 0;
     o.fit_validation_trials = true;
     FitTwin("fit_joint_test", o);
   }
@@ -680,6 +689,7 @@ class FitJointTest : public TwinFitTest {
 
 TEST_F(FitJointTest, FitsTheRampTooWithItsOwnIdisp) {
   ASSERT_TRUE(summary_->IsSolutionUsable()) << summary_->message;
+  CheckRunStatistics(summary_);
   ASSERT_EQ(summary_->trials.size(), 2u);
   // Both trials are fitted (role "fit") and both reach the noise: the
   // truth, which made both, is a minimum of the joint cost at the noise.
@@ -704,10 +714,12 @@ TEST_F(FitJointTest, FitsTheRampTooWithItsOwnIdisp) {
   EXPECT_NE(json.find("no validation trial was held out"), std::string::npos);
 }
 
-TEST(FitFrozenTest, EveryParameterFrozenEndsAtTheStartWithItsWallTime) {
+TEST(FitFrozenTest, EveryParameterFrozenEndsAtTheStartWithItsWallTimeAndSimulations) {
   // With nothing free the fit only evaluates its start: converged, the
   // initial cost as the final one, and the time that took (every return of
-  // FitSpecimen stamps it; before session 18 this one reported 0 s).
+  // FitSpecimen stamps it; before session 18 this one reported 0 s) and the
+  // simulations: the start's sine and its validation ramp, 2 (before
+  // session 19: 0).
   const fs::path root = fs::temp_directory_path() / ("tessera_frozen." + std::to_string(::getpid()));
   double noise = 0.0;
   std::unique_ptr<PreparedSpecimen> twin(MakeTwin(root, &noise));
@@ -721,6 +733,40 @@ TEST(FitFrozenTest, EveryParameterFrozenEndsAtTheStartWithItsWallTime) {
   EXPECT_EQ(fit.final_cost, fit.initial_cost);
   EXPECT_GT(fit.initial_cost, 0.0);
   EXPECT_GT(fit.wall_time, 0.0);
+  EXPECT_EQ(fit.simulations, 2);
+}
+
+TEST(FitNoUsableStartTest, StartsThatCannotBeSimulatedHaveNoCostNotALowOne) {
+  // Every simulation fails: a negative rest duration, which alignment does
+  // not use and RunVBlockTrial rejects (SpecimenObjective turns the
+  // exception into a failed trial), as an unstable model's would fail.
+  // Every cost is then unknown (NaN), where the fit used to report an
+  // initial cost of 0 (the unset residuals summed) and each start Ceres's
+  // initial cost of -1 (what it reports when the first evaluation fails),
+  // which counted as near-optimal.
+  const fs::path root = fs::temp_directory_path() / ("tessera_unusable." + std::to_string(::getpid()));
+  double noise = 0.0;
+  std::unique_ptr<PreparedSpecimen> twin(MakeTwin(root, &noise));
+  ASSERT_NE(twin, nullptr);
+  FitOptions o = TwinFitOptions();
+  o.multistart = 2;
+  o.rig.rest_duration = -1.0;
+  const FitSummary fit = FitSpecimen(*twin, o);
+  fs::remove_all(root);
+  EXPECT_FALSE(fit.IsSolutionUsable());
+  EXPECT_NE(fit.message.find("no start gave a usable solution"), std::string::npos) << fit.message;
+  EXPECT_TRUE(std::isnan(fit.initial_cost)) << fit.initial_cost;
+  EXPECT_TRUE(std::isnan(fit.final_cost)) << fit.final_cost;
+  ASSERT_EQ(fit.starts.size(), 2u);
+  for (const StartResult& r : fit.starts) {
+    EXPECT_FALSE(r.usable);
+    EXPECT_TRUE(std::isnan(r.cost)) << r.cost;
+  }
+  EXPECT_EQ(fit.near_optimal_starts, 0);
+  // The start set's sine and ramp (2), then each start's first evaluation,
+  // which Ceres asks with the Jacobian: the point and its four probes
+  // (K_theta, T_z, DR, iDisp), one sine each (2 x 5).
+  EXPECT_EQ(fit.simulations, 12);
 }
 
 TEST(FitOptionsTest, RejectsBadOptions) {
