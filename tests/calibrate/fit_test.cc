@@ -17,47 +17,32 @@
 #include "io/specimen_pipeline.h"
 #include "io/specimen_yaml.h"
 #include "io/synthesize.h"
+#include "tests/testing/ci_twin.h"
 
 namespace tessera {
 namespace fs = std::filesystem;
 namespace {
 
-// The twin's base specimen (tests/data/twin-base.yaml): a coarse meniscus
-// (9 segments), one 10 s sine to fit and one ramp to validate; its truth is
-// the "optimized" set, its "initial" set differs in the four freed
-// parameters only.
-std::string TwinBaseYaml() {
-  std::ifstream in(std::string(TESSERA_SOURCE_DIR) + "/tests/data/twin-base.yaml");
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
+using testing::CiTwinBaseYaml;
 
-// Writes and synthesizes the twin under `root`; its surviving noise in *noise.
+// Writes and synthesizes the CI twin (tests/testing/ci_twin.h; its
+// "initial" set differs from the truth in the four freed parameters only)
+// under `root`; its surviving noise in *noise.
 // With foreign_ramp_k_theta (N/mm) > 0 the validation ramp's recording is
 // replaced by one of the same base with that K_theta in the truth (600): a
 // ramp recorded on another specimen, which the fit of the sine cannot
 // predict.
 PreparedSpecimen* MakeTwin(const fs::path& root, double* noise, double foreign_ramp_k_theta = 0.0) {
-  fs::create_directories(root);
-  std::ofstream(root / "base.yaml") << TwinBaseYaml();
-  std::ofstream(root / "twin.truth.yaml") << "schema_version: 1\ntruth: twin\nspecimen: base.yaml\nseed: 11\n";
-  const SynthesisSummary s =
-      Synthesize(LoadTruthYaml((root / "twin.truth.yaml").string()), (root / "out").string());
+  const SynthesisSummary s = testing::SynthesizeCiTwin(root, 11);
   if (!s.ok) return nullptr;
   *noise = s.surviving_displacement_noise;
   if (foreign_ramp_k_theta > 0.0) {
-    std::string base = TwinBaseYaml();
+    std::string base = CiTwinBaseYaml();
     const std::string truth_k = "k_theta_N_per_mm: 600";  // the optimized set's (the truth)
     const size_t at = base.find(truth_k);
     if (at == std::string::npos) return nullptr;
     base.replace(at, truth_k.size(), "k_theta_N_per_mm: " + std::to_string(foreign_ramp_k_theta));
-    fs::create_directories(root / "other");
-    std::ofstream(root / "other" / "base.yaml") << base;
-    std::ofstream(root / "other" / "twin.truth.yaml")
-        << "schema_version: 1\ntruth: twin\nspecimen: base.yaml\nseed: 12\n";
-    if (!Synthesize(LoadTruthYaml((root / "other" / "twin.truth.yaml").string()),
-                    (root / "other" / "out").string())
-             .ok)
-      return nullptr;
+    if (!testing::SynthesizeCiTwin(root / "other", 12, base).ok) return nullptr;
     fs::copy_file(root / "other" / "out" / "data" / "twin-ramp.csv", root / "out" / "data" / "twin-ramp.csv",
                   fs::copy_options::overwrite_existing);
   }

@@ -14,12 +14,13 @@
 #include "io/specimen_pipeline.h"
 #include "io/specimen_yaml.h"
 #include "io/synthesize.h"
+#include "tests/testing/ci_twin.h"
 
 namespace tessera {
 namespace fs = std::filesystem;
 namespace {
 
-// The CI twin (tests/data/twin-base.yaml: 9 segments, a 10 s sine and a
+// The CI twin (tests/testing/ci_twin.h: 9 segments, a 10 s sine and a
 // 5 s ramp), synthesized once; the objective holds both trials (role ""),
 // as a joint fit's does, so a point has two trials to simulate.
 class PointEvaluationTest : public ::testing::Test {
@@ -27,15 +28,7 @@ class PointEvaluationTest : public ::testing::Test {
   static void SetUpTestSuite() {
     root_ = new fs::path(fs::temp_directory_path() /
                          ("tessera_point_evaluation." + std::to_string(::getpid())));
-    fs::create_directories(*root_);
-    std::ifstream in(std::string(TESSERA_SOURCE_DIR) + "/tests/data/twin-base.yaml");
-    std::ofstream(*root_ / "base.yaml")
-        << std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-    std::ofstream(*root_ / "twin.truth.yaml")
-        << "schema_version: 1\ntruth: twin\nspecimen: base.yaml\nseed: 11\n";
-    ASSERT_TRUE(Synthesize(LoadTruthYaml((*root_ / "twin.truth.yaml").string()),
-                           (*root_ / "out").string())
-                    .ok);
+    ASSERT_TRUE(testing::SynthesizeCiTwin(*root_, 11).ok);
     prepared_ = new PreparedSpecimen(
         PrepareSpecimen(LoadSpecimenYaml((*root_ / "out" / "twin.yaml").string())));
     objective_ = new SpecimenObjective(*prepared_, "", RigOptions{});

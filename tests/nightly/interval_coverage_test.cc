@@ -26,6 +26,7 @@
 #include "io/specimen_pipeline.h"
 #include "io/specimen_yaml.h"
 #include "io/synthesize.h"
+#include "tests/testing/ci_twin.h"
 
 namespace tessera {
 namespace fs = std::filesystem;
@@ -38,11 +39,7 @@ TEST(IntervalCoverageTest, TruthInsideThe95PercentIntervalsOverNoiseSeeds) {
   const fs::path root =
       fs::temp_directory_path() / ("tessera_interval_coverage." + std::to_string(::getpid()));
   fs::create_directories(root);
-  {
-    std::ifstream in(std::string(TESSERA_SOURCE_DIR) + "/tests/data/twin-base.yaml");
-    std::ofstream(root / "base.yaml")
-        << std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  }
+  std::ofstream(root / "base.yaml") << testing::CiTwinBaseYaml();
   FitOptions o;
   o.frozen = {"k_theta_r", "k_theta_z", "k_r", "k_rz", "k_z", "t_theta", "t_r", "toe_half_length"};
   o.profile_points = 0;
