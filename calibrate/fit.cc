@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <map>
 #include <memory>
 #include <cmath>
 #include <cstdio>
@@ -14,6 +15,7 @@
 #include <ceres/ceres.h>
 
 #include "calibrate/convergence_window.h"
+#include "calibrate/idisp_projection.h"
 #include "calibrate/linearity_check.h"
 #include "calibrate/noise_floor.h"
 #include "calibrate/parallel_for.h"
@@ -50,12 +52,42 @@ namespace {
 // that Ceres accepts, the covariance at the optimum).
 class SpecimenCost : public ceres::CostFunction {
  public:
+  // projected_trials (one entry per trial, or empty: none): the trials
+  // whose iDisp is projected out. `parameters` then hold those iDisps
+  // frozen (TissueOnly), at the values the trials are simulated with, and
+  // every point's residuals of those trials are those at their best iDisps
+  // (calibrate/idisp_projection.h); a trial whose iDisp the user froze
+  // keeps its residuals.
   SpecimenCost(const SpecimenObjective& objective, const ParameterVector& parameters,
-               const FitOptions& options)
+               const FitOptions& options, std::vector<char> projected_trials = {})
       : objective_(objective), parameters_(parameters), options_(options),
-        lower_(parameters.LowerUnknowns()), upper_(parameters.UpperUnknowns()) {
+        lower_(parameters.LowerUnknowns()), upper_(parameters.UpperUnknowns()),
+        projected_trials_(std::move(projected_trials)),
+        project_(std::count(projected_trials_.begin(), projected_trials_.end(), 1) > 0) {
     set_num_residuals(objective.num_residuals());
     mutable_parameter_block_sizes()->push_back(parameters.num_free());
+    if (project_) {
+      const std::vector<double> idisp = parameters.Idisp();
+      if (projected_trials_.size() != idisp.size() ||
+          static_cast<int>(idisp.size()) != objective.num_trials())
+        throw std::logic_error("SpecimenCost: one projected_trials entry per trial expected");
+      for (size_t t = 0; t < idisp.size(); ++t) {
+        const ParameterSpec& spec = parameters.specs()[FieldElementParameters::kCount + t];
+        idisp_sim_.push_back(units::MToMm(idisp[t]));
+        idisp_lower_.push_back(spec.lower);
+        idisp_upper_.push_back(spec.upper);
+      }
+    }
+  }
+
+  // With project_idisps: the best iDisps (mm, one per trial) at a point
+  // whose residuals this cost has evaluated; false for another point.
+  bool ProjectedIdisps(const std::vector<double>& u, std::vector<double>* idisp_mm) const {
+    std::lock_guard<std::mutex> lock(cache_mutex_);
+    const auto it = projected_.find(u);
+    if (it == projected_.end()) return false;
+    *idisp_mm = it->second;
+    return true;
   }
 
   // Secant updates on (true) or every Jacobian by finite differences.
@@ -193,6 +225,42 @@ class SpecimenCost : public ceres::CostFunction {
     if (have_r0) out.push_back(r0);
     std::vector<char> ok;
     EvaluateAtPoints(objective_, parameters_, points, 0, have_r0, options_.Threads(), &out, &ok);
+    if (project_) Project(points, have_r0, ok, &out);
+    // A probe whose simulation failed (went unstable) about a point whose
+    // own simulation did not: the same difference from the other side of
+    // the point, where that is inside the bounds. Without it the Jacobian
+    // fails, and Ceres ends the start there ("Residual and Jacobian
+    // evaluation failed"), its result unusable.
+    if (want_jacobian && ok[0]) {
+      std::vector<std::vector<double>> retry{u}, retry_out{out[0]};
+      std::vector<size_t> which;
+      for (size_t i = 1; i < points.size(); ++i) {
+        if (ok[i]) continue;
+        Probe q = probes[i - 1];
+        q.h = -q.h;
+        q.v = u;
+        bool inside = true;
+        for (int k = 0; k < n; ++k) {
+          q.v[k] += q.column < 0 ? q.h * e[k] : (k == q.column ? q.h : 0.0);
+          inside = inside && q.v[k] >= lower_[k] && q.v[k] <= upper_[k];
+        }
+        if (!inside) continue;
+        probes[i - 1] = q;
+        retry.push_back(q.v);
+        which.push_back(i);
+      }
+      if (!which.empty()) {
+        std::vector<char> retry_ok;
+        EvaluateAtPoints(objective_, parameters_, retry, 0, true, options_.Threads(), &retry_out, &retry_ok);
+        if (project_) Project(retry, true, retry_ok, &retry_out);
+        for (size_t j = 0; j < which.size(); ++j) {
+          points[which[j]] = retry[j + 1];
+          out[which[j]] = std::move(retry_out[j + 1]);
+          ok[which[j]] = retry_ok[j + 1];
+        }
+        probe_retries_ += static_cast<long>(which.size());
+      }
+    }
     r0 = std::move(out[0]);
     std::vector<std::vector<double>> rc(out.begin() + 1, out.end());
     if (!want_jacobian) {
@@ -239,6 +307,7 @@ class SpecimenCost : public ceres::CostFunction {
 
   long residual_evaluations() const { return residual_evaluations_; }
   long tangent_fallbacks() const { return tangent_fallbacks_; }
+  long probe_retries() const { return probe_retries_; }
   long tangent_jacobians() const { return tangent_jacobians_; }
   long jacobian_evaluations() const { return jacobian_evaluations_; }
   long secant_evaluations() const { return secant_evaluations_; }
@@ -289,6 +358,20 @@ class SpecimenCost : public ceres::CostFunction {
     for (const std::vector<double>& j : jt)
       for (double v : j)
         if (!(std::abs(v) <= kMaxTangentSlope)) return false;
+    if (project_) {
+      std::vector<double> best(trials);
+      for (int t = 0; t < trials; ++t) {
+        best[t] = idisp_sim_[t];
+        if (!projected_trials_[t]) continue;
+        const ObjectiveTrial& trial = objective_.trials()[t];
+        const ProjectedIdisp pi = ProjectTrialResiduals(idisp_sim_[t], idisp_lower_[t], idisp_upper_[t],
+                                                        trial.residual_count, r.data() + trial.residual_offset);
+        ProjectTrialJacobian(pi, trial.residual_count, n, jt[t].data());
+        best[t] = pi.idisp;
+      }
+      std::lock_guard<std::mutex> lock(cache_mutex_);
+      projected_[u] = best;
+    }
     std::copy(r.begin(), r.end(), residuals);
     for (int t = 0; t < trials; ++t)
       std::copy(jt[t].begin(), jt[t].end(),
@@ -326,10 +409,50 @@ class SpecimenCost : public ceres::CostFunction {
                  Eigen::Map<RowMajorMatrix>(j, m, n));
   }
 
+  // Projects the iDisps out of EvaluateAtPoints's residuals at `points`
+  // (point 0 the reference): every pair that holds simulated residuals,
+  // i.e. all but those of a known reference (have_r0: its residuals, and
+  // the pairs that copied them, are projected already). Records point 0's
+  // best iDisps.
+  void Project(const std::vector<std::vector<double>>& points, bool have_r0, const std::vector<char>& ok,
+               std::vector<std::vector<double>>* out) const {
+    const int trials = objective_.num_trials();
+    ParameterVector p0 = parameters_;
+    p0.SetFreeUnknowns(points[0].data());
+    const FieldElementParameters tissue0 = p0.Tissue();
+    const std::vector<double> idisp0 = p0.Idisp();
+    std::vector<double> best;
+    if (ok[0] && !have_r0) best = idisp_sim_;  // point 0 freshly simulated
+    for (size_t i = 0; i < points.size(); ++i) {
+      if (!ok[i]) continue;
+      ParameterVector pi = parameters_;
+      pi.SetFreeUnknowns(points[i].data());
+      const FieldElementParameters tissue = pi.Tissue();
+      const std::vector<double> idisp = pi.Idisp();
+      for (int t = 0; t < trials; ++t) {
+        const bool known = have_r0 && (i == 0 || SameTrialInputs(tissue0, idisp0[t], tissue, idisp[t]));
+        if (known || !projected_trials_[t]) continue;
+        const ObjectiveTrial& trial = objective_.trials()[t];
+        const ProjectedIdisp pt = ProjectTrialResiduals(idisp_sim_[t], idisp_lower_[t], idisp_upper_[t],
+                                                        trial.residual_count,
+                                                        (*out)[i].data() + trial.residual_offset);
+        if (i == 0) best[t] = pt.idisp;
+      }
+    }
+    if (!best.empty()) {
+      std::lock_guard<std::mutex> lock(cache_mutex_);
+      projected_[points[0]] = best;
+    }
+  }
+
   const SpecimenObjective& objective_;
   const ParameterVector parameters_;
   const FitOptions& options_;
   const std::vector<double> lower_, upper_;
+  const std::vector<char> projected_trials_;
+  const bool project_;
+  std::vector<double> idisp_sim_, idisp_lower_, idisp_upper_;  // mm, per trial
+  mutable std::map<std::vector<double>, std::vector<double>> projected_;
   bool secant_ = false;
   bool tangent_ = false;
   bool directional_ = false;
@@ -346,7 +469,7 @@ class SpecimenCost : public ceres::CostFunction {
   mutable std::vector<double> last_residual_u_, last_residual_;
   mutable std::atomic<long> residual_evaluations_{0}, jacobian_evaluations_{0},
       secant_evaluations_{0}, directional_evaluations_{0}, jacobian_cache_hits_{0},
-      residual_cache_hits_{0}, tangent_fallbacks_{0}, tangent_jacobians_{0};
+      residual_cache_hits_{0}, tangent_fallbacks_{0}, tangent_jacobians_{0}, probe_retries_{0};
 };
 
 // A cost function that returns given residuals and Jacobian (those of the
@@ -583,6 +706,8 @@ bool FitOptions::IsValid(std::string* error) const {
     return fail("linearity_factor must be 0 (off) or >= 1");
   if (!(multistart_spread >= 0)) return fail("multistart_spread must be >= 0");
   if (offset_pass_iterations < 0) return fail("offset_pass_iterations must be >= 0");
+  if (project_idisps && compute_covariance && covariance_step == 0)
+    return fail("project_idisps needs covariance_step > 0 (the fit's last Jacobian has no iDisp columns)");
   if (line_search_gradient != "directional" && line_search_gradient != "full")
     return fail("line_search_gradient must be directional or full, got '" + line_search_gradient + "'");
   if (jacobian != "finite_differences" && jacobian != "secant" && jacobian != "tangent")
@@ -636,6 +761,15 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   summary.seed = options.seed;
   summary.jacobian = options.jacobian;
   summary.line_search_gradient = options.line_search_gradient;
+  // FitOptions::project_idisps: the trials whose iDisp is free are
+  // projected out, while some tissue parameter is free to fit.
+  const bool project =
+      options.project_idisps && initial.HasFreeIdisp() && initial.TissueOnly().num_free() > 0;
+  std::vector<char> projected_trials(fit.num_trials(), 0);
+  if (project)
+    for (int i : initial.free_indices())
+      if (i >= FieldElementParameters::kCount) projected_trials.at(i - FieldElementParameters::kCount) = 1;
+  summary.project_idisps = project;
   summary.time_step = options.rig.time_step;
   summary.rest = options.rig.rest_duration;
   summary.model_effects = options.rig.effects;
@@ -707,9 +841,6 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       problem->SetParameterUpperBound(u, static_cast<int>(k), hi[k]);
     }
   };
-  auto add_bounded = [&](ceres::Problem* problem, SpecimenCost* cost, double* u) {
-    add_bounded_by(problem, cost, u, lower, upper);
-  };
   std::mt19937_64 rng(options.seed);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   int best = -1;
@@ -735,9 +866,25 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     ceres::Problem::Options po;
     po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     ceres::Problem problem(po);
-    costs.push_back(std::make_unique<SpecimenCost>(fit, initial, options));
+    // Ceres's unknowns x: u, or with project_idisps u's free tissue
+    // unknowns, every trial simulated at this start's iDisp and its
+    // residuals at its best (FitOptions::project_idisps).
+    ParameterVector at_start = initial;
+    at_start.SetFreeUnknowns(u.data());
+    const ParameterVector x_parameters = project ? at_start.TissueOnly() : initial;
+    const std::vector<char> x_projected = project ? projected_trials : std::vector<char>{};
+    std::vector<int> x_of;  // x[j] is u[x_of[j]]
+    for (int k = 0; k < n; ++k)
+      if (!project || initial.free_indices()[k] < FieldElementParameters::kCount) x_of.push_back(k);
+    std::vector<double> x, x_lower, x_upper;
+    for (int k : x_of) {
+      x.push_back(u[k]);
+      x_lower.push_back(lower[k]);
+      x_upper.push_back(upper[k]);
+    }
+    costs.push_back(std::make_unique<SpecimenCost>(fit, x_parameters, options, x_projected));
     SpecimenCost* cost = costs.back().get();
-    add_bounded(&problem, cost, u.data());
+    add_bounded_by(&problem, cost, x.data(), x_lower, x_upper);
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_QR;
     so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -818,10 +965,8 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       return pass_iterations;
     };
     std::string offset_message;
-    ParameterVector at_start = initial;
-    at_start.SetFreeUnknowns(u.data());
     const ParameterVector offsets = at_start.IdispsOnly();
-    if (options.offset_pass_iterations > 0 && offsets.num_free() > 0 && offsets.num_free() < n) {
+    if (!project && options.offset_pass_iterations > 0 && offsets.num_free() > 0 && offsets.num_free() < n) {
       // The iDisp pass: the fit's objective over the free iDisps alone, the
       // tissue at this start's values; the full passes go on from its end
       // point when its solution is usable.
@@ -854,7 +999,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         const std::vector<int>& sub = offsets.free_indices();
         for (size_t j = 0; j < sub.size(); ++j)
           for (size_t k = 0; k < full.size(); ++k)
-            if (full[k] == sub[j]) u[k] = uo[j];
+            if (full[k] == sub[j]) x[k] = uo[j];
       }
       offset_message = "iDisp pass: " + (callback.converged() ? callback.message() : offset_summary.message) +
                        (usable ? "; " : " (not usable: the full passes begin at the start); ");
@@ -866,11 +1011,11 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       // start to its window's convergence; the fine passes go on from its
       // end point when its solution is usable, else from the start.
       const long coarse_before = coarse_fit->simulations();
-      std::vector<double> uc = u;
-      auto coarse_cost_function = std::make_unique<SpecimenCost>(*coarse_fit, initial, options);
+      std::vector<double> uc = x;
+      auto coarse_cost_function = std::make_unique<SpecimenCost>(*coarse_fit, x_parameters, options, x_projected);
       SpecimenCost* coarse_cost = coarse_cost_function.get();
       ceres::Problem coarse_problem(po);
-      add_bounded(&coarse_problem, coarse_cost, uc.data());
+      add_bounded_by(&coarse_problem, coarse_cost, uc.data(), x_lower, x_upper);
       coarse_cost->set_directional_line_search(options.line_search_gradient == "directional");
       coarse_cost->RequireFiniteDifferenceJacobian();
       so.line_search_interpolation_type = interpolation;
@@ -882,7 +1027,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       const bool usable = coarse_summary.IsSolutionUsable();
       if (usable) {
         r.coarse_cost = std::min(coarse_summary.initial_cost, callback.lowest_accepted());
-        u = uc;
+        x = uc;
       }
       char head[64];
       std::snprintf(head, sizeof(head), "coarse pass (h x %d): ", options.coarse_step_factor);
@@ -908,7 +1053,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         // One finite-difference Jacobian's simulations (EvaluateAtPoints:
         // an iDisp's probe simulates its own trial only).
         long jacobian_simulations = 0;
-        for (int i : initial.free_indices())
+        for (int i : x_parameters.free_indices())
           jacobian_simulations += i < FieldElementParameters::kCount ? fit.num_trials() : 1;
         callback.EndOnStall(jacobian_simulations, options.secant_min_gain);
       }
@@ -924,11 +1069,11 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       }
       so.callbacks.clear();
       so.callbacks.push_back(&callback);
-      const std::vector<double> u_before = u;
+      const std::vector<double> x_before = x;
       ceres::Solver::Summary pass_summary;
       ceres::Solve(so, &problem, &pass_summary);
       if (pass > 0 && !pass_summary.IsSolutionUsable()) {
-        u = u_before;  // keep the last usable pass
+        x = x_before;  // keep the last usable pass
         break;
       }
       ++passes;
@@ -993,14 +1138,33 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     r.jacobian_cache_hits = cost->jacobian_cache_hits();
     r.residual_cache_hits = cost->residual_cache_hits();
     r.tangent_fallbacks = cost->tangent_fallbacks();
+    r.probe_retries = cost->probe_retries();
     r.tangent_jacobians = cost->tangent_jacobians();
     r.simulations = fit.simulations() - sims_before;
+    // Back into the full unknowns; the projected iDisps are those of the
+    // point the passes ended at (u = iDisp / 1 mm).
+    for (size_t j = 0; j < x_of.size(); ++j) u[x_of[j]] = x[j];
+    std::string projection_message;
+    if (project) {
+      std::vector<double> idisp_mm;
+      if (cost->ProjectedIdisps(x, &idisp_mm)) {
+        for (int k = 0; k < n; ++k) {
+          const int i = initial.free_indices()[k];
+          if (i >= FieldElementParameters::kCount) u[k] = idisp_mm.at(i - FieldElementParameters::kCount);
+        }
+      } else if (ss.IsSolutionUsable()) {
+        // Every point Ceres returns was evaluated by this cost; kept as a
+        // check, never silent.
+        projection_message = "; the end point's projected iDisps are unknown: the start's are kept";
+      }
+    }
     r.unknowns = u;
     // An unusable start has no cost (Ceres reports an initial cost of -1
     // when the start point's first evaluation fails).
     r.cost = ss.IsSolutionUsable() ? pass_cost : NAN;
     r.message = offset_message + coarse_message + secant_message + tangent_message +
-                (fd_messages.empty() ? (tangent_message.empty() ? pass_message : "") : fd_messages);
+                (fd_messages.empty() ? (tangent_message.empty() ? pass_message : "") : fd_messages) +
+                projection_message;
     r.converged = ss.IsSolutionUsable() && pass_converged;
     r.usable = ss.IsSolutionUsable();
     summary.starts.push_back(r);

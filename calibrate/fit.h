@@ -6,8 +6,13 @@
 // thesis ran its ramps with the sine's optimum).
 //
 // Method: bounded trust-region Levenberg-Marquardt (ceres::Solve) on the
-// scaled unknowns of ParameterVector; the Jacobian by forward differences,
-// its columns simulated in parallel (one ODE world per thread), or (jacobian
+// scaled unknowns of ParameterVector, the iDisps projected out (each
+// evaluation with every trial's best iDisp in closed form, the tissue
+// parameters Ceres's unknowns: FitOptions::project_idisps,
+// calibrate/idisp_projection.h); the Jacobian by forward differences,
+// its columns simulated in parallel (one ODE world per thread), a probe
+// whose simulation fails taken again from the other side of its point,
+// or (jacobian
 // "tangent") from forward sensitivities in each start's first pass; the trial
 // points of Ceres's projected line search get directional Jacobians (exact
 // along the line: one simulation instead of n), the points it accepts full
@@ -247,6 +252,29 @@ struct FitOptions {
   // the noise-only twins three of five end within 10 % of the noise with
   // it or without it (other ones).
   int offset_pass_iterations = 0;
+  // Project the iDisps out of every pass (calibrate/idisp_projection.h):
+  // under force control a trial's residuals depend on its iDisp as an
+  // offset, so Ceres fits the free tissue parameters alone, each evaluation
+  // with every fit trial's best iDisp (clamped to its bounds), and the
+  // start's iDisps only set where the trials are simulated. A Jacobian
+  // then costs one probe per free tissue parameter (an iDisp's probe is
+  // gone) and no step is spent on the offsets. The start's result, the
+  // covariance and every later check use the full unknowns, with the
+  // projected iDisps. Needs covariance_step > 0 when compute_covariance
+  // (the covariance's Jacobian over every unknown); the iDisp pass does
+  // not run with it. A trial whose iDisp the user froze keeps it.
+  // Measured (session 20, docs/benchmarks.md): on the shipped specimens
+  // Ceres reaches the DOE's RMSE with 1/5.2-1/28 of the DOE's simulations
+  // on all five (off: two of five), the fits ending in other minima at
+  // 0.89-1.12 x the costs of the fits with fitted iDisps; the noise-only
+  // twins end within 10 % of the stated noise on four of five (off:
+  // three), in 19 % fewer simulations, 2R medial narrow's at 1.58 x. But
+  // the nightly twins' multistart fits (tests/nightly/
+  // determined_truth_test.cc) then end in sine minima whose ramps reject
+  // them (validation fails), so nothing is called determined: off by
+  // default, as the tangent Jacobians (session 16) and the 40 ms step
+  // (session 18) for the same reason.
+  bool project_idisps = false;
   // Simulations in parallel: a Jacobian's probes and a joint fit's trials,
   // each (point, trial) pair one task (calibrate/point_evaluation.h).
   int threads = 2;
@@ -367,6 +395,9 @@ struct StartResult {
   // jacobian "tangent": Jacobians whose tangents failed or grew without
   // bound and were taken by finite differences instead.
   long tangent_fallbacks = 0;
+  // Finite-difference probes simulated again from the other side of their
+  // point after their simulation failed (SpecimenCost).
+  long probe_retries = 0;
   // Full Jacobians taken from tangents (in jacobian_evaluations; the others
   // there are finite-difference ones).
   long tangent_jacobians = 0;
@@ -425,6 +456,7 @@ struct FitSummary {
   std::uint64_t seed = 0;
   std::string jacobian;            // FitOptions::jacobian used
   std::string line_search_gradient;  // FitOptions::line_search_gradient used
+  bool project_idisps = false;     // FitOptions::project_idisps used (with free iDisps)
   double time_step = 0.0;          // s, of every simulation (FitOptions::rig)
   // The fit trials' noise floor (pooled, m; NAN if unknown) and the extra
   // starts it called for (FitOptions::extra_starts).

@@ -70,6 +70,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("seed", static_cast<double>(s.seed));
   j.Set("jacobian", s.jacobian);
   j.Set("line_search_gradient", s.line_search_gradient);
+  j.Set("idisps", s.project_idisps ? "projected" : "fitted");
   j.Set("time_step_s", s.time_step);
   j.Set("rest_s", s.rest);
   j.Set("model_effects", EffectSetToJson(s.model_effects));
@@ -208,6 +209,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
     st.Set("jacobian_cache_hits", static_cast<double>(r.jacobian_cache_hits));
     st.Set("residual_cache_hits", static_cast<double>(r.residual_cache_hits));
     st.Set("tangent_fallbacks", static_cast<double>(r.tangent_fallbacks));
+    st.Set("probe_retries", static_cast<double>(r.probe_retries));
     st.Set("tangent_jacobian_evaluations", static_cast<double>(r.tangent_jacobians));
     st.Set("coarse_simulations", static_cast<double>(r.coarse_simulations));
     st.Set("coarse_iterations", r.coarse_iterations);

@@ -159,4 +159,20 @@ ParameterVector ParameterVector::IdispsOnly() const {
   return v;
 }
 
+ParameterVector ParameterVector::TissueOnly() const {
+  ParameterVector v = *this;
+  v.free_.clear();
+  for (int i : free_) {
+    if (i >= FieldElementParameters::kCount) v.specs_[i].frozen = true;
+    else v.free_.push_back(i);
+  }
+  return v;
+}
+
+bool ParameterVector::HasFreeIdisp() const {
+  for (int i : free_)
+    if (i >= FieldElementParameters::kCount) return true;
+  return false;
+}
+
 }  // namespace tessera

@@ -63,6 +63,12 @@ class ParameterVector {
   // The same parameters with every tissue parameter held at its value here:
   // the unknowns left are the free iDisps (none if they are frozen here).
   ParameterVector IdispsOnly() const;
+  // The same parameters with every iDisp held at its value here: the
+  // unknowns left are the free tissue parameters (calibrate/
+  // idisp_projection.h: the iDisps projected out of a fit).
+  ParameterVector TissueOnly() const;
+  // True when some iDisp is free here.
+  bool HasFreeIdisp() const;
 
  private:
   double ToUnknown(const ParameterSpec& s, double v) const;

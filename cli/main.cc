@@ -85,6 +85,8 @@ const char kUsage[] =
     "           within R x the noise floor; default 10, 0: at the tangent pass's end)\n"
     "           [--coarse-factor N] (first pass at N x the time step; default 1: none)\n"
     "           [--offset-pass N] (each start first fits its iDisps alone, N iterations)\n"
+    "           [--project-idisps on|off] (Ceres fits the tissue alone, each trial at\n"
+    "           its best iDisp: calibrate/idisp_projection.h)\n"
     "           [--line-search-gradient directional|full] [--monotonic-steps]\n"
     "           [--effect SPEC]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
@@ -321,6 +323,10 @@ int RunCalibrate(int argc, char** argv) {
       o.fit.tangent_handover_ratio = ParseNumber(arg, value(), 0, 1e6);
     else if (arg == "--jacobian") {
       o.fit.jacobian = value();
+    } else if (arg == "--project-idisps") {
+      const std::string v = value();
+      if (v != "on" && v != "off") throw UsageError("--project-idisps must be on or off, got '" + v + "'");
+      o.fit.project_idisps = v == "on";
     } else if (arg == "--offset-pass")
       o.fit.offset_pass_iterations = static_cast<int>(ParseNumber(arg, value(), 0, 1000));
     else if (arg == "--coarse-factor")

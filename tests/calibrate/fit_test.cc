@@ -215,9 +215,11 @@ void CheckRunStatistics(const FitSummary* summary_) {
   const int n = summary_->final_parameters.num_free();
   long fit_trials = 0;
   for (const TrialFit& t : summary_->trials) fit_trials += t.role == "fit" ? 1 : 0;
+  // With the iDisps projected out (FitOptions::project_idisps) Ceres's
+  // unknowns are the free tissue ones: no iDisp column.
   long per_jacobian = 0;
   for (int i : summary_->final_parameters.free_indices())
-    per_jacobian += i < FieldElementParameters::kCount ? fit_trials : 1;
+    per_jacobian += i < FieldElementParameters::kCount ? fit_trials : (summary_->project_idisps ? 0 : 1);
   long simulations = 0;
   for (const StartResult& r : summary_->starts) {
     ASSERT_EQ(r.history_cost.size(), static_cast<size_t>(r.iterations));
@@ -263,12 +265,16 @@ void CheckRunStatistics(const FitSummary* summary_) {
     // The counters are the full passes' (the iDisp pass's simulations apart).
     // A secant or directional probe simulates one trial at least, every fit
     // trial at most.
+    // A failed probe simulated again from the other side of its point
+    // (probe_retries) simulates as many trials as the probe.
     const long passes_simulations = r.simulations - r.offset_simulations;
     EXPECT_GE(passes_simulations, fit_trials * r.residual_evaluations + jacobian_min +
-                                      c * r.secant_evaluations + r.directional_evaluations);
+                                      c * r.secant_evaluations + r.directional_evaluations +
+                                      r.probe_retries);
     EXPECT_LE(passes_simulations, fit_trials * r.residual_evaluations + jacobian_max +
                                       (c + 1) * fit_trials * r.secant_evaluations +
-                                      2 * fit_trials * r.directional_evaluations);
+                                      2 * fit_trials * r.directional_evaluations +
+                                      fit_trials * r.probe_retries);
     if (summary_->jacobian != "secant") {
       EXPECT_EQ(r.secant_evaluations, 0);
     }
@@ -492,6 +498,7 @@ class FitOffsetPassTest : public TwinFitTest {
   static void SetUpTestSuite() {
     FitOptions o = TwinFitOptions();
     o.offset_pass_iterations = 5;
+    o.project_idisps = false;  // the iDisp pass runs where the iDisps are unknowns
     FitTwin("fit_offset_pass_test", o);
   }
 };
@@ -547,6 +554,99 @@ TEST_F(FitOffsetPassTest, FitsTheIdispsAloneFirstThenEveryFreeParameter) {
   EXPECT_TRUE(std::isnan(idisp_alone.starts[0].offset_cost));
 }
 
+// The iDisps projected out (FitOptions::project_idisps): Ceres fits K_theta,
+// T_z and DR (the twin's free tissue parameters), each evaluation with the
+// sine's best iDisp. It reaches the noise like the full fit, its Jacobians
+// have no iDisp column (3 probes instead of 4), and the iDisp it reports
+// is the projection's: the final evaluation, simulated at that iDisp, has
+// the cost the passes ended at.
+class FitProjectedIdispTest : public TwinFitTest {
+ protected:
+  static void SetUpTestSuite() {
+    FitOptions o = TwinFitOptions();
+    o.project_idisps = true;
+    o.multistart = 2;  // two starts, so a parameter can be confirmed (determined)
+    FitTwin("fit_projected_idisp_test", o);
+  }
+};
+
+TEST_F(FitProjectedIdispTest, FitsTheTissueWithEachTrialAtItsBestIdisp) {
+  ASSERT_TRUE(summary_->project_idisps);
+  CheckReachesTheNoise(summary_, noise_);
+  ASSERT_EQ(summary_->starts.size(), 2u);
+  const StartResult& r = summary_->starts[0].cost <= summary_->starts[1].cost ? summary_->starts[0]
+                                                                              : summary_->starts[1];
+  // The passes' cost (residuals projected from simulations at the start's
+  // iDisp) and the final evaluation's (simulated at the projected iDisp)
+  // differ by the shift law's error only (idisp_projection_test: below
+  // 1e-4 mm per mm of shift on every residual; the shift here is < 1 mm,
+  // the cost ~ m s^2 / 2 with s ~ 0.002 mm, so a relative 0.1 is far above
+  // it: kSameCost).
+  constexpr double kSameCost = 0.1;
+  EXPECT_NEAR(summary_->final_cost, r.cost, kSameCost * r.cost);
+  // The reported iDisp is the best one for the fitted tissue: moving it by
+  // +-5 um (simulated) raises the sine's cost, by m (5 um)^2 / 2 = 0.0125
+  // mm^2 for m ~ 1000 samples (the parabola of idisp_projection_test),
+  // far above the shift law's error.
+  {
+    const SpecimenObjective sine(*prepared_, "fit", RigOptions{});
+    ParameterVector p = summary_->final_parameters;
+    const double d = p.Idisp().at(0);
+    for (double delta_mm : {-0.005, 0.005}) {
+      std::vector<double> residuals(sine.num_residuals());
+      ASSERT_TRUE(sine.Evaluate(p.Tissue(), {d + units::MmToM(delta_mm)}, residuals.data(), nullptr));
+      double cost = 0.0;
+      for (double v : residuals) cost += 0.5 * v * v;
+      const double rise = 0.5 * sine.num_residuals() * delta_mm * delta_mm;
+      EXPECT_NEAR(cost, summary_->final_cost + rise, 0.05 * rise) << delta_mm;
+    }
+  }
+  // A Jacobian is one probe per free tissue parameter: the simulations of
+  // every Jacobian and cost are counted by CheckRunStatistics with no iDisp
+  // column. The truth's iDisp (the optimized set's) is within the fit's
+  // interval, like every determined parameter's.
+  CheckDeterminedParametersHoldTheTruth(summary_, prepared_);
+  const std::string json = FitSummaryToJson("twin", *summary_).Dump();
+  EXPECT_NE(json.find("\"idisps\": \"projected\""), std::string::npos);
+}
+
+// A joint fit (sine and ramp) with the ramp's iDisp frozen by the user and
+// the sine's projected: only the sine's residuals are projected, the
+// ramp's stay at its frozen iDisp. The start's iDisp (-0.1 mm) is 0.15 mm
+// from the truth's (0.05 mm), so projecting the ramp too would end the
+// passes at a cost far below the final evaluation's (the ramp's offset
+// alone is m_ramp (0.15 mm)^2 / 2 ~ 5 mm^2 for ~500 samples): the two must
+// agree (kSameCost, FitProjectedIdispTest).
+class FitProjectedFrozenIdispTest : public TwinFitTest {
+ protected:
+  static void SetUpTestSuite() {
+    FitOptions o = TwinFitOptions();
+    o.project_idisps = true;
+    o.fit_validation_trials = true;
+    o.frozen.push_back("initial_displacement:twin-ramp");
+    o.compute_covariance = false;
+    o.profile_points = 0;
+    o.extra_starts = 0;
+    o.max_iterations = 8;  // the check holds at any end point: a few iterations
+    FitTwin("fit_projected_frozen_idisp_test", o);
+  }
+};
+
+TEST_F(FitProjectedFrozenIdispTest, ProjectsOnlyTheFreeIdisps) {
+  ASSERT_TRUE(summary_->IsSolutionUsable()) << summary_->message;
+  EXPECT_TRUE(summary_->project_idisps);
+  ASSERT_EQ(summary_->starts.size(), 1u);
+  constexpr double kSameCost = 0.1;
+  EXPECT_NEAR(summary_->final_cost, summary_->starts[0].cost, kSameCost * summary_->starts[0].cost);
+  const std::vector<double> idisp = summary_->final_parameters.Idisp();
+  ASSERT_EQ(idisp.size(), 2u);
+  // The ramp's iDisp stays where the user froze it (the initial set's),
+  // the sine's moved to its best.
+  const double start = SelectParameterSet(prepared_->description, "initial").initial_displacement;
+  EXPECT_DOUBLE_EQ(idisp[1], start);
+  EXPECT_GT(std::abs(idisp[0] - start), 1e-5);
+}
+
 // Directional line-search slopes (the default) against full finite-
 // difference Jacobians at every line-search trial point, one start each from
 // the same initial set: both reach the noise, to near-optimal costs, and the
@@ -558,13 +658,16 @@ class FitDirectionalTest : public TwinFitTest {
   static void SetUpTestSuite() {
     FitOptions o = TwinFitOptions();
     o.line_search_gradient = "full";
+    o.project_idisps = false;  // as measured: the iDisp an unknown of Ceres's
     FitTwin("fit_directional_test", o);
   }
 };
 
 TEST_F(FitDirectionalTest, ReachesTheNoiseWithFewerSimulations) {
   const FitSummary& full = *summary_;
-  const FitSummary directional = FitSpecimen(*prepared_, TwinFitOptions());
+  FitOptions directional_options = TwinFitOptions();
+  directional_options.project_idisps = false;
+  const FitSummary directional = FitSpecimen(*prepared_, directional_options);
   ASSERT_EQ(full.starts.size(), 1u);
   ASSERT_EQ(directional.starts.size(), 1u);
   const StartResult &f = full.starts[0], &d = directional.starts[0];
@@ -737,6 +840,9 @@ TEST(FitNoUsableStartTest, StartsThatCannotBeSimulatedHaveNoCostNotALowOne) {
   o.multistart = 2;
   o.rig.rest_duration = -1.0;
   const FitSummary fit = FitSpecimen(*twin, o);
+  FitOptions projected = o;
+  projected.project_idisps = true;
+  const FitSummary projected_fit = FitSpecimen(*twin, projected);
   fs::remove_all(root);
   EXPECT_FALSE(fit.IsSolutionUsable());
   EXPECT_NE(fit.message.find("no start gave a usable solution"), std::string::npos) << fit.message;
@@ -750,8 +856,12 @@ TEST(FitNoUsableStartTest, StartsThatCannotBeSimulatedHaveNoCostNotALowOne) {
   EXPECT_EQ(fit.near_optimal_starts, 0);
   // The start set's sine and ramp (2), then each start's first evaluation,
   // which Ceres asks with the Jacobian: the point and its four probes
-  // (K_theta, T_z, DR, iDisp), one sine each (2 x 5).
+  // (K_theta, T_z, DR, iDisp), one sine each (2 x 5). No probe is
+  // simulated again (a failed point has no difference to retry).
   EXPECT_EQ(fit.simulations, 12);
+  // With the iDisps projected out, three probes (no iDisp column): 2 + 2 x 4.
+  EXPECT_FALSE(projected_fit.IsSolutionUsable());
+  EXPECT_EQ(projected_fit.simulations, 10);
 }
 
 TEST(FitOptionsTest, RejectsBadOptions) {
@@ -800,6 +910,11 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("covariance_step"), std::string::npos);
   o.covariance_step = 0.0;  // the fit's own Jacobian
+  EXPECT_TRUE(o.IsValid(&error));
+  o.project_idisps = true;  // that Jacobian has no iDisp column then
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("project_idisps"), std::string::npos);
+  o.compute_covariance = false;
   EXPECT_TRUE(o.IsValid(&error));
   o = FitOptions();
   o.jacobian = "tangent";
