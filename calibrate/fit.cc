@@ -363,10 +363,8 @@ class SpecimenCost : public ceres::CostFunction {
       for (int t = 0; t < trials; ++t) {
         best[t] = idisp_sim_[t];
         if (!projected_trials_[t]) continue;
-        const ObjectiveTrial& trial = objective_.trials()[t];
-        const ProjectedIdisp pi = ProjectTrialResiduals(idisp_sim_[t], idisp_lower_[t], idisp_upper_[t],
-                                                        trial.residual_count, r.data() + trial.residual_offset);
-        ProjectTrialJacobian(pi, trial.residual_count, n, jt[t].data());
+        const ProjectedIdisp pi = ProjectTrial(t, r.data());
+        ProjectTrialJacobian(pi, objective_.trials()[t].residual_count, n, jt[t].data());
         best[t] = pi.idisp;
       }
       std::lock_guard<std::mutex> lock(cache_mutex_);
@@ -409,6 +407,14 @@ class SpecimenCost : public ceres::CostFunction {
                  Eigen::Map<RowMajorMatrix>(j, m, n));
   }
 
+  // Trial t's slice of the residuals r (all trials', as simulated) at its
+  // best iDisp.
+  ProjectedIdisp ProjectTrial(int t, double* r) const {
+    const ObjectiveTrial& trial = objective_.trials()[t];
+    return ProjectTrialResiduals(idisp_sim_[t], idisp_lower_[t], idisp_upper_[t], trial.residual_count,
+                                 r + trial.residual_offset);
+  }
+
   // Projects the iDisps out of EvaluateAtPoints's residuals at `points`
   // (point 0 the reference): every pair that holds simulated residuals,
   // i.e. all but those of a known reference (have_r0: its residuals, and
@@ -417,25 +423,24 @@ class SpecimenCost : public ceres::CostFunction {
   void Project(const std::vector<std::vector<double>>& points, bool have_r0, const std::vector<char>& ok,
                std::vector<std::vector<double>>* out) const {
     const int trials = objective_.num_trials();
+    // With a known reference, the pairs EvaluateAtPoints copied from it
+    // (the same inputs) hold projected residuals already.
     ParameterVector p0 = parameters_;
-    p0.SetFreeUnknowns(points[0].data());
-    const FieldElementParameters tissue0 = p0.Tissue();
-    const std::vector<double> idisp0 = p0.Idisp();
+    if (have_r0) p0.SetFreeUnknowns(points[0].data());
     std::vector<double> best;
     if (ok[0] && !have_r0) best = idisp_sim_;  // point 0 freshly simulated
-    for (size_t i = 0; i < points.size(); ++i) {
+    for (size_t i = have_r0 ? 1 : 0; i < points.size(); ++i) {
       if (!ok[i]) continue;
-      ParameterVector pi = parameters_;
-      pi.SetFreeUnknowns(points[i].data());
-      const FieldElementParameters tissue = pi.Tissue();
-      const std::vector<double> idisp = pi.Idisp();
+      std::vector<char> copied(trials, 0);
+      if (have_r0) {
+        ParameterVector pi = parameters_;
+        pi.SetFreeUnknowns(points[i].data());
+        for (int t = 0; t < trials; ++t)
+          copied[t] = SameTrialInputs(p0.Tissue(), p0.Idisp()[t], pi.Tissue(), pi.Idisp()[t]) ? 1 : 0;
+      }
       for (int t = 0; t < trials; ++t) {
-        const bool known = have_r0 && (i == 0 || SameTrialInputs(tissue0, idisp0[t], tissue, idisp[t]));
-        if (known || !projected_trials_[t]) continue;
-        const ObjectiveTrial& trial = objective_.trials()[t];
-        const ProjectedIdisp pt = ProjectTrialResiduals(idisp_sim_[t], idisp_lower_[t], idisp_upper_[t],
-                                                        trial.residual_count,
-                                                        (*out)[i].data() + trial.residual_offset);
+        if (copied[t] || !projected_trials_[t]) continue;
+        const ProjectedIdisp pt = ProjectTrial(t, (*out)[i].data());
         if (i == 0) best[t] = pt.idisp;
       }
     }
