@@ -5,7 +5,8 @@
 // displacement curves (--save DIR) or compares them with saved ones
 // (--compare DIR): max |difference| of the output curves (mm) and the
 // relative change of the maximum displacement.
-// Usage: bench_step_breakdown [--repeat N] [--sine-only] [--save DIR | --compare DIR]
+// Usage: bench_step_breakdown [--repeat N] [--sine-only] [--time-step S] [--fold-friction on|off]
+//                             [--save DIR | --compare DIR]
 //                             [SPECIMEN.yaml ...]
 // (default: the four modelled specimens in specimens/base/ or specimens/).
 #include <algorithm>
@@ -63,6 +64,8 @@ int main(int argc, char** argv) {
       sine_only = true;
     } else if (a == "--time-step" && i + 1 < argc) {
       options.time_step = std::atof(argv[++i]);
+    } else if (a == "--fold-friction" && i + 1 < argc) {
+      options.fold_contact_friction = std::string(argv[++i]) != "off";
     } else {
       files.push_back(a);
     }

@@ -776,6 +776,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       if (i >= FieldElementParameters::kCount) projected_trials.at(i - FieldElementParameters::kCount) = 1;
   summary.project_idisps = project;
   summary.time_step = options.rig.time_step;
+  summary.fold_contact_friction = options.rig.fold_contact_friction;
   summary.rest = options.rig.rest_duration;
   summary.model_effects = options.rig.effects;
   summary.fit_residuals = fit.num_residuals();

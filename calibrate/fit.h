@@ -458,6 +458,7 @@ struct FitSummary {
   std::string line_search_gradient;  // FitOptions::line_search_gradient used
   bool project_idisps = false;     // FitOptions::project_idisps used (with free iDisps)
   double time_step = 0.0;          // s, of every simulation (FitOptions::rig)
+  bool fold_contact_friction = false;  // RigOptions::fold_contact_friction of every simulation
   // The fit trials' noise floor (pooled, m; NAN if unknown) and the extra
   // starts it called for (FitOptions::extra_starts).
   double noise_floor = NAN;

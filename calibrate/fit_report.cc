@@ -72,6 +72,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("line_search_gradient", s.line_search_gradient);
   j.Set("idisps", s.project_idisps ? "projected" : "fitted");
   j.Set("time_step_s", s.time_step);
+  j.Set("fold_contact_friction", s.fold_contact_friction);
   j.Set("rest_s", s.rest);
   j.Set("model_effects", EffectSetToJson(s.model_effects));
   j.Set("noise_floor_mm", units::MToMm(s.noise_floor));

@@ -64,7 +64,7 @@ const char kUsage[] =
     "           (default: optimized where the specimen has it, else\n"
     "           nominal_average, else initial; FILE: a parameter-set file,\n"
     "           e.g. calibrate's DIR/<specimen>/optimized_set.yaml)\n"
-    "           [--time-step S] [--rest S] [--poses] [--effect SPEC]\n"
+    "           [--time-step S] [--rest S] [--fold-friction on|off] [--poses] [--effect SPEC]\n"
     "      Aligns each specimen in its v-block (initial parameters, thesis 3.3)\n"
     "      and runs its trials; writes DIR/<trial>.csv and DIR/<trial>.json.\n"
     "  synthesize TRUTH.yaml --out DIR\n"
@@ -75,7 +75,7 @@ const char kUsage[] =
     "           [--freeze NAME,NAME] [--start SET] [--multistart N] [--seed S] [--fit-ramps]\n"
     "           [--extra-starts N] [--extra-start-ratio R] [--validation-ratio R]\n"
     "           [--confirming-starts N] [--linearity-factor F]\n"
-    "           [--max-iterations N] [--threads N] [--time-step S] [--rest S]\n"
+    "           [--max-iterations N] [--threads N] [--time-step S] [--rest S] [--fold-friction on|off]\n"
     "           [--fd-step U] [--covariance-step U] [--function-tolerance F]\n"
     "           [--tolerance-window N] [--tolerance-variance K]\n"
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
@@ -93,7 +93,7 @@ const char kUsage[] =
     "      trials, validates on its ramps (--fit-ramps: fits them too, holds\n"
     "      none out); DIR/<specimen>/fit.json and\n"
     "      DIR/summary.{csv,md}. Resumes: finished specimens are skipped.\n"
-    "  doe SPECIMEN.yaml [...] --out DIR [--threads N] [--time-step S] [--max-rounds N]\n"
+    "  doe SPECIMEN.yaml [...] --out DIR [--threads N] [--time-step S] [--fold-friction on|off] [--max-rounds N]\n"
     "           [--rest S] [--variant thesis|lean] [--effect SPEC]\n"
     "      The thesis's design of experiments (3.4) from the initial set: 2-level\n"
     "      resolution IV screening, a 155-run CCD on the 9 stiffnesses and DR\n"
@@ -102,6 +102,10 @@ const char kUsage[] =
     "      DIR/doe_vs_ceres.md beside a calibrate run in the same DIR.\n"
     "  --time-step S (simulate, calibrate, doe): the engine's step (default\n"
     "      0.02; docs/benchmarks.md: 0.0015-0.0032 mm RMS from h / 8).\n"
+    "  --fold-friction on|off (simulate, calibrate, doe): the contact friction\n"
+    "      rows folded into the banded step while they stick (default off; on:\n"
+    "      the same curves to 4e-8 mm, about 14 % faster, but fits take other\n"
+    "      paths than the golden results': docs/benchmarks.md, Session 21).\n"
     "  --rest S (simulate, calibrate, doe): seconds the block rests at the\n"
     "      profile's initial force after iDisp, before the profile (default 8;\n"
     "      0: the thesis's sequence, the profile right after iDisp).\n"
@@ -121,9 +125,15 @@ struct SimulateArgs {
   double time_step = tessera::RigOptions{}.time_step;
   double rest = tessera::RigOptions{}.rest_duration;
   bool poses = false;
+  bool fold_friction = tessera::RigOptions{}.fold_contact_friction;
   std::vector<tessera::EffectEntry> effect_entries;
   tessera::EffectSet effects;
 };
+
+bool ParseOnOff(const std::string& flag, const std::string& v) {
+  if (v != "on" && v != "off") throw UsageError(flag + " must be on or off, got '" + v + "'");
+  return v == "on";
+}
 
 double ParseNumber(const std::string& flag, const std::string& v, double lo, double hi) {
   char* end = nullptr;
@@ -153,6 +163,8 @@ SimulateArgs ParseSimulate(int argc, char** argv) {
         throw UsageError("--time-step must be a number in (0, 0.1] seconds, got '" + v + "'");
     } else if (arg == "--rest") {
       a.rest = ParseNumber(arg, value("--rest"), 0, 600);
+    } else if (arg == "--fold-friction") {
+      a.fold_friction = ParseOnOff(arg, value("--fold-friction"));
     } else if (arg == "--poses") {
       a.poses = true;
     } else if (arg == "--effect") {
@@ -219,6 +231,7 @@ int RunSimulate(const SimulateArgs& args) {
   options.time_step = args.time_step;
   options.rest_duration = args.rest;
   options.record_poses = args.poses;
+  options.fold_contact_friction = args.fold_friction;
   options.effects = args.effects;
   int failures = 0, runs = 0;
   for (const SpecimenDescription& d : descriptions) {
@@ -300,6 +313,7 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--threads") threads = static_cast<int>(ParseNumber(arg, value(), 1, 64));
     else if (arg == "--time-step") o.fit.rig.time_step = ParseNumber(arg, value(), 1e-5, 0.1);
     else if (arg == "--rest") o.fit.rig.rest_duration = ParseNumber(arg, value(), 0, 600);
+    else if (arg == "--fold-friction") o.fit.rig.fold_contact_friction = ParseOnOff(arg, value());
     else if (arg == "--fd-step") o.fit.finite_difference_step = ParseNumber(arg, value(), 1e-8, 0.5);
     else if (arg == "--covariance-step") o.fit.covariance_step = ParseNumber(arg, value(), 0, 1);
     else if (arg == "--function-tolerance")
@@ -325,8 +339,7 @@ int RunCalibrate(int argc, char** argv) {
       o.fit.jacobian = value();
     } else if (arg == "--project-idisps") {
       const std::string v = value();
-      if (v != "on" && v != "off") throw UsageError("--project-idisps must be on or off, got '" + v + "'");
-      o.fit.project_idisps = v == "on";
+      o.fit.project_idisps = ParseOnOff(arg, v);
     } else if (arg == "--offset-pass")
       o.fit.offset_pass_iterations = static_cast<int>(ParseNumber(arg, value(), 0, 1000));
     else if (arg == "--coarse-factor")
@@ -383,6 +396,7 @@ int RunDoe(int argc, char** argv) {
     else if (arg == "--threads") o.doe.threads = static_cast<int>(ParseNumber(arg, value(), 1, 64));
     else if (arg == "--time-step") o.rig.time_step = ParseNumber(arg, value(), 1e-5, 0.1);
     else if (arg == "--rest") o.rig.rest_duration = ParseNumber(arg, value(), 0, 600);
+    else if (arg == "--fold-friction") o.rig.fold_contact_friction = ParseOnOff(arg, value());
     else if (arg == "--effect") AddEffect(value(), &effect_entries, &o.rig.effects);
     else if (arg == "--max-rounds") o.doe.max_rounds = static_cast<int>(ParseNumber(arg, value(), 1, 100));
     else if (arg == "--variant") {

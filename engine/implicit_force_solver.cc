@@ -336,16 +336,33 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
     if (r.cfm < 0.0) throw std::invalid_argument("ImplicitForceSolver: cfm must be >= 0");
     if (!(r.lo <= 0.0 && r.hi >= 0.0))
       throw std::invalid_argument("ImplicitForceSolver: bounds must satisfy lo <= 0 <= hi");
+    if (r.fold && !(r.cfm > 0.0))
+      throw std::invalid_argument("ImplicitForceSolver: a folded row needs cfm > 0");
   }
 
-  // Structure: distinct dynamic neighbours per dynamic body.
-  std::vector<std::vector<int>> neighbours(nbodies);
-  for (const SoftCoupling& c : couplings) {
-    if (IsDynamic(bodies, c.body_a) && IsDynamic(bodies, c.body_b) && c.body_a != c.body_b) {
-      neighbours[c.body_a].push_back(c.body_b);
-      neighbours[c.body_b].push_back(c.body_a);
-    }
+  // Rows: folded (into H) and hard (the Schur system), each acting on a
+  // dynamic body.
+  tangent_ready_ = false;
+  active_.clear();
+  active_set_.state.clear();
+  folded_.clear();
+  for (int r = 0; r < static_cast<int>(hard_rows.size()); ++r) {
+    if (!IsDynamic(bodies, hard_rows[r].body_a) && !IsDynamic(bodies, hard_rows[r].body_b))
+      continue;
+    (hard_rows[r].fold ? folded_ : active_).push_back(r);
   }
+
+  // Structure: distinct dynamic neighbours per dynamic body, through the
+  // soft couplings and the folded rows.
+  std::vector<std::vector<int>> neighbours(nbodies);
+  auto link = [&](int a, int b) {
+    if (IsDynamic(bodies, a) && IsDynamic(bodies, b) && a != b) {
+      neighbours[a].push_back(b);
+      neighbours[b].push_back(a);
+    }
+  };
+  for (const SoftCoupling& c : couplings) link(c.body_a, c.body_b);
+  for (int r : folded_) link(hard_rows[r].body_a, hard_rows[r].body_b);
   slot_.assign(nbodies, 0);
   n_band_ = 0;
   n_border_ = 0;
@@ -382,6 +399,7 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
   ImplicitStepSolution sol;
   sol.bandwidth = bandwidth;
   sol.border_bodies = n_border_;
+  sol.lambda_hard.assign(hard_rows.size(), 0.0);
   Eigen::VectorXd b = Eigen::VectorXd::Zero(ndof);
   for (int i = 0; i < nbodies; ++i) {
     if (bodies[i].kinematic) continue;
@@ -431,100 +449,128 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
       }
     }
   }
-  if (!Factorize(&sol.message)) return sol;
 
-  // With H = L L^T: w = L^-1 b; the hard rows' W = L^-1 G^T gives the
-  // Schur complement h W^T W + diag(cfm) and G H^-1 b = W^T w; then
-  // u = L^-T (w + h W lambda).
-  Eigen::VectorXd u_all = b;
-  ForwardInPlace(u_all);
-  tangent_ready_ = false;
-  active_.clear();
-  active_set_.state.clear();
-  std::vector<int>& active = active_;  // hard rows acting on a dynamic body
-  for (int r = 0; r < static_cast<int>(hard_rows.size()); ++r)
-    if (IsDynamic(bodies, hard_rows[r].body_a) || IsDynamic(bodies, hard_rows[r].body_b))
-      active.push_back(r);
-  const int nh = static_cast<int>(active.size());
-  sol.lambda_hard.assign(hard_rows.size(), 0.0);
-  if (nh > 0) {
-    Eigen::MatrixXd& W = w_;
-    W.setZero(ndof, nh);
-    Eigen::VectorXd rhs(nh);
-    std::vector<int> first_dof(nh, ndof);  // W's column k is zero above it
-    for (int k = 0; k < nh; ++k) {
-      const HardRow& r = hard_rows[active[k]];
-      rhs(k) = r.rhs;
-      int first = ndof;
-      if (IsDynamic(bodies, r.body_a)) {
-        W.col(k).segment<6>(DofOf(r.body_a)) += r.J_a;
-        first = std::min(first, DofOf(r.body_a));
-      } else if (r.body_a >= 0) {
-        rhs(k) -= r.J_a.dot(bodies[r.body_a].u0);
-      }
-      if (IsDynamic(bodies, r.body_b)) {
-        W.col(k).segment<6>(DofOf(r.body_b)) += r.J_b;
-        first = std::min(first, DofOf(r.body_b));
-      } else if (r.body_b >= 0) {
-        rhs(k) -= r.J_b.dot(bodies[r.body_b].u0);
-      }
-      first_dof[k] = first;
+  // The folded rows' states: the last solve's where its folded rows act on
+  // the same bodies in the same order, else all inside their bounds.
+  const int nf = static_cast<int>(folded_.size());
+  {
+    bool warm = static_cast<int>(fold_warm_bodies_.size()) == nf &&
+                static_cast<int>(fold_state_.size()) == nf;
+    fold_warm_bodies_.resize(nf);
+    for (int k = 0; k < nf; ++k) {
+      const std::pair<int, int> bodies_k{hard_rows[folded_[k]].body_a, hard_rows[folded_[k]].body_b};
+      warm = warm && fold_warm_bodies_[k] == bodies_k;
+      fold_warm_bodies_[k] = bodies_k;
     }
-    ForwardColumnsInPlace(&W, first_dof);
-    rhs.noalias() -= W.transpose() * u_all;
-    // S = h W^T W over the rows where both columns can be non-zero (a
-    // contact row of segment s starts at s's dofs).
-    Eigen::MatrixXd& S = s_;
-    S.resize(nh, nh);
-    for (int i = 0; i < nh; ++i) {
-      for (int j = 0; j <= i; ++j) {
-        const int start = std::min(std::max(first_dof[i], first_dof[j]), ndof);
-        const int len = ndof - start;
-        S(i, j) = S(j, i) = h * W.col(i).segment(start, len).dot(W.col(j).segment(start, len));
-      }
+    if (!warm) fold_state_.assign(nf, 0);
+    for (int k = 0; k < nf; ++k) {
+      const HardRow& r = hard_rows[folded_[k]];
+      if ((fold_state_[k] < 0 && !std::isfinite(r.lo)) || (fold_state_[k] > 0 && !std::isfinite(r.hi)))
+        fold_state_[k] = 0;
     }
-    bool bounded = false;
-    Eigen::VectorXd lo(nh), hi(nh);
-    for (int k = 0; k < nh; ++k) {
-      const HardRow& r = hard_rows[active[k]];
-      S(k, k) += r.cfm;
-      lo(k) = r.lo;
-      hi(k) = r.hi;
-      if (std::isfinite(r.lo) || std::isfinite(r.hi)) bounded = true;
-    }
-    Eigen::VectorXd lambda;
-    if (!bounded) {
-      active_set_.state.assign(nh, 0);
-      active_set_.free_factor.compute(S);
-      lambda = active_set_.free_factor.solve(rhs);
-      if (active_set_.free_factor.info() != Eigen::Success) lambda.setConstant(NAN);
-    } else {
-      // The last solve's states as the first guess, where its rows act on
-      // the same bodies in the same order.
-      bool warm = static_cast<int>(warm_bodies_.size()) == nh && static_cast<int>(warm_state_.size()) == nh;
-      warm_bodies_.resize(nh);
-      for (int k = 0; k < nh; ++k) {
-        const std::pair<int, int> bodies_k{hard_rows[active[k]].body_a, hard_rows[active[k]].body_b};
-        warm = warm && warm_bodies_[k] == bodies_k;
-        warm_bodies_[k] = bodies_k;
-      }
-      const bool settled =
-          SolveBoxQp(S, rhs, lo, hi, &lambda, &sol.box_iterations, 50, &active_set_, warm ? &warm_state_ : nullptr);
-      if (!settled) {
-        warm_state_.clear();
-        sol.message = "the bounded hard rows did not settle";
-        return sol;
-      }
-      warm_state_ = active_set_.state;
-    }
-    if (!lambda.allFinite()) {
-      sol.message = "the hard rows are singular (redundant rigid constraints)";
-      return sol;
-    }
-    u_all.noalias() += h * (W * lambda);
-    for (int k = 0; k < nh; ++k) sol.lambda_hard[active[k]] = lambda(k);
   }
-  BackwardInPlace(u_all);
+  if (nf > 0) {
+    base_band_ = band_;
+    base_border_coupling_ = border_coupling_;
+    base_border_block_ = border_block_;
+  }
+  // J u over a row's bodies (kinematic ones at their known velocity).
+  auto row_velocity = [&](const HardRow& r, const Eigen::VectorXd& u_all) {
+    double v = 0.0;
+    if (IsDynamic(bodies, r.body_a)) v += r.J_a.dot(u_all.segment<6>(DofOf(r.body_a)));
+    else if (r.body_a >= 0) v += r.J_a.dot(bodies[r.body_a].u0);
+    if (IsDynamic(bodies, r.body_b)) v += r.J_b.dot(u_all.segment<6>(DofOf(r.body_b)));
+    else if (r.body_b >= 0) v += r.J_b.dot(bodies[r.body_b].u0);
+    return v;
+  };
+  constexpr int kMaxFoldPasses = 50;
+  Eigen::VectorXd u_all;
+  bool settled = false;
+  bool single = false;
+  for (int pass = 0; pass < kMaxFoldPasses; ++pass) {
+    sol.fold_passes = pass + 1;
+    u_all = b;
+    if (pass > 0) {
+      band_ = base_band_;
+      border_coupling_ = base_border_coupling_;
+      border_block_ = base_border_block_;
+    }
+    for (int k = 0; k < nf; ++k) {
+      const HardRow& r = hard_rows[folded_[k]];
+      const bool da = IsDynamic(bodies, r.body_a), db = IsDynamic(bodies, r.body_b);
+      if (fold_state_[k] != 0) {
+        // At a bound: a known force.
+        const double lambda = fold_state_[k] < 0 ? r.lo : r.hi;
+        if (da) u_all.segment<6>(DofOf(r.body_a)) += (h * lambda) * r.J_a;
+        if (db) u_all.segment<6>(DofOf(r.body_b)) += (h * lambda) * r.J_b;
+        continue;
+      }
+      // Inside: the one-row coupling lambda = (rhs' - J u) / cfm, rhs' the
+      // target less the kinematic bodies' part.
+      double rhs = r.rhs;
+      if (r.body_a >= 0 && !da) rhs -= r.J_a.dot(bodies[r.body_a].u0);
+      if (r.body_b >= 0 && !db) rhs -= r.J_b.dot(bodies[r.body_b].u0);
+      const double a = h / r.cfm;
+      if (da) {
+        const int d = DofOf(r.body_a);
+        u_all.segment<6>(d) += (a * rhs) * r.J_a;
+        AddBlock(d, d, a * r.J_a * r.J_a.transpose());
+      }
+      if (db) {
+        const int d = DofOf(r.body_b);
+        u_all.segment<6>(d) += (a * rhs) * r.J_b;
+        AddBlock(d, d, a * r.J_b * r.J_b.transpose());
+      }
+      if (da && db) {
+        const Matrix6 cross = a * r.J_a * r.J_b.transpose();
+        if (r.body_a == r.body_b) {
+          AddBlock(DofOf(r.body_a), DofOf(r.body_a), cross + cross.transpose());
+        } else {
+          AddBlock(DofOf(r.body_a), DofOf(r.body_b), cross);
+        }
+      }
+    }
+    if (!Factorize(&sol.message)) return sol;
+    // With H = L L^T: w = L^-1 b; the hard rows; then u = L^-T (w + h W lambda).
+    ForwardInPlace(u_all);
+    if (!SolveHardRows(h, bodies, hard_rows, &u_all, &sol)) return sol;
+    BackwardInPlace(u_all);
+    // The folded rows' forces and the box program's conditions on them.
+    std::vector<int> violating;
+    for (int k = 0; k < nf; ++k) {
+      const HardRow& r = hard_rows[folded_[k]];
+      const double ju = row_velocity(r, u_all);
+      const double scale = 1e-12 * (std::abs(r.rhs) + 1.0);
+      double& lambda = sol.lambda_hard[folded_[k]];
+      if (fold_state_[k] == 0) {
+        lambda = (r.rhs - ju) / r.cfm;
+        if (lambda < r.lo || lambda > r.hi) violating.push_back(k);
+      } else {
+        lambda = fold_state_[k] < 0 ? r.lo : r.hi;
+        const double g = ju + r.cfm * lambda - r.rhs;
+        if ((fold_state_[k] < 0 && g < -scale) || (fold_state_[k] > 0 && g > scale))
+          violating.push_back(k);
+      }
+    }
+    if (violating.empty()) {
+      settled = true;
+      break;
+    }
+    if (pass >= 10) single = true;
+    for (size_t v = 0; v < (single ? 1 : violating.size()); ++v) {
+      const int k = violating[v];
+      const double lambda = sol.lambda_hard[folded_[k]];
+      if (fold_state_[k] == 0) fold_state_[k] = lambda < hard_rows[folded_[k]].lo ? -1 : 1;
+      else fold_state_[k] = 0;
+    }
+  }
+  if (!settled) {
+    fold_state_.clear();
+    sol.message = "the folded bounded rows did not settle";
+    return sol;
+  }
+  folded_rows_.clear();
+  for (int r : folded_) folded_rows_.push_back(hard_rows[r]);
 
   sol.u.resize(nbodies);
   for (int i = 0; i < nbodies; ++i)
@@ -550,6 +596,96 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
   return sol;
 }
 
+bool ImplicitForceSolver::SolveHardRows(double h, const std::vector<SolverBody>& bodies,
+                                        const std::vector<HardRow>& hard_rows,
+                                        Eigen::VectorXd* u_all_out, ImplicitStepSolution* sol) {
+  // The hard rows' W = L^-1 G^T gives the Schur complement h W^T W +
+  // diag(cfm) and G H^-1 b = W^T w.
+  Eigen::VectorXd& u_all = *u_all_out;
+  const int ndof = static_cast<int>(u_all.size());
+  const std::vector<int>& active = active_;
+  const int nh = static_cast<int>(active.size());
+  if (nh == 0) return true;
+  Eigen::MatrixXd& W = w_;
+  W.setZero(ndof, nh);
+  Eigen::VectorXd rhs(nh);
+  std::vector<int> first_dof(nh, ndof);  // W's column k is zero above it
+  for (int k = 0; k < nh; ++k) {
+    const HardRow& r = hard_rows[active[k]];
+    rhs(k) = r.rhs;
+    int first = ndof;
+    if (IsDynamic(bodies, r.body_a)) {
+      W.col(k).segment<6>(DofOf(r.body_a)) += r.J_a;
+      first = std::min(first, DofOf(r.body_a));
+    } else if (r.body_a >= 0) {
+      rhs(k) -= r.J_a.dot(bodies[r.body_a].u0);
+    }
+    if (IsDynamic(bodies, r.body_b)) {
+      W.col(k).segment<6>(DofOf(r.body_b)) += r.J_b;
+      first = std::min(first, DofOf(r.body_b));
+    } else if (r.body_b >= 0) {
+      rhs(k) -= r.J_b.dot(bodies[r.body_b].u0);
+    }
+    first_dof[k] = first;
+  }
+  ForwardColumnsInPlace(&W, first_dof);
+  rhs.noalias() -= W.transpose() * u_all;
+  // S = h W^T W over the rows where both columns can be non-zero (a
+  // contact row of segment s starts at s's dofs).
+  Eigen::MatrixXd& S = s_;
+  S.resize(nh, nh);
+  for (int i = 0; i < nh; ++i) {
+    for (int j = 0; j <= i; ++j) {
+      const int start = std::min(std::max(first_dof[i], first_dof[j]), ndof);
+      const int len = ndof - start;
+      S(i, j) = S(j, i) = h * W.col(i).segment(start, len).dot(W.col(j).segment(start, len));
+    }
+  }
+  bool bounded = false;
+  Eigen::VectorXd lo(nh), hi(nh);
+  for (int k = 0; k < nh; ++k) {
+    const HardRow& r = hard_rows[active[k]];
+    S(k, k) += r.cfm;
+    lo(k) = r.lo;
+    hi(k) = r.hi;
+    if (std::isfinite(r.lo) || std::isfinite(r.hi)) bounded = true;
+  }
+  Eigen::VectorXd lambda;
+  if (!bounded) {
+    active_set_.state.assign(nh, 0);
+    active_set_.free_factor.compute(S);
+    lambda = active_set_.free_factor.solve(rhs);
+    if (active_set_.free_factor.info() != Eigen::Success) lambda.setConstant(NAN);
+  } else {
+    // The last solve's states as the first guess, where its rows act on
+    // the same bodies in the same order.
+    bool warm = static_cast<int>(warm_bodies_.size()) == nh && static_cast<int>(warm_state_.size()) == nh;
+    warm_bodies_.resize(nh);
+    for (int k = 0; k < nh; ++k) {
+      const std::pair<int, int> bodies_k{hard_rows[active[k]].body_a, hard_rows[active[k]].body_b};
+      warm = warm && warm_bodies_[k] == bodies_k;
+      warm_bodies_[k] = bodies_k;
+    }
+    int iterations = 0;
+    const bool settled =
+        SolveBoxQp(S, rhs, lo, hi, &lambda, &iterations, 50, &active_set_, warm ? &warm_state_ : nullptr);
+    sol->box_iterations += iterations;
+    if (!settled) {
+      warm_state_.clear();
+      sol->message = "the bounded hard rows did not settle";
+      return false;
+    }
+    warm_state_ = active_set_.state;
+  }
+  if (!lambda.allFinite()) {
+    sol->message = "the hard rows are singular (redundant rigid constraints)";
+    return false;
+  }
+  u_all.noalias() += h * (W * lambda);
+  for (int k = 0; k < nh; ++k) sol->lambda_hard[active[k]] = lambda(k);
+  return true;
+}
+
 bool ImplicitForceSolver::SolveTangent(const std::vector<Eigen::MatrixXd>& db,
                                        const Eigen::MatrixXd& drhs,
                                        const Eigen::MatrixXd& dlambda_bound,
@@ -573,6 +709,20 @@ bool ImplicitForceSolver::SolveTangent(const std::vector<Eigen::MatrixXd>& db,
     if (db[i].rows() != 6 || db[i].cols() != columns)
       throw std::invalid_argument("ImplicitForceSolver::SolveTangent: db must be 6 x columns");
     z.middleRows<6>(DofOf(i)) = db[i];
+  }
+  // Folded rows: inside their bounds, d lambda = (drhs - J du) / cfm, the
+  // J^T J part already in H and h J^T drhs / cfm on the right; at a bound,
+  // h J^T dlambda_bound.
+  auto add_row_wrench = [&](const HardRow& r, double scale, const Eigen::MatrixXd& rows, int k) {
+    if (r.body_a >= 0 && !kinematic_[r.body_a])
+      z.middleRows<6>(DofOf(r.body_a)).noalias() += (scale * r.J_a) * rows.row(k);
+    if (r.body_b >= 0 && !kinematic_[r.body_b])
+      z.middleRows<6>(DofOf(r.body_b)).noalias() += (scale * r.J_b) * rows.row(k);
+  };
+  for (size_t f = 0; f < folded_.size(); ++f) {
+    const HardRow& r = folded_rows_[f];
+    if (fold_state_[f] == 0) add_row_wrench(r, h_ / r.cfm, drhs, folded_[f]);
+    else add_row_wrench(r, h_, dlambda_bound, folded_[f]);
   }
   ForwardInPlace(&z);
   dlambda->setZero(num_hard_rows_, columns);
@@ -602,6 +752,18 @@ bool ImplicitForceSolver::SolveTangent(const std::vector<Eigen::MatrixXd>& db,
   du->assign(nbodies, Eigen::MatrixXd::Zero(6, columns));
   for (int i = 0; i < nbodies; ++i)
     if (!kinematic_[i]) (*du)[i] = z.middleRows<6>(DofOf(i));
+  for (size_t f = 0; f < folded_.size(); ++f) {
+    const HardRow& r = folded_rows_[f];
+    const int k = folded_[f];
+    if (fold_state_[f] != 0) {
+      dlambda->row(k) = dlambda_bound.row(k);
+      continue;
+    }
+    Eigen::RowVectorXd dv = drhs.row(k);
+    if (r.body_a >= 0) dv.noalias() -= r.J_a.transpose() * (*du)[r.body_a];
+    if (r.body_b >= 0) dv.noalias() -= r.J_b.transpose() * (*du)[r.body_b];
+    dlambda->row(k) = dv / r.cfm;
+  }
   if (!z.allFinite()) {
     *message = "non-finite tangent";
     return false;

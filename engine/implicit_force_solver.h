@@ -33,7 +33,8 @@
 // (couplings between band bodies at most `w` positions apart). H is factored
 // by a banded Cholesky of the band part (cost ~ 36 n (6 w + 6)^2 / 2) and a
 // dense Schur complement for the border. Hard rows cost one pair of
-// triangular solves each.
+// triangular solves each; bounded rows with CFM can instead be folded into
+// H while inside their bounds (HardRow::fold, Solve's "Folded rows").
 //
 // Units: SI throughout. Frames: world W.
 #include <cmath>
@@ -73,6 +74,11 @@ struct HardRow {
   // Bounds of lambda (N or N*m), as ODE's lo/hi: a row at a bound no longer
   // holds J u = rhs - cfm lambda (a friction row sliding at its limit).
   double lo = -INFINITY, hi = INFINITY;
+  // A bounded row with cfm > 0 may be folded into H instead of the hard
+  // rows' Schur system (ImplicitForceSolver::Solve, "Folded rows"): the same
+  // solution to rounding, for a factorisation per active-set pass instead
+  // of a triangular-solve pair per row and the dense Schur matrix.
+  bool fold = false;
 };
 
 struct ImplicitForceSolverOptions {
@@ -89,7 +95,8 @@ struct ImplicitStepSolution {
   std::vector<double> lambda_hard;   // per hard row
   int bandwidth = 0;                 // in bodies, of the band part
   int border_bodies = 0;
-  int box_iterations = 0;            // active-set passes of the bounded rows
+  int box_iterations = 0;            // active-set passes of the hard bounded rows (all passes)
+  int fold_passes = 0;               // active-set passes of the folded rows (factorisations)
 };
 
 // min 1/2 x^T S x - r^T x subject to lo <= x <= hi, S symmetric positive
@@ -116,8 +123,26 @@ class ImplicitForceSolver {
   explicit ImplicitForceSolver(ImplicitForceSolverOptions options = {});
 
   // One step of length h (s). Throws std::invalid_argument on malformed
-  // input (index out of range, wrong row sizes, non-positive mass); a matrix
-  // that is not positive definite is a status, not an exception.
+  // input (index out of range, wrong row sizes, non-positive mass, a folded
+  // row without cfm > 0); a matrix that is not positive definite is a
+  // status, not an exception.
+  //
+  // Folded rows (HardRow::fold). Inside its bounds a row with cfm > 0 is
+  // J u = rhs - cfm lambda, i.e. lambda = (rhs - J u) / cfm: a one-row soft
+  // coupling with A = 1 / cfm and f0 = rhs / cfm; at a bound its lambda is
+  // known and only adds h J^T lambda to the right-hand side. So each folded
+  // row's state (inside, at lo, at hi) is guessed (the last solve's, for
+  // the same rows on the same bodies, else inside), H is factored with the
+  // rows inside folded in, the other hard rows are solved as above, and
+  // the states are checked against the box program's conditions (a row
+  // inside must have lo <= lambda <= hi; at lo, g = J u + cfm lo - rhs >= 0;
+  // at hi, g <= 0); every row that fails them switches (after 10 passes
+  // only the first, Murty's rule) and the step is solved again, at most 50
+  // passes ("did not settle" otherwise). The answer is the box program's
+  // over all rows (unique: S is positive definite), to rounding. Cost: a
+  // factorisation of H per pass (one in most steps: the states rarely
+  // change between steps) instead of a forward solve per row over the
+  // rest of the band and the rows' dense Schur matrix.
   ImplicitStepSolution Solve(double h, const std::vector<SolverBody>& bodies,
                              const std::vector<SoftCoupling>& couplings,
                              const std::vector<HardRow>& hard_rows);
@@ -171,6 +196,23 @@ class ImplicitForceSolver {
   std::vector<char> kinematic_;
   int num_hard_rows_ = 0;
   double h_ = 0.0;
+  // The folded rows of the last solve (indices into its hard rows, the rows
+  // themselves, their final states), for SolveTangent; the states are the
+  // next solve's guess where its folded rows act on the same bodies.
+  std::vector<int> folded_;
+  std::vector<HardRow> folded_rows_;
+  std::vector<int> fold_state_;
+  std::vector<std::pair<int, int>> fold_warm_bodies_;
+  // H and b before the folded rows (restored for each pass).
+  std::vector<double> base_band_;
+  Eigen::MatrixXd base_border_coupling_, base_border_block_;
+
+  // The hard rows in active_ (not folded, acting on a dynamic body) solved
+  // on the factored H: lambda into sol->lambda_hard, u_all <- w + h W lambda
+  // (w = L^-1 b on entry). False with sol->message when they do not settle.
+  bool SolveHardRows(double h, const std::vector<SolverBody>& bodies,
+                     const std::vector<HardRow>& hard_rows, Eigen::VectorXd* u_all,
+                     ImplicitStepSolution* sol);
 
   bool Factorize(std::string* message);
   // With H = L L^T (band and border): r <- L^-1 r, skipping the band

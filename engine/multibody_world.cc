@@ -657,6 +657,9 @@ void MultibodyWorld::SetStepMethod(StepMethod method) {
 
 StepMethod MultibodyWorld::step_method() const { return impl_->method; }
 
+void MultibodyWorld::SetFoldContactFriction(bool on) { impl_->fold_contact_friction = on; }
+bool MultibodyWorld::fold_contact_friction() const { return impl_->fold_contact_friction; }
+
 const StepStatistics& MultibodyWorld::statistics() const { return impl_->statistics; }
 
 StepStatus MultibodyWorld::Step(double h) {

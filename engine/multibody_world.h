@@ -225,6 +225,19 @@ class MultibodyWorld {
 
   void SetStepMethod(StepMethod method);
   StepMethod step_method() const;
+  // kBandedImplicit: whether the contact friction rows are folded into the
+  // banded matrix while they stick and applied as known forces while they
+  // slide (HardRow::fold, ImplicitForceSolver::Solve), rather than solved
+  // as hard rows. The same bounded program and answer to rounding (the
+  // v-block sines differ by at most 4e-8 mm); folded is cheaper (one
+  // factorisation per active-set pass instead of two triangular solves per
+  // row and their dense Schur matrix; its cost grows with the rows as a
+  // band, the hard rows' as their cube: a grid of pieces under an indenter
+  // needs it). Default false: the shipped fits' results were made with hard
+  // rows, and a change of 4e-8 mm takes those ill-conditioned fits down
+  // other paths (docs/benchmarks.md, "Session 21").
+  void SetFoldContactFriction(bool on);
+  bool fold_contact_friction() const;
   const StepStatistics& statistics() const;
 
   // Forward sensitivities ("tangents", docs/integration.md): from now on

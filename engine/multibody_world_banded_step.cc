@@ -135,6 +135,7 @@ void MultibodyWorld::Impl::AddContactFrictionRows() {
       row.cfm = 1.0 / plan.viscous;
       row.lo = -bound;
       row.hi = bound;
+      row.fold = fold_contact_friction;
       hard_rows.push_back(row);
     }
   }

@@ -177,6 +177,7 @@ struct MultibodyWorld::Impl {
   // Hard rows [first_friction_row, first_contact_row) are vise friction,
   // of these joints; from first_contact_row on, contact friction.
   int first_friction_row = 0, first_contact_row = 0;
+  bool fold_contact_friction = false;  // SetFoldContactFriction
   std::vector<int> friction_joint;
   std::vector<Eigen::Vector3d> contact_force_on_a;
   // Last step's friction force on a per contact (matched by bodies and tag).

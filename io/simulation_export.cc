@@ -119,6 +119,7 @@ std::vector<std::string> WriteTrialExport(const std::string& dir, const TrialExp
   j.Set("effects", e.effects);
   j.Set("steps", sum.steps);
   j.Set("time_step_s", sum.time_step);
+  j.Set("fold_contact_friction", sum.fold_contact_friction);
   j.Set("rest_s", sum.rest_duration);
   j.Set("wall_time_s", sum.wall_time);
   j.Set("max_equilibrium_error", sum.max_equilibrium_error);

@@ -260,3 +260,31 @@ TEST(CliTest, EffectsSwitchedOnInTheModelAreRecordedAndBadOnesAreBadInput) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(CliTest, FoldFrictionIsRecordedAndOnlyOnOrOff) {
+  // --fold-friction: off by default, on where asked, written into the
+  // trial's JSON; any other value is bad input for all three commands.
+  const std::string good = TempYaml("good.yaml", kGood);
+  for (const std::string& flag : {std::string(), std::string(" --fold-friction on")}) {
+    const auto out = ScratchFolder() / ("fold" + std::to_string(flag.size()));
+    std::filesystem::remove_all(out);
+    const CliRun r = Tessera("simulate " + good + " --params initial --out " + out.string() + flag);
+    ASSERT_EQ(r.status, 0) << r.output;
+    const std::string text = ReadText(out / "cli-ramp.json");
+    const std::string expected =
+        std::string("\"fold_contact_friction\": ") + (flag.empty() ? "false" : "true");
+    EXPECT_NE(text.find(expected), std::string::npos) << text;
+  }
+  for (const std::string& bad :
+       {"simulate " + good + " --out /tmp/x --fold-friction yes",
+        "calibrate " + good + " --out /tmp/x --fold-friction 1",
+        "doe " + good + " --out /tmp/x --fold-friction"}) {
+    const CliRun b = Tessera(bad);
+    EXPECT_EQ(b.status, 2) << bad << ": " << b.output;
+    EXPECT_NE(b.output.find("fold-friction"), std::string::npos) << bad << ": " << b.output;
+  }
+}
+
+}  // namespace

@@ -478,5 +478,145 @@ TEST(ImplicitForceSolver, TheNextStepStartsFromTheLastStepsRowStates) {
   EXPECT_EQ(other.box_iterations, 2);
 }
 
+// The chain problem plus eight bounded rows with cfm > 0 (friction-like:
+// chain bodies 1-7 against the border body, body 5 against the kinematic
+// vise), every other one bounded at half the force it carries unbounded
+// (so pushed to its bound) and the rest at twice it. fold: how they are
+// solved.
+ChainProblem MakeBoundedChainProblem(bool fold) {
+  ChainProblem p = MakeChainProblem();
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const int first = static_cast<int>(p.rows.size());
+  for (int k = 0; k < 8; ++k) {
+    HardRow r;
+    r.body_a = k < 7 ? 1 + k : 5;
+    r.body_b = k < 7 ? 10 : 11;
+    r.J_a = SolverVector6::NullaryExpr([&]() { return u(rng); });
+    r.J_b = -r.J_a;
+    r.rhs = 1e-4 * u(rng);
+    r.cfm = 1e-3 * (1.0 + 0.5 * u(rng));
+    p.rows.push_back(r);
+  }
+  ImplicitForceSolver unbounded;
+  const ImplicitStepSolution s = unbounded.Solve(0.01, p.bodies, p.couplings, p.rows);
+  for (int k = 0; k < 8; ++k) {
+    HardRow& r = p.rows[first + k];
+    const double b = (k % 2 == 0 ? 0.5 : 2.0) * std::abs(s.lambda_hard[first + k]);
+    r.lo = -b;
+    r.hi = b;
+    r.fold = fold;
+  }
+  return p;
+}
+
+TEST(ImplicitForceSolver, FoldedRowsGiveTheBoxProgramsSolution) {
+  // The same bounded rows solved in the hard rows' Schur system (the box
+  // program, SolveBoxQp) and folded into H: one convex program with a
+  // unique solution (S positive definite), so both answers agree to the
+  // factorisations' rounding (kDenseTolerance), and the folded one meets
+  // the program's conditions: inside its bounds a row holds J u = rhs -
+  // cfm lambda; at lo, g = J u + cfm lambda - rhs >= 0; at hi, g <= 0.
+  const double h = 0.01;
+  const ChainProblem hard = MakeBoundedChainProblem(false);
+  const ChainProblem folded = MakeBoundedChainProblem(true);
+  ImplicitForceSolver a, b;
+  const ImplicitStepSolution sa = a.Solve(h, hard.bodies, hard.couplings, hard.rows);
+  const ImplicitStepSolution sb = b.Solve(h, folded.bodies, folded.couplings, folded.rows);
+  ASSERT_TRUE(sa.ok) << sa.message;
+  ASSERT_TRUE(sb.ok) << sb.message;
+  EXPECT_EQ(sa.fold_passes, 1);
+  EXPECT_GT(sb.fold_passes, 1) << "every folded row starts inside its bounds";
+  for (size_t i = 0; i < hard.bodies.size(); ++i)
+    EXPECT_LT((sa.u[i] - sb.u[i]).norm(), kDenseTolerance * std::max(1e-3, sa.u[i].norm())) << "body " << i;
+  int at_bound = 0, inside = 0;
+  for (size_t k = 0; k < hard.rows.size(); ++k) {
+    EXPECT_NEAR(sb.lambda_hard[k], sa.lambda_hard[k],
+                kDenseTolerance * std::max(1.0, std::abs(sa.lambda_hard[k])))
+        << "row " << k;
+    const HardRow& r = folded.rows[k];
+    if (!r.fold) continue;
+    double ju = r.J_a.dot(sb.u[r.body_a]);
+    if (r.body_b >= 0) ju += r.J_b.dot(sb.u[r.body_b]);
+    const double lambda = sb.lambda_hard[k];
+    const double g = ju + r.cfm * lambda - r.rhs;  // m/s
+    ASSERT_GE(lambda, r.lo);
+    ASSERT_LE(lambda, r.hi);
+    if (lambda == r.lo) {
+      EXPECT_GE(g, -1e-12);
+      ++at_bound;
+    } else if (lambda == r.hi) {
+      EXPECT_LE(g, 1e-12);
+      ++at_bound;
+    } else {
+      EXPECT_NEAR(g, 0.0, 1e-12);
+      ++inside;
+    }
+  }
+  EXPECT_GT(at_bound, 0);
+  EXPECT_GT(inside, 0);
+  // The same rows again start from the states just found: one pass, the
+  // same answer bit for bit.
+  const ImplicitStepSolution again = b.Solve(h, folded.bodies, folded.couplings, folded.rows);
+  ASSERT_TRUE(again.ok);
+  EXPECT_EQ(again.fold_passes, 1);
+  EXPECT_EQ(again.lambda_hard, sb.lambda_hard);
+  for (size_t i = 0; i < folded.bodies.size(); ++i) EXPECT_EQ(again.u[i], sb.u[i]);
+}
+
+TEST(ImplicitForceSolver, FoldedRowsTangentIsTheHardRowsTangent) {
+  // At the same active set the tangent is the solve of one linear system
+  // however the rows are arranged (folded into H or in the Schur system):
+  // the two agree to rounding on random inputs' changes, and a row at its
+  // bound follows its bound's change exactly.
+  const double h = 0.01;
+  const ChainProblem hard = MakeBoundedChainProblem(false);
+  const ChainProblem folded = MakeBoundedChainProblem(true);
+  ImplicitForceSolver a, b;
+  const ImplicitStepSolution sa = a.Solve(h, hard.bodies, hard.couplings, hard.rows);
+  const ImplicitStepSolution sb = b.Solve(h, folded.bodies, folded.couplings, folded.rows);
+  ASSERT_TRUE(sa.ok && sb.ok);
+  const int n = static_cast<int>(hard.bodies.size()), nh = static_cast<int>(hard.rows.size());
+  const int columns = 3;
+  std::mt19937_64 rng(29);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<Eigen::MatrixXd> db(n);
+  for (int i = 0; i < n; ++i) db[i] = 1e-2 * Eigen::MatrixXd::NullaryExpr(6, columns, [&]() { return u(rng); });
+  const Eigen::MatrixXd drhs = 1e-3 * Eigen::MatrixXd::NullaryExpr(nh, columns, [&]() { return u(rng); });
+  const Eigen::MatrixXd dbound = 1e-3 * Eigen::MatrixXd::NullaryExpr(nh, columns, [&]() { return u(rng); });
+  std::vector<Eigen::MatrixXd> dua, dub;
+  Eigen::MatrixXd dla, dlb;
+  std::string message;
+  ASSERT_TRUE(a.SolveTangent(db, drhs, dbound, &dua, &dla, &message)) << message;
+  ASSERT_TRUE(b.SolveTangent(db, drhs, dbound, &dub, &dlb, &message)) << message;
+  for (int i = 0; i < n; ++i)
+    EXPECT_LT((dua[i] - dub[i]).cwiseAbs().maxCoeff(),
+              kDenseTolerance * std::max(1e-3, dua[i].cwiseAbs().maxCoeff()))
+        << "body " << i;
+  for (int k = 0; k < nh; ++k) {
+    EXPECT_LT((dla.row(k) - dlb.row(k)).cwiseAbs().maxCoeff(),
+              kDenseTolerance * std::max(1.0, dla.row(k).cwiseAbs().maxCoeff()))
+        << "row " << k;
+    const HardRow& r = folded.rows[k];
+    if (r.fold && (sb.lambda_hard[k] == r.lo || sb.lambda_hard[k] == r.hi))
+      EXPECT_EQ(dlb.row(k), dbound.row(k)) << "row " << k;
+  }
+}
+
+TEST(ImplicitForceSolver, AFoldedRowNeedsCompliance) {
+  // lambda = (rhs - J u) / cfm needs cfm > 0.
+  std::mt19937_64 rng(31);
+  HardRow r;
+  r.body_a = 0;
+  r.J_a(0) = 1.0;
+  r.lo = -1.0;
+  r.hi = 1.0;
+  r.fold = true;
+  ImplicitForceSolver solver;
+  EXPECT_THROW(solver.Solve(0.01, {Body(1e-5, rng)}, {}, {r}), std::invalid_argument);
+  r.cfm = 1e-3;
+  EXPECT_TRUE(solver.Solve(0.01, {Body(1e-5, rng)}, {}, {r}).ok);
+}
+
 }  // namespace
 }  // namespace tessera
