@@ -483,7 +483,9 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
     else if (r.body_b >= 0) v += r.J_b.dot(bodies[r.body_b].u0);
     return v;
   };
-  constexpr int kMaxFoldPasses = 50;
+  // Passes: 10 switching every failing row, then one row each (Murty), so
+  // at least as many as there are rows to switch.
+  const int kMaxFoldPasses = 50 + 2 * static_cast<int>(folded_.size());
   Eigen::VectorXd u_all;
   bool settled = false;
   bool single = false;

@@ -137,8 +137,8 @@ class ImplicitForceSolver {
   // the states are checked against the box program's conditions (a row
   // inside must have lo <= lambda <= hi; at lo, g = J u + cfm lo - rhs >= 0;
   // at hi, g <= 0); every row that fails them switches (after 10 passes
-  // only the first, Murty's rule) and the step is solved again, at most 50
-  // passes ("did not settle" otherwise). The answer is the box program's
+  // only the first, Murty's rule) and the step is solved again, at most
+  // 50 + 2 x (folded rows) passes ("did not settle" otherwise). The answer is the box program's
   // over all rows (unique: S is positive definite), to rounding. Cost: a
   // factorisation of H per pass (one in most steps: the states rarely
   // change between steps) instead of a forward solve per row over the

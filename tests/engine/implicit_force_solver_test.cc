@@ -478,29 +478,33 @@ TEST(ImplicitForceSolver, TheNextStepStartsFromTheLastStepsRowStates) {
   EXPECT_EQ(other.box_iterations, 2);
 }
 
-// The chain problem plus eight bounded rows with cfm > 0 (friction-like:
+// The chain problem plus ten bounded rows with cfm > 0 (friction-like:
 // chain bodies 1-7 against the border body, body 5 against the kinematic
-// vise), every other one bounded at half the force it carries unbounded
-// (so pushed to its bound) and the rest at twice it. fold: how they are
-// solved.
+// vise, bodies 0 and 9, not coupled otherwise, so a folded row widens the
+// band, and body 4 with itself), every other one bounded at half the force
+// it carries unbounded (so pushed to its bound) and the rest at twice it.
+// fold: how they are solved.
 ChainProblem MakeBoundedChainProblem(bool fold) {
   ChainProblem p = MakeChainProblem();
   std::mt19937_64 rng(23);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   const int first = static_cast<int>(p.rows.size());
-  for (int k = 0; k < 8; ++k) {
+  const int body_a[10] = {1, 2, 3, 4, 5, 6, 7, 5, 0, 4};
+  const int body_b[10] = {10, 10, 10, 10, 10, 10, 10, 11, 9, 4};
+  for (int k = 0; k < 10; ++k) {
     HardRow r;
-    r.body_a = k < 7 ? 1 + k : 5;
-    r.body_b = k < 7 ? 10 : 11;
+    r.body_a = body_a[k];
+    r.body_b = body_b[k];
     r.J_a = SolverVector6::NullaryExpr([&]() { return u(rng); });
-    r.J_b = -r.J_a;
+    // Equal and opposite on the first half; independent on the rest.
+    r.J_b = k < 5 ? SolverVector6(-r.J_a) : SolverVector6::NullaryExpr([&]() { return u(rng); });
     r.rhs = 1e-4 * u(rng);
     r.cfm = 1e-3 * (1.0 + 0.5 * u(rng));
     p.rows.push_back(r);
   }
   ImplicitForceSolver unbounded;
   const ImplicitStepSolution s = unbounded.Solve(0.01, p.bodies, p.couplings, p.rows);
-  for (int k = 0; k < 8; ++k) {
+  for (int k = 0; k < 10; ++k) {
     HardRow& r = p.rows[first + k];
     const double b = (k % 2 == 0 ? 0.5 : 2.0) * std::abs(s.lambda_hard[first + k]);
     r.lo = -b;
@@ -510,6 +514,19 @@ ChainProblem MakeBoundedChainProblem(bool fold) {
   return p;
 }
 
+// The bounded chain problem solved both ways, each by its own solver (kept
+// for the tangents): a with the rows in the Schur system, b folded.
+struct FoldComparison {
+  explicit FoldComparison(double h)
+      : hard(MakeBoundedChainProblem(false)),
+        folded(MakeBoundedChainProblem(true)),
+        sa(a.Solve(h, hard.bodies, hard.couplings, hard.rows)),
+        sb(b.Solve(h, folded.bodies, folded.couplings, folded.rows)) {}
+  ChainProblem hard, folded;
+  ImplicitForceSolver a, b;
+  ImplicitStepSolution sa, sb;
+};
+
 TEST(ImplicitForceSolver, FoldedRowsGiveTheBoxProgramsSolution) {
   // The same bounded rows solved in the hard rows' Schur system (the box
   // program, SolveBoxQp) and folded into H: one convex program with a
@@ -518,11 +535,10 @@ TEST(ImplicitForceSolver, FoldedRowsGiveTheBoxProgramsSolution) {
   // the program's conditions: inside its bounds a row holds J u = rhs -
   // cfm lambda; at lo, g = J u + cfm lambda - rhs >= 0; at hi, g <= 0.
   const double h = 0.01;
-  const ChainProblem hard = MakeBoundedChainProblem(false);
-  const ChainProblem folded = MakeBoundedChainProblem(true);
-  ImplicitForceSolver a, b;
-  const ImplicitStepSolution sa = a.Solve(h, hard.bodies, hard.couplings, hard.rows);
-  const ImplicitStepSolution sb = b.Solve(h, folded.bodies, folded.couplings, folded.rows);
+  FoldComparison c(h);
+  const ChainProblem &hard = c.hard, &folded = c.folded;
+  ImplicitForceSolver& b = c.b;
+  const ImplicitStepSolution &sa = c.sa, &sb = c.sb;
   ASSERT_TRUE(sa.ok) << sa.message;
   ASSERT_TRUE(sb.ok) << sb.message;
   EXPECT_EQ(sa.fold_passes, 1);
@@ -569,13 +585,11 @@ TEST(ImplicitForceSolver, FoldedRowsTangentIsTheHardRowsTangent) {
   // however the rows are arranged (folded into H or in the Schur system):
   // the two agree to rounding on random inputs' changes, and a row at its
   // bound follows its bound's change exactly.
-  const double h = 0.01;
-  const ChainProblem hard = MakeBoundedChainProblem(false);
-  const ChainProblem folded = MakeBoundedChainProblem(true);
-  ImplicitForceSolver a, b;
-  const ImplicitStepSolution sa = a.Solve(h, hard.bodies, hard.couplings, hard.rows);
-  const ImplicitStepSolution sb = b.Solve(h, folded.bodies, folded.couplings, folded.rows);
-  ASSERT_TRUE(sa.ok && sb.ok);
+  FoldComparison c(0.01);
+  const ChainProblem &hard = c.hard, &folded = c.folded;
+  ImplicitForceSolver &a = c.a, &b = c.b;
+  const ImplicitStepSolution& sb = c.sb;
+  ASSERT_TRUE(c.sa.ok && sb.ok);
   const int n = static_cast<int>(hard.bodies.size()), nh = static_cast<int>(hard.rows.size());
   const int columns = 3;
   std::mt19937_64 rng(29);
