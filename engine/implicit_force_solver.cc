@@ -50,6 +50,22 @@ void BandForwardRows(const double* L, int n, int p, double* rows, int stride, co
   }
 }
 
+// Whether rows[indices[k]] act on the bodies `last` recorded for the last
+// solve, in the same order (its row states then are this solve's guess);
+// `last` is made this solve's.
+bool SameRowBodies(const std::vector<HardRow>& rows, const std::vector<int>& indices,
+                   std::vector<std::pair<int, int>>* last) {
+  const int n = static_cast<int>(indices.size());
+  bool same = static_cast<int>(last->size()) == n;
+  last->resize(n);
+  for (int k = 0; k < n; ++k) {
+    const std::pair<int, int> bodies_k{rows[indices[k]].body_a, rows[indices[k]].body_b};
+    same = same && (*last)[k] == bodies_k;
+    (*last)[k] = bodies_k;
+  }
+  return same;
+}
+
 }  // namespace
 
 bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen::VectorXd& lo,
@@ -168,6 +184,14 @@ void ImplicitForceSolver::AddBlock(int dof_row, int dof_col, const Matrix6& bloc
         border_block_(i - nbd, j - nbd) += v;
       }
     }
+  }
+}
+
+void ImplicitForceSolver::AddCrossBlock(int body_a, int body_b, const Matrix6& cross) {
+  if (body_a == body_b) {
+    AddBlock(DofOf(body_a), DofOf(body_a), cross + cross.transpose());
+  } else {
+    AddBlock(DofOf(body_a), DofOf(body_b), cross);
   }
 }
 
@@ -441,12 +465,7 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
       AddBlock(d, d, product(c.J_b, AJb_t));
     }
     if (da && db) {
-      const Matrix6 cross = product(c.J_a, AJb_t);
-      if (c.body_a == c.body_b) {
-        AddBlock(DofOf(c.body_a), DofOf(c.body_a), cross + cross.transpose());
-      } else {
-        AddBlock(DofOf(c.body_a), DofOf(c.body_b), cross);
-      }
+      AddCrossBlock(c.body_a, c.body_b, product(c.J_a, AJb_t));
     }
   }
 
@@ -454,14 +473,8 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
   // the same bodies in the same order, else all inside their bounds.
   const int nf = static_cast<int>(folded_.size());
   {
-    bool warm = static_cast<int>(fold_warm_bodies_.size()) == nf &&
-                static_cast<int>(fold_state_.size()) == nf;
-    fold_warm_bodies_.resize(nf);
-    for (int k = 0; k < nf; ++k) {
-      const std::pair<int, int> bodies_k{hard_rows[folded_[k]].body_a, hard_rows[folded_[k]].body_b};
-      warm = warm && fold_warm_bodies_[k] == bodies_k;
-      fold_warm_bodies_[k] = bodies_k;
-    }
+    const bool warm = SameRowBodies(hard_rows, folded_, &fold_warm_bodies_) &&
+                      static_cast<int>(fold_state_.size()) == nf;
     if (!warm) fold_state_.assign(nf, 0);
     for (int k = 0; k < nf; ++k) {
       const HardRow& r = hard_rows[folded_[k]];
@@ -524,12 +537,7 @@ ImplicitStepSolution ImplicitForceSolver::Solve(double h, const std::vector<Solv
         AddBlock(d, d, a * r.J_b * r.J_b.transpose());
       }
       if (da && db) {
-        const Matrix6 cross = a * r.J_a * r.J_b.transpose();
-        if (r.body_a == r.body_b) {
-          AddBlock(DofOf(r.body_a), DofOf(r.body_a), cross + cross.transpose());
-        } else {
-          AddBlock(DofOf(r.body_a), DofOf(r.body_b), cross);
-        }
+        AddCrossBlock(r.body_a, r.body_b, a * r.J_a * r.J_b.transpose());
       }
     }
     if (!Factorize(&sol.message)) return sol;
@@ -661,13 +669,8 @@ bool ImplicitForceSolver::SolveHardRows(double h, const std::vector<SolverBody>&
   } else {
     // The last solve's states as the first guess, where its rows act on
     // the same bodies in the same order.
-    bool warm = static_cast<int>(warm_bodies_.size()) == nh && static_cast<int>(warm_state_.size()) == nh;
-    warm_bodies_.resize(nh);
-    for (int k = 0; k < nh; ++k) {
-      const std::pair<int, int> bodies_k{hard_rows[active[k]].body_a, hard_rows[active[k]].body_b};
-      warm = warm && warm_bodies_[k] == bodies_k;
-      warm_bodies_[k] = bodies_k;
-    }
+    const bool warm = SameRowBodies(hard_rows, active, &warm_bodies_) &&
+                      static_cast<int>(warm_state_.size()) == nh;
     int iterations = 0;
     const bool settled =
         SolveBoxQp(S, rhs, lo, hi, &lambda, &iterations, 50, &active_set_, warm ? &warm_state_ : nullptr);

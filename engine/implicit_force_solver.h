@@ -234,6 +234,10 @@ class ImplicitForceSolver {
   RowMajorMatrix w_rows_, x_rows_;   // ForwardColumnsInPlace's and Factorize's work
   std::vector<int> w_order_, w_live_;
   void AddBlock(int slot_a, int slot_b, const Eigen::Matrix<double, 6, 6>& block);
+  // A coupling's cross term h J_a^T A J_b between two dynamic bodies: at
+  // (a, b) and mirrored, or, for a coupling of a body with itself, its
+  // symmetric part on the diagonal.
+  void AddCrossBlock(int body_a, int body_b, const Eigen::Matrix<double, 6, 6>& cross);
   int DofOf(int body) const;  // first dof of a dynamic body in the solve vector
 };
 
