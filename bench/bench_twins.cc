@@ -18,7 +18,7 @@
 //
 // Usage: bench_twins [--out DIR] [--threads N] [--offset-pass N]
 //                    [--jacobian NAME] [--tangent-handover R]
-//                    [--project-idisps on|off] [NAME ...]
+//                    [--project-idisps on|off] [--freeze-bounds on|off] [NAME ...]
 //   NAME: a truth in specimens/truths/ (default: the five with a sine trial:
 //   11L-medial-wide 14L-lateral-narrow 2R-lateral-narrow 2R-lateral-wide
 //   2R-medial-narrow). DIR (default /tmp/tessera_bench_twins) gets the
@@ -47,7 +47,17 @@ int main(int argc, char** argv) {
   std::string jacobian = defaults.jacobian;
   double handover = defaults.tangent_handover_ratio;
   bool project_idisps = defaults.project_idisps;
+  bool freeze_bounds = defaults.freeze_bound_columns;
   std::vector<std::string> names;
+  // on / off into *flag; false for another value.
+  auto on_off = [](const char* option, const std::string& v, bool* flag) {
+    if (v != "on" && v != "off") {
+      std::fprintf(stderr, "%s must be on or off, got %s\n", option, v.c_str());
+      return false;
+    }
+    *flag = v == "on";
+    return true;
+  };
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--out" && i + 1 < argc) out = argv[++i];
@@ -56,13 +66,10 @@ int main(int argc, char** argv) {
     else if (a == "--jacobian" && i + 1 < argc) jacobian = argv[++i];
     else if (a == "--tangent-handover" && i + 1 < argc) handover = std::atof(argv[++i]);
     else if (a == "--project-idisps" && i + 1 < argc) {
-      const std::string v = argv[++i];
-      if (v != "on" && v != "off") {
-        std::fprintf(stderr, "--project-idisps must be on or off, got %s\n", v.c_str());
-        return 2;
-      }
-      project_idisps = v == "on";
-    }    else if (!a.empty() && a[0] == '-') {
+      if (!on_off("--project-idisps", argv[++i], &project_idisps)) return 2;
+    } else if (a == "--freeze-bounds" && i + 1 < argc) {
+      if (!on_off("--freeze-bounds", argv[++i], &freeze_bounds)) return 2;
+    } else if (!a.empty() && a[0] == '-') {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
     } else names.push_back(a);
@@ -72,9 +79,10 @@ int main(int argc, char** argv) {
              "2R-medial-narrow"};
   constexpr double kMm = 1e3;  // m -> mm for printing
   std::printf("noise-only twins, default fit options%s, jacobian %s, tangent handover %g, iDisps %s, "
-              "%d threads; machine: 2 cores, 24 GiB\n",
+              "bound columns %s, %d threads; machine: 2 cores, 24 GiB\n",
               offset_pass > 0 ? (" with --offset-pass " + std::to_string(offset_pass)).c_str() : "",
-              jacobian.c_str(), handover, project_idisps ? "projected" : "fitted", threads);
+              jacobian.c_str(), handover, project_idisps ? "projected" : "fitted",
+              freeze_bounds ? "frozen" : "free", threads);
   std::printf("%-20s %-18s %9s %8s %8s %8s %8s\n", "twin", "trial", "rmse_mm", "/stated", "/truth",
               "/floor", "role");
   int within_stated = 0, within_truth = 0, sines = 0;
@@ -105,6 +113,7 @@ int main(int argc, char** argv) {
     o.threads = threads;
     o.offset_pass_iterations = offset_pass;
     o.project_idisps = project_idisps;
+    o.freeze_bound_columns = freeze_bounds;
     o.jacobian = jacobian;
     o.tangent_handover_ratio = handover;
     const auto t0 = std::chrono::steady_clock::now();

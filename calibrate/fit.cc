@@ -14,6 +14,7 @@
 
 #include <ceres/ceres.h>
 
+#include "calibrate/bound_active_set.h"
 #include "calibrate/convergence_window.h"
 #include "calibrate/idisp_projection.h"
 #include "calibrate/linearity_check.h"
@@ -97,8 +98,35 @@ class SpecimenCost : public ceres::CostFunction {
   // Directional Jacobians at line-search trial points (while Ceres solves;
   // off for the covariance's Jacobian).
   void set_directional_line_search(bool on) { directional_ = on; }
+  // FitOptions::freeze_bound_columns for the Jacobians Ceres gets from now
+  // on, the next one (a pass's first) excepted. Called before every pass.
+  void set_freeze_bound_columns(bool on) {
+    freeze_bound_columns_ = on;
+    unfrozen_next_jacobian_ = true;
+  }
+  // Jacobian columns handed to Ceres as zero so far (frozen at a bound).
+  long frozen_columns() const { return frozen_columns_; }
 
   bool Evaluate(double const* const* x, double* residuals, double** jacobians) const override {
+    if (!EvaluateUnfrozen(x, residuals, jacobians)) return false;
+    if (jacobians != nullptr && jacobians[0] != nullptr) FreezeBoundColumns(x[0], residuals, jacobians[0]);
+    return true;
+  }
+
+ private:
+  // FitOptions::freeze_bound_columns on the row-major m x n Jacobian j at
+  // x with residuals r (the caches keep the unfrozen one).
+  void FreezeBoundColumns(const double* x, const double* r, double* j) const {
+    if (!freeze_bound_columns_) return;
+    if (unfrozen_next_jacobian_) {
+      unfrozen_next_jacobian_ = false;
+      return;
+    }
+    frozen_columns_ += FreezeBoundActiveColumns(x, lower_, upper_, r, num_residuals(), parameters_.num_free(), j);
+  }
+
+ public:
+  bool EvaluateUnfrozen(double const* const* x, double* residuals, double** jacobians) const {
     const int n = parameters_.num_free(), m = num_residuals();
     const std::vector<double> u(x[0], x[0] + n);
     const bool want_jacobian = jacobians != nullptr && jacobians[0] != nullptr;
@@ -461,6 +489,9 @@ class SpecimenCost : public ceres::CostFunction {
   bool secant_ = false;
   bool tangent_ = false;
   bool directional_ = false;
+  bool freeze_bound_columns_ = false;
+  mutable bool unfrozen_next_jacobian_ = false;
+  mutable long frozen_columns_ = 0;
   mutable bool force_fd_ = false;
   mutable int next_column_ = 0;
   mutable std::mutex cache_mutex_;
@@ -777,6 +808,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   summary.project_idisps = project;
   summary.time_step = options.rig.time_step;
   summary.fold_contact_friction = options.rig.fold_contact_friction;
+  summary.freeze_bound_columns = options.freeze_bound_columns;
   summary.rest = options.rig.rest_duration;
   summary.model_effects = options.rig.effects;
   summary.fit_residuals = fit.num_residuals();
@@ -981,6 +1013,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       ceres::Problem offset_problem(po);
       add_bounded_by(&offset_problem, &offset_cost, uo.data(), offsets.LowerUnknowns(), offsets.UpperUnknowns());
       offset_cost.set_directional_line_search(options.line_search_gradient == "directional");
+      offset_cost.set_freeze_bound_columns(options.freeze_bound_columns);
       offset_cost.RequireFiniteDifferenceJacobian();
       ceres::Solver::Options oo = so;
       oo.max_num_iterations = std::min(options.offset_pass_iterations, options.max_iterations);
@@ -1023,6 +1056,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       ceres::Problem coarse_problem(po);
       add_bounded_by(&coarse_problem, coarse_cost, uc.data(), x_lower, x_upper);
       coarse_cost->set_directional_line_search(options.line_search_gradient == "directional");
+      coarse_cost->set_freeze_bound_columns(options.freeze_bound_columns);
       coarse_cost->RequireFiniteDifferenceJacobian();
       so.line_search_interpolation_type = interpolation;
       ProgressCallback callback(options.progress, s, fit, 0, &r, coarse_fit.get(), true);
@@ -1046,6 +1080,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       cost->set_secant(secant_phase);
       cost->set_tangent(tangent_phase);
       cost->set_directional_line_search(options.line_search_gradient == "directional");
+      cost->set_freeze_bound_columns(options.freeze_bound_columns);
       cost->RequireFiniteDifferenceJacobian();
       // A secant pass's line search interpolates costs only (a trial
       // point's Jacobian would cost simulations for a gradient that is
@@ -1133,6 +1168,8 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     // The covariance's Jacobian: finite differences.
     cost->set_secant(false);
     cost->set_directional_line_search(false);
+    cost->set_freeze_bound_columns(false);
+    r.frozen_columns = cost->frozen_columns();
     r.iterations = iterations;
     r.passes = passes;
     r.successful_steps = successful;

@@ -275,6 +275,19 @@ struct FitOptions {
   // default, as the tangent Jacobians (session 16) and the 40 ms step
   // (session 18) for the same reason.
   bool project_idisps = false;
+  // Bounded Levenberg-Marquardt steps with an active set of bounds: a free
+  // unknown at one of its bounds (exactly: Ceres projects steps onto the
+  // box) whose cost gradient g_k = (J^T r)_k points out of the box (g_k > 0
+  // at its lower bound, g_k < 0 at its upper) gets a zero Jacobian column
+  // in what Ceres sees, so the step leaves it where it is and the model
+  // predicts the decrease the projected step can reach. Without it the LM
+  // step pushes such an unknown through its bound, the projection undoes
+  // that part, the step's quality ratio falls short of the model's and the
+  // trust region shrinks: the fit crawls along the bound. A column is
+  // frozen only while both hold, so an unknown whose gradient turns inwards
+  // leaves its bound again; a pass's first Jacobian (Ceres's Jacobi
+  // scaling is computed from it) and the covariance's are never frozen.
+  bool freeze_bound_columns = false;
   // Simulations in parallel: a Jacobian's probes and a joint fit's trials,
   // each (point, trial) pair one task (calibrate/point_evaluation.h).
   int threads = 2;
@@ -401,6 +414,8 @@ struct StartResult {
   // Full Jacobians taken from tangents (in jacobian_evaluations; the others
   // there are finite-difference ones).
   long tangent_jacobians = 0;
+  // Jacobian columns handed to Ceres as zero (FitOptions::freeze_bound_columns).
+  long frozen_columns = 0;
   long simulations = 0;           // of this start, one per trial simulated
   // The coarse pass (FitOptions::coarse_step_factor): its simulations (at
   // the coarse step; not in `simulations`), iterations and end cost (of the
@@ -459,6 +474,7 @@ struct FitSummary {
   bool project_idisps = false;     // FitOptions::project_idisps used (with free iDisps)
   double time_step = 0.0;          // s, of every simulation (FitOptions::rig)
   bool fold_contact_friction = false;  // RigOptions::fold_contact_friction of every simulation
+  bool freeze_bound_columns = false;   // FitOptions::freeze_bound_columns
   // The fit trials' noise floor (pooled, m; NAN if unknown) and the extra
   // starts it called for (FitOptions::extra_starts).
   double noise_floor = NAN;

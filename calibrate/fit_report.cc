@@ -73,6 +73,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("idisps", s.project_idisps ? "projected" : "fitted");
   j.Set("time_step_s", s.time_step);
   j.Set("fold_contact_friction", s.fold_contact_friction);
+  j.Set("freeze_bound_columns", s.freeze_bound_columns);
   j.Set("rest_s", s.rest);
   j.Set("model_effects", EffectSetToJson(s.model_effects));
   j.Set("noise_floor_mm", units::MToMm(s.noise_floor));
@@ -211,6 +212,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
     st.Set("residual_cache_hits", static_cast<double>(r.residual_cache_hits));
     st.Set("tangent_fallbacks", static_cast<double>(r.tangent_fallbacks));
     st.Set("probe_retries", static_cast<double>(r.probe_retries));
+    st.Set("frozen_columns", static_cast<double>(r.frozen_columns));
     st.Set("tangent_jacobian_evaluations", static_cast<double>(r.tangent_jacobians));
     st.Set("coarse_simulations", static_cast<double>(r.coarse_simulations));
     st.Set("coarse_iterations", r.coarse_iterations);

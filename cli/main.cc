@@ -340,6 +340,8 @@ int RunCalibrate(int argc, char** argv) {
     } else if (arg == "--project-idisps") {
       const std::string v = value();
       o.fit.project_idisps = ParseOnOff(arg, v);
+    } else if (arg == "--freeze-bounds") {
+      o.fit.freeze_bound_columns = ParseOnOff(arg, value());
     } else if (arg == "--offset-pass")
       o.fit.offset_pass_iterations = static_cast<int>(ParseNumber(arg, value(), 0, 1000));
     else if (arg == "--coarse-factor")

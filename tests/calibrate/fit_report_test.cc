@@ -123,6 +123,17 @@ TEST(FitReport, JsonRecordsTheEffectsInTheModel) {
             std::string::npos);
 }
 
+TEST(FitReport, JsonRecordsTheBoundsActiveSetAndEachStartsFrozenColumns) {
+  FitSummary s = TwoStartSummary();
+  EXPECT_NE(FitSummaryToJson("x", s).Dump().find("\"freeze_bound_columns\": false"), std::string::npos);
+  s.freeze_bound_columns = true;
+  s.starts[1].frozen_columns = 17;
+  const std::string json = FitSummaryToJson("x", s).Dump();
+  EXPECT_NE(json.find("\"freeze_bound_columns\": true"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"frozen_columns\": 17"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"frozen_columns\": 0"), std::string::npos) << json;  // the first start's
+}
+
 TEST(FitReport, JsonCarriesTheLinearityRatiosWhereChecked) {
   // Checked (k_theta, the first unknown): both ends written; unchecked
   // (NAN) or one end at a bound: nothing for that end.

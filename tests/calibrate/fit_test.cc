@@ -692,6 +692,74 @@ TEST_F(FitDirectionalTest, ReachesTheNoiseWithFewerSimulations) {
   EXPECT_LT(f.cost, FitOptions{}.near_optimal_factor * d.cost);
 }
 
+// The bounds' active set (FitOptions::freeze_bound_columns) on the twin
+// with K_theta's lower bound at 960 / 1.25 = 768 N/mm, above its truth (600):
+// the fit ends on that bound, where the gradient keeps pushing K_theta out
+// of the box, so its column is frozen there, and the other three unknowns
+// (T_z, DR, iDisp) go to their minimum given K_theta at the bound. That
+// constrained minimum is also where a fit of those three alone, K_theta held
+// at 768 N/mm, ends (the reference below; the alignment is the same, it
+// uses the "initial" set). Without the active set Ceres projects every step
+// that pushes K_theta through the bound back onto it, its model predicts
+// decreases the projected steps do not reach, and the fit stops above that
+// minimum (measured, session 22: 266 simulations to 0.0033837 mm^2,
+// against 167 to 0.0030320 with the active set; the reference: 76
+// simulations to 0.0030322).
+class FitBoundActiveSetTest : public TwinFitTest {
+ protected:
+  static FitOptions BoundedOptions(bool freeze) {
+    FitOptions o = TwinFitOptions();
+    o.bounds.stiffness_factor_below = 1.25;
+    o.profile_points = 0;
+    o.compute_covariance = false;
+    o.extra_starts = 0;
+    o.freeze_bound_columns = freeze;
+    return o;
+  }
+  static void SetUpTestSuite() { FitTwin("fit_bound_active_set_test", BoundedOptions(true)); }
+};
+
+TEST_F(FitBoundActiveSetTest, EndsOnTheBoundAtTheConstrainedMinimum) {
+  const FitSummary& frozen = *summary_;
+  const FitSummary free = FitSpecimen(*prepared_, BoundedOptions(false));
+  // The reference: K_theta held on the bound from the start.
+  PreparedSpecimen held = *prepared_;
+  ParameterSet on_bound = held.description.parameter_sets.at("initial");
+  on_bound.tissue.k_theta = 768e3;  // N/m
+  held.description.parameter_sets["on_bound"] = on_bound;
+  FitOptions reference_options = BoundedOptions(false);
+  reference_options.start_set = "on_bound";
+  reference_options.frozen.push_back("k_theta");
+  const FitSummary reference = FitSpecimen(held, reference_options);
+  ASSERT_TRUE(frozen.IsSolutionUsable()) << frozen.message;
+  ASSERT_TRUE(free.IsSolutionUsable()) << free.message;
+  ASSERT_TRUE(reference.IsSolutionUsable()) << reference.message;
+  ASSERT_EQ(frozen.starts.size(), 1u);
+  ASSERT_EQ(free.starts.size(), 1u);
+  const StartResult &f = frozen.starts[0], &p = free.starts[0];
+  std::printf("frozen bound columns: %ld simulations, cost %.7g, %ld columns frozen; "
+              "projected steps only: %ld, %.7g; K_theta held on the bound: %ld, %.7g\n",
+              f.simulations, f.cost, f.frozen_columns, p.simulations, p.cost, reference.simulations,
+              reference.final_cost);
+  EXPECT_TRUE(frozen.freeze_bound_columns);
+  EXPECT_FALSE(free.freeze_bound_columns);
+  EXPECT_GT(f.frozen_columns, 0);
+  EXPECT_EQ(p.frozen_columns, 0);
+  // K_theta on its lower bound (the summary's at_bound: within 1e-6).
+  const auto& specs = frozen.final_parameters.specs();
+  for (size_t i = 0; i < specs.size(); ++i) {
+    if (specs[i].name != "k_theta") continue;
+    EXPECT_NEAR(specs[i].lower, 768.0, 768.0 * 1e-12);  // N/mm, the thesis's unit
+    EXPECT_TRUE(frozen.at_bound[i]);
+    EXPECT_NEAR(specs[i].value, 768.0, 768.0 * 1e-6);
+  }
+  // The constrained minimum, to the window's tolerance (1e-4 of the cost
+  // over three steps; 1e-3 leaves room for where on its flat bottom each
+  // fit stopped), and never above the projected steps' end.
+  EXPECT_LT(std::abs(f.cost - reference.final_cost), 1e-3 * reference.final_cost);
+  EXPECT_LE(f.cost, p.cost);
+}
+
 // A start cut short (1 iteration) ends above the noise floor (measured:
 // 1.28 x at h = 10 ms, 1.30 x at 20 ms): with the ratio at 1 the fit draws extra starts, each also cut
 // short, up to extra_starts (2), and reports them. (At the default ratio,

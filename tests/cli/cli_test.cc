@@ -287,4 +287,16 @@ TEST(CliTest, FoldFrictionIsRecordedAndOnlyOnOrOff) {
   }
 }
 
+TEST(CliTest, FreezeBoundsIsOnlyOnOrOff) {
+  // --freeze-bounds (calibrate): on or off; anything else is bad input,
+  // named in the message, before any fit runs.
+  const std::string good = TempYaml("good.yaml", kGood);
+  for (const std::string& bad : {"calibrate " + good + " --out /tmp/x --freeze-bounds yes",
+                                 "calibrate " + good + " --out /tmp/x --freeze-bounds"}) {
+    const CliRun b = Tessera(bad);
+    EXPECT_EQ(b.status, 2) << bad << ": " << b.output;
+    EXPECT_NE(b.output.find("freeze-bounds"), std::string::npos) << bad << ": " << b.output;
+  }
+}
+
 }  // namespace
