@@ -286,7 +286,15 @@ struct FitOptions {
   // trust region shrinks: the fit crawls along the bound. A column is
   // frozen only while both hold, so an unknown whose gradient turns inwards
   // leaves its bound again; a pass's first Jacobian (Ceres's Jacobi
-  // scaling is computed from it) and the covariance's are never frozen.
+  // scaling is computed from it) and the covariance's are never frozen
+  // (calibrate/bound_active_set.h). Measured (session 22, docs/
+  // benchmarks.md): on the CI twin with a bound above the truth it reaches
+  // the constrained minimum, where the projection alone stops 11.6 %
+  // above it; on the shipped specimens the end costs are lower on three of
+  // five and every bad first start ends lower, but the simulations grow by
+  // 12 % (11L past 60 s) and the noise-only twins within 10 % of the noise
+  // stay three of five (other ones): off by default, as the other options
+  // that move the fits to other minima.
   bool freeze_bound_columns = false;
   // Simulations in parallel: a Jacobian's probes and a joint fit's trials,
   // each (point, trial) pair one task (calibrate/point_evaluation.h).

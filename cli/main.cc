@@ -87,6 +87,8 @@ const char kUsage[] =
     "           [--offset-pass N] (each start first fits its iDisps alone, N iterations)\n"
     "           [--project-idisps on|off] (Ceres fits the tissue alone, each trial at\n"
     "           its best iDisp: calibrate/idisp_projection.h)\n"
+    "           [--freeze-bounds on|off] (an unknown on a bound its gradient pushes\n"
+    "           through is held there: calibrate/bound_active_set.h; default off)\n"
     "           [--line-search-gradient directional|full] [--monotonic-steps]\n"
     "           [--effect SPEC]\n"
     "      Fits K, DR, x_l and iDisp per specimen with Ceres on its sine (fit)\n"
