@@ -23,4 +23,15 @@ int FreezeBoundActiveColumns(const double* u, const std::vector<double>& lower,
   return frozen;
 }
 
+int BoundActiveSet::Apply(const double* u, const double* r, int m, int n, double* j) {
+  if (!on_) return 0;
+  if (first_of_pass_) {
+    first_of_pass_ = false;
+    return 0;
+  }
+  const int frozen = FreezeBoundActiveColumns(u, lower_, upper_, r, m, n, j);
+  frozen_ += frozen;
+  return frozen;
+}
+
 }  // namespace tessera

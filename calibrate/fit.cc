@@ -64,7 +64,8 @@ class SpecimenCost : public ceres::CostFunction {
       : objective_(objective), parameters_(parameters), options_(options),
         lower_(parameters.LowerUnknowns()), upper_(parameters.UpperUnknowns()),
         projected_trials_(std::move(projected_trials)),
-        project_(std::count(projected_trials_.begin(), projected_trials_.end(), 1) > 0) {
+        project_(std::count(projected_trials_.begin(), projected_trials_.end(), 1) > 0),
+        bound_active_set_(lower_, upper_) {
     set_num_residuals(objective.num_residuals());
     mutable_parameter_block_sizes()->push_back(parameters.num_free());
     if (project_) {
@@ -100,12 +101,10 @@ class SpecimenCost : public ceres::CostFunction {
   void set_directional_line_search(bool on) { directional_ = on; }
   // FitOptions::freeze_bound_columns for the Jacobians Ceres gets from now
   // on, the next one (a pass's first) excepted. Called before every pass.
-  void set_freeze_bound_columns(bool on) {
-    freeze_bound_columns_ = on;
-    unfrozen_next_jacobian_ = true;
-  }
-  // Jacobian columns handed to Ceres as zero so far (frozen at a bound).
-  long frozen_columns() const { return frozen_columns_; }
+  void set_freeze_bound_columns(bool on) { bound_active_set_.BeginPass(on); }
+  // Jacobian columns handed to Ceres as zero so far (frozen at a bound):
+  // every Jacobian this cost gave Ceres, line-search trial points' included.
+  long frozen_columns() const { return bound_active_set_.frozen_columns(); }
 
   bool Evaluate(double const* const* x, double* residuals, double** jacobians) const override {
     if (!EvaluateUnfrozen(x, residuals, jacobians)) return false;
@@ -115,14 +114,9 @@ class SpecimenCost : public ceres::CostFunction {
 
  private:
   // FitOptions::freeze_bound_columns on the row-major m x n Jacobian j at
-  // x with residuals r (the caches keep the unfrozen one).
+  // x with residuals r, after the caches took the unfrozen one.
   void FreezeBoundColumns(const double* x, const double* r, double* j) const {
-    if (!freeze_bound_columns_) return;
-    if (unfrozen_next_jacobian_) {
-      unfrozen_next_jacobian_ = false;
-      return;
-    }
-    frozen_columns_ += FreezeBoundActiveColumns(x, lower_, upper_, r, num_residuals(), parameters_.num_free(), j);
+    bound_active_set_.Apply(x, r, num_residuals(), parameters_.num_free(), j);
   }
 
  public:
@@ -489,9 +483,9 @@ class SpecimenCost : public ceres::CostFunction {
   bool secant_ = false;
   bool tangent_ = false;
   bool directional_ = false;
-  bool freeze_bound_columns_ = false;
-  mutable bool unfrozen_next_jacobian_ = false;
-  mutable long frozen_columns_ = 0;
+  // Ceres evaluates one point at a time (num_threads = 1), so the active
+  // set's pass state needs no lock.
+  mutable BoundActiveSet bound_active_set_;
   mutable bool force_fd_ = false;
   mutable int next_column_ = 0;
   mutable std::mutex cache_mutex_;

@@ -279,8 +279,10 @@ struct FitOptions {
   // unknown at one of its bounds (exactly: Ceres projects steps onto the
   // box) whose cost gradient g_k = (J^T r)_k points out of the box (g_k > 0
   // at its lower bound, g_k < 0 at its upper) gets a zero Jacobian column
-  // in what Ceres sees, so the step leaves it where it is and the model
-  // predicts the decrease the projected step can reach. Without it the LM
+  // in what Ceres sees, so the step leaves it where it is and, for those
+  // unknowns, the model predicts the decrease the projected step can reach
+  // (an unknown on a bound whose gradient points inwards stays free, and
+  // the coupled step may still push it out, to be clipped). Without it the LM
   // step pushes such an unknown through its bound, the projection undoes
   // that part, the step's quality ratio falls short of the model's and the
   // trust region shrinks: the fit crawls along the bound. A column is
@@ -292,7 +294,8 @@ struct FitOptions {
   // the constrained minimum, where the projection alone stops 11.6 %
   // above it; on the shipped specimens the end costs are lower on three of
   // five and every bad first start ends lower, but the simulations grow by
-  // 12 % (11L past 60 s) and the noise-only twins within 10 % of the noise
+  // 12 % (11L, estimated from its count, past 60 s) and the noise-only
+  // twins within 10 % of the noise
   // stay three of five (other ones): off by default, as the other options
   // that move the fits to other minima.
   bool freeze_bound_columns = false;
@@ -422,7 +425,9 @@ struct StartResult {
   // Full Jacobians taken from tangents (in jacobian_evaluations; the others
   // there are finite-difference ones).
   long tangent_jacobians = 0;
-  // Jacobian columns handed to Ceres as zero (FitOptions::freeze_bound_columns).
+  // Jacobian columns handed to Ceres as zero (FitOptions::freeze_bound_columns),
+  // over the start's passes (line-search trial points' Jacobians included;
+  // the iDisp and coarse passes' not counted).
   long frozen_columns = 0;
   long simulations = 0;           // of this start, one per trial simulated
   // The coarse pass (FitOptions::coarse_step_factor): its simulations (at

@@ -108,5 +108,31 @@ TEST(BoundActiveSetTest, InsideTheBoxOrWithAnInwardGradientNothingIsFrozen) {
                std::invalid_argument);
 }
 
+TEST(BoundActiveSetTest, EachPassesFirstJacobianIsLeftAsItIs) {
+  // BoundActiveSet: off, nothing frozen; on, every Jacobian of a pass but
+  // its first (the one Ceres takes its Jacobi scaling from), again after
+  // each BeginPass; the count adds up over the passes.
+  BoxProblem p;
+  BoundActiveSet set(p.lower, p.upper);
+  auto apply = [&](RowMajor* j) { return set.Apply(p.u0.data(), p.r0.data(), 6, 5, j->data()); };
+  RowMajor j = p.J;
+  EXPECT_EQ(apply(&j), 0);  // before any pass: off
+  set.BeginPass(false);
+  EXPECT_EQ(apply(&j), 0);
+  EXPECT_EQ(apply(&j), 0);
+  EXPECT_EQ(j, p.J);
+  for (int pass = 0; pass < 2; ++pass) {
+    set.BeginPass(true);
+    j = p.J;
+    EXPECT_EQ(apply(&j), 0) << "pass " << pass;  // the pass's first
+    EXPECT_EQ(j, p.J);
+    EXPECT_EQ(apply(&j), 2) << "pass " << pass;
+    EXPECT_EQ(j.col(0), Eigen::VectorXd::Zero(6));
+    j = p.J;
+    EXPECT_EQ(apply(&j), 2) << "pass " << pass;
+  }
+  EXPECT_EQ(set.frozen_columns(), 8);
+}
+
 }  // namespace
 }  // namespace tessera

@@ -224,5 +224,27 @@ TEST_F(CalibrateCommandTest, OnATerminalProgressIsOneLineRewrittenInPlace) {
   EXPECT_NE(out.find("calibrate: 1 fitted, 0 skipped, 0 failed"), std::string::npos) << out;
 }
 
+TEST_F(CalibrateCommandTest, FreezeBoundsReachesTheFitAndItsJson) {
+  // --freeze-bounds on reaches FitOptions (fit.json says so); by default off.
+  std::vector<std::string> args = args_;
+  args.erase(args.begin() + 2);  // quick only
+  for (const bool on : {false, true}) {
+    std::vector<std::string> a = args;
+    if (on) {
+      a.push_back("--freeze-bounds");
+      a.push_back("on");
+    }
+    a.push_back("--force");
+    std::string log;
+    bool killed = false;
+    const int status = RunUntilLine(a, "", &log, &killed);
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << log;
+    const std::string json = ReadAll(root_ / "out" / "quick" / "fit.json");
+    EXPECT_NE(json.find(std::string("\"freeze_bound_columns\": ") + (on ? "true" : "false")),
+              std::string::npos)
+        << json;
+  }
+}
+
 }  // namespace
 }  // namespace tessera
