@@ -119,7 +119,7 @@ class SpecimenCost : public ceres::CostFunction {
     bound_active_set_.Apply(x, r, num_residuals(), parameters_.num_free(), j);
   }
 
- public:
+  // The residuals and Jacobian before the bounds' active set.
   bool EvaluateUnfrozen(double const* const* x, double* residuals, double** jacobians) const {
     const int n = parameters_.num_free(), m = num_residuals();
     const std::vector<double> u(x[0], x[0] + n);
@@ -323,6 +323,7 @@ class SpecimenCost : public ceres::CostFunction {
     return true;
   }
 
+ public:
   // Every full Jacobian from forward sensitivities (FitOptions::jacobian
   // "tangent"): one simulation with tangents per trial instead of n.
   void set_tangent(bool on) { tangent_ = on; }
