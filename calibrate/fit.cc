@@ -108,17 +108,14 @@ class SpecimenCost : public ceres::CostFunction {
 
   bool Evaluate(double const* const* x, double* residuals, double** jacobians) const override {
     if (!EvaluateUnfrozen(x, residuals, jacobians)) return false;
-    if (jacobians != nullptr && jacobians[0] != nullptr) FreezeBoundColumns(x[0], residuals, jacobians[0]);
+    // FitOptions::freeze_bound_columns on what Ceres gets (the caches took
+    // the unfrozen Jacobian).
+    if (jacobians != nullptr && jacobians[0] != nullptr)
+      bound_active_set_.Apply(x[0], residuals, num_residuals(), parameters_.num_free(), jacobians[0]);
     return true;
   }
 
  private:
-  // FitOptions::freeze_bound_columns on the row-major m x n Jacobian j at
-  // x with residuals r, after the caches took the unfrozen one.
-  void FreezeBoundColumns(const double* x, const double* r, double* j) const {
-    bound_active_set_.Apply(x, r, num_residuals(), parameters_.num_free(), j);
-  }
-
   // The residuals and Jacobian before the bounds' active set.
   bool EvaluateUnfrozen(double const* const* x, double* residuals, double** jacobians) const {
     const int n = parameters_.num_free(), m = num_residuals();
