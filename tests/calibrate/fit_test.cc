@@ -760,6 +760,48 @@ TEST_F(FitBoundActiveSetTest, EndsOnTheBoundAtTheConstrainedMinimum) {
   EXPECT_LE(f.cost, p.cost);
 }
 
+// The same with the iDisps projected out (FitOptions::project_idisps): Ceres
+// then sees the tissue unknowns alone, and the active set's bounds must be
+// theirs (a column index or bound taken from the full unknowns would freeze
+// the wrong column or none). The reference is K_theta held on the bound,
+// projected as well.
+TEST_F(FitBoundActiveSetTest, WithTheIdispsProjectedToo) {
+  FitOptions frozen_options = BoundedOptions(true), free_options = BoundedOptions(false);
+  frozen_options.project_idisps = free_options.project_idisps = true;
+  const FitSummary frozen = FitSpecimen(*prepared_, frozen_options);
+  const FitSummary free = FitSpecimen(*prepared_, free_options);
+  PreparedSpecimen held = *prepared_;
+  ParameterSet on_bound = held.description.parameter_sets.at("initial");
+  on_bound.tissue.k_theta = 768e3;  // N/m
+  held.description.parameter_sets["on_bound"] = on_bound;
+  FitOptions reference_options = free_options;
+  reference_options.start_set = "on_bound";
+  reference_options.frozen.push_back("k_theta");
+  const FitSummary reference = FitSpecimen(held, reference_options);
+  ASSERT_TRUE(frozen.IsSolutionUsable()) << frozen.message;
+  ASSERT_TRUE(free.IsSolutionUsable()) << free.message;
+  ASSERT_TRUE(reference.IsSolutionUsable()) << reference.message;
+  ASSERT_EQ(frozen.starts.size(), 1u);
+  ASSERT_EQ(free.starts.size(), 1u);
+  const StartResult &f = frozen.starts[0], &p = free.starts[0];
+  std::printf("projected iDisps, frozen bound columns: %ld simulations, cost %.7g, %ld columns frozen; "
+              "projected steps only: %ld, %.7g; K_theta held on the bound: %ld, %.7g\n",
+              f.simulations, f.cost, f.frozen_columns, p.simulations, p.cost, reference.simulations,
+              reference.final_cost);
+  EXPECT_TRUE(frozen.project_idisps);
+  EXPECT_GT(f.frozen_columns, 0);
+  EXPECT_EQ(p.frozen_columns, 0);
+  const auto& specs = frozen.final_parameters.specs();
+  for (size_t i = 0; i < specs.size(); ++i) {
+    if (specs[i].name != "k_theta") continue;
+    EXPECT_TRUE(frozen.at_bound[i]);
+    EXPECT_NEAR(specs[i].value, 768.0, 768.0 * 1e-6);
+  }
+  // As above: the constrained minimum to the window's tolerance.
+  EXPECT_LT(std::abs(f.cost - reference.final_cost), 1e-3 * reference.final_cost);
+  EXPECT_LE(f.cost, p.cost);
+}
+
 // A start cut short (1 iteration) ends above the noise floor (measured:
 // 1.28 x at h = 10 ms, 1.30 x at 20 ms): with the ratio at 1 the fit draws extra starts, each also cut
 // short, up to extra_starts (2), and reports them. (At the default ratio,
