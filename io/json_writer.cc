@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 namespace tessera {
 namespace {
@@ -66,11 +67,15 @@ void JsonValue::DumpTo(std::string* out, int indent, int level) const {
     case Kind::kNull: *out += "null"; break;
     case Kind::kBool: *out += bool_ ? "true" : "false"; break;
     case Kind::kNumber: {
-      if (!std::isfinite(number_)) {
+      if (!string_.empty()) {
+        *out += string_;  // Unsigned
+      } else if (!std::isfinite(number_)) {
         *out += "null";
       } else {
         char buf[32];
         std::snprintf(buf, sizeof(buf), "%.10g", number_);
+        for (int digits = 11; exact_ && digits <= 17 && std::strtod(buf, nullptr) != number_; ++digits)
+          std::snprintf(buf, sizeof(buf), "%.*g", digits, number_);
         *out += buf;
       }
       break;

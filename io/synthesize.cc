@@ -275,7 +275,7 @@ SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& ou
   manifest.Set("base_specimen", fs::path(truth.specimen_file).filename().string());
   manifest.Set("parameter_set", truth.parameter_set);
   manifest.Set("parameters", ParameterSetToJson(params));
-  manifest.Set("seed", static_cast<double>(truth.seed));
+  manifest.Set("seed", JsonValue::Unsigned(truth.seed));
   manifest.Set("time_step_s", truth.time_step);
   manifest.Set("rest_s", truth.rest);
   manifest.Set("effects", EffectSetToJson(effects));
@@ -369,7 +369,7 @@ SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& ou
     summary.data_files.push_back(file);
     JsonValue tj = JsonValue::Object();
     tj.Set("trial", t.name);
-    tj.Set("seed", static_cast<double>(TrialSeed(truth.seed, ti)));
+    tj.Set("seed", JsonValue::Unsigned(TrialSeed(truth.seed, ti)));
     tj.Set("initial_displacement_mm", units::MToMm(idisp));
     tj.Set("profile_start_s", t_load);
     tj.Set("truth_max_displacement_mm", units::MToMm(r.summary.max_displacement));

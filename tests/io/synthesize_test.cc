@@ -1,6 +1,7 @@
 #include "io/synthesize.h"
 
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -81,6 +82,19 @@ TEST_F(SynthesizeTest, RerunsWithTheSameSeedAreByteIdentical) {
   ASSERT_TRUE(summary_->ok) << summary_->message;
   for (const char* f : {"twin.yaml", "data/short-ramp.csv", "manifests/twin.manifest.json"})
     EXPECT_EQ(ReadAll(*root_ / "a" / f), ReadAll(*root_ / "b" / f)) << f;
+}
+
+TEST_F(SynthesizeTest, TheManifestHoldsEachTrialsNoiseSeedInAllItsDigits) {
+  // The truth's seed 7, its only trial index 0: the trial's seed is
+  // SplitMix64's output for 7 + 0x9E3779B97F4A7C15 (io/synthesize.cc,
+  // TrialSeed), a 64-bit integer no double holds.
+  std::uint64_t z = 7 + 0x9E3779B97F4A7C15ull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  z ^= z >> 31;
+  const std::string manifest = ReadAll(*root_ / "a" / "manifests" / "twin.manifest.json");
+  EXPECT_NE(manifest.find("\"seed\": 7,"), std::string::npos) << manifest;
+  EXPECT_NE(manifest.find("\"seed\": " + std::to_string(z)), std::string::npos) << z << " in " << manifest;
 }
 
 TEST_F(SynthesizeTest, DataAreLabelledAndHoldNoTruth) {
