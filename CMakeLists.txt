@@ -36,7 +36,7 @@ target_link_libraries(tessera_io PUBLIC tessera_fixtures PRIVATE yaml-cpp)
 find_package(Ceres REQUIRED)
 file(GLOB TESSERA_CALIBRATE_SRC CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/calibrate/*.cc)
 add_library(tessera_calibrate STATIC ${TESSERA_CALIBRATE_SRC})
-target_link_libraries(tessera_calibrate PUBLIC tessera_io tessera_fixtures PRIVATE Ceres::ceres Threads::Threads)
+target_link_libraries(tessera_calibrate PUBLIC tessera_io tessera_fixtures PRIVATE Ceres::ceres Threads::Threads yaml-cpp)
 
 add_executable(tessera ${CMAKE_SOURCE_DIR}/cli/main.cc)
 target_link_libraries(tessera PRIVATE tessera_calibrate tessera_io tessera_fixtures)

@@ -786,6 +786,9 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   ParameterSet start = SelectParameterSet(d, options.start_set);
   const ParameterVector initial(start, fit_names, options.frozen, options.bounds);
   FitSummary summary(initial);
+  summary.options = options;
+  summary.options.progress = nullptr;
+  summary.options.threads_now = nullptr;
   summary.seed = options.seed;
   summary.jacobian = options.jacobian;
   summary.line_search_gradient = options.line_search_gradient;

@@ -494,6 +494,11 @@ struct FitSummary {
   int extra_starts = 0;
   double rest = 0.0;               // s, RigOptions::rest_duration of every simulation
   EffectSet model_effects;         // RigOptions::effects of every simulation (fit.json "model_effects")
+  // Every option the fit ran with, as given (fit.json "options": with the
+  // specimen's files they reproduce the fit, the simulations included);
+  // `progress` and `threads_now` are cleared (the results do not depend on
+  // them, nor on `threads`).
+  FitOptions options;
   std::vector<TrialFit> trials;    // fit and validation trials, final set
   std::vector<TrialFit> initial_trials;  // the same with the start set
   std::vector<StartResult> starts;

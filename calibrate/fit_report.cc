@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "calibrate/fit_options_json.h"
 #include "engine/units.h"
 #include "io/simulation_export.h"
 
@@ -67,7 +68,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("coarse_simulations", static_cast<double>(s.coarse_simulations));
   if (std::isfinite(s.coarse_cost_ratio)) j.Set("coarse_cost_ratio", s.coarse_cost_ratio);
   j.Set("wall_time_s", s.wall_time);
-  j.Set("seed", static_cast<double>(s.seed));
+  j.Set("seed", JsonValue::Unsigned(s.seed));
   j.Set("jacobian", s.jacobian);
   j.Set("line_search_gradient", s.line_search_gradient);
   j.Set("idisps", s.project_idisps ? "projected" : "fitted");
@@ -76,6 +77,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("freeze_bound_columns", s.freeze_bound_columns);
   j.Set("rest_s", s.rest);
   j.Set("model_effects", EffectSetToJson(s.model_effects));
+  j.Set("options", FitOptionsToJson(s.options));
   j.Set("noise_floor_mm", units::MToMm(s.noise_floor));
   j.Set("extra_starts", s.extra_starts);
   j.Set("initial_cost_mm2", s.initial_cost);

@@ -17,6 +17,7 @@
 #include "calibrate/calibration_batch.h"
 #include "calibrate/ceres_logging.h"
 #include "calibrate/doe_batch.h"
+#include "calibrate/fit_options_json.h"
 #include "engine/units.h"
 #include "fixtures/vblock_rig.h"
 #include "io/simulation_export.h"
@@ -80,6 +81,10 @@ const char kUsage[] =
     "           [--tolerance-window N] [--tolerance-variance K]\n"
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
     "           [--restarts N] [--restart-at-noise] [--multistart-from initial|best]\n"
+    "           [--multistart-spread U] (later starts drawn uniformly within +-U of the\n"
+    "           start in the scaled unknowns: x/ e^U for a stiffness; default 0.7)\n"
+    "           [--options-from FIT.json] (the options a fit ran with, from its fit.json's\n"
+    "           \"options\"; the other options given change them)\n"
     "           [--jacobian finite_differences|secant|tangent] [--secant-columns N]\n"
     "           [--tangent-handover R] (tangent: finite differences once the RMSE is\n"
     "           within R x the noise floor; default 10, 0: at the tangent pass's end)\n"
@@ -299,10 +304,18 @@ int RunCalibrate(int argc, char** argv) {
   o.fit.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   int threads = 0;
   std::vector<EffectEntry> effect_entries;
+  // --options-from FIT.json first, wherever it stands: the options given
+  // beside it change its values (a --freeze or --effect adds to its lists).
+  for (int i = 2; i + 1 < argc; ++i) {
+    if (std::string(argv[i]) != "--options-from") continue;
+    o.fit = ReadFitOptionsJson(argv[i + 1], o.fit);
+    effect_entries = o.fit.rig.effects.ToEntries();
+  }
   for (int i = 2; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&] { return OptionValue(argc, argv, &i); };
     if (arg == "--out") o.out_dir = value();
+    else if (arg == "--options-from") value();  // read above
     else if (arg == "--jobs") o.jobs = static_cast<int>(ParseNumber(arg, value(), 1, 64));
     else if (arg == "--force") o.force = true;
     else if (arg == "--start") o.fit.start_set = value();
@@ -326,6 +339,7 @@ int RunCalibrate(int argc, char** argv) {
       o.fit.function_tolerance_window = static_cast<int>(ParseNumber(arg, value(), 0, 100));
     else if (arg == "--line-search-steps")
       o.fit.bounds_line_search_steps = static_cast<int>(ParseNumber(arg, value(), 0, 100));
+    else if (arg == "--multistart-spread") o.fit.multistart_spread = ParseNumber(arg, value(), 0, 10);
     else if (arg == "--multistart-from") {
       o.fit.multistart_from = value();
     } else if (arg == "--restarts") o.fit.restarts = static_cast<int>(ParseNumber(arg, value(), 0, 100));

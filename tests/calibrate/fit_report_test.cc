@@ -134,6 +134,16 @@ TEST(FitReport, JsonRecordsTheBoundsActiveSetAndEachStartsFrozenColumns) {
   EXPECT_NE(json.find("\"frozen_columns\": 0"), std::string::npos) << json;  // the first start's
 }
 
+TEST(FitReport, JsonRecordsTheOptionsTheFitRanWith) {
+  // Every key of the object: FitOptionsJsonTest (calibrate/fit_options_json.h).
+  FitSummary s = TwoStartSummary();
+  s.options.multistart_spread = 1.25;
+  const std::string json = FitSummaryToJson("x", s).Dump();
+  const size_t at = json.find("\"options\": {");
+  ASSERT_NE(at, std::string::npos) << json;
+  EXPECT_NE(json.find("\"multistart_spread\": 1.25", at), std::string::npos) << json;
+}
+
 TEST(FitReport, JsonCarriesTheLinearityRatiosWhereChecked) {
   // Checked (k_theta, the first unknown): both ends written; unchecked
   // (NAN) or one end at a bound: nothing for that end.

@@ -246,5 +246,76 @@ TEST_F(CalibrateCommandTest, FreezeBoundsReachesTheFitAndItsJson) {
   }
 }
 
+TEST_F(CalibrateCommandTest, TheOptionsGivenReachFitJson) {
+  // fit.json's "options" holds what the command line set, beside the
+  // defaults of the others (one run: a quick fit, 2 s).
+  std::vector<std::string> a = args_;
+  a.erase(a.begin() + 2);  // quick only
+  for (const char* option : {"--multistart-spread", "1.25", "--seed", "9", "--max-iterations", "7",
+                             "--restarts", "0", "--force"})
+    a.push_back(option);
+  std::string log;
+  bool killed = false;
+  const int status = RunUntilLine(a, "", &log, &killed);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << log;
+  const std::string json = ReadAll(root_ / "out" / "quick" / "fit.json");
+  const size_t at = json.find("\"options\": {");
+  ASSERT_NE(at, std::string::npos) << json;
+  const std::string options = json.substr(at);
+  for (const char* expected : {"\"multistart_spread\": 1.25", "\"seed\": 9", "\"max_iterations\": 7",
+                               "\"restarts\": 0", "\"multistart_from\": \"initial\"",
+                               "\"function_tolerance\": 0.0001", "\"time_step_s\": 0.02"})
+    EXPECT_NE(options.find(expected), std::string::npos) << expected << " in " << options;
+}
+
+TEST_F(CalibrateCommandTest, OptionsFromAFitJsonRerunTheFitAsItWas) {
+  // A fit with options away from their defaults, then a rerun that gives
+  // only the specimen, a new folder and --options-from the first fit.json:
+  // the same options, simulations and cost. Then the same with one option
+  // given beside it, which changes that one.
+  std::vector<std::string> a = args_;
+  a.erase(a.begin() + 2);  // quick only
+  for (const char* option : {"--multistart", "2", "--multistart-spread", "0.3", "--seed", "11", "--force"})
+    a.push_back(option);
+  std::string log;
+  bool killed = false;
+  int status = RunUntilLine(a, "", &log, &killed);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << log;
+  const fs::path first = root_ / "out" / "quick" / "fit.json";
+  const std::string json = ReadAll(first);
+  // The value of `key` (the text after "key": up to the line's end).
+  auto value = [](const std::string& text, const std::string& key) {
+    const size_t at = text.find("\"" + key + "\": ");
+    if (at == std::string::npos) return std::string("(none)");
+    const size_t from = at + key.size() + 4;
+    return text.substr(from, text.find('\n', from) - from);
+  };
+  auto options = [](const std::string& text) { return text.substr(text.find("\"options\": {")); };
+  const std::vector<std::string> rerun = {"calibrate", (root_ / "s" / "quick.yaml").string(), "--out",
+                                          (root_ / "rerun").string(), "--threads", "1", "--options-from",
+                                          first.string()};
+  status = RunUntilLine(rerun, "", &log, &killed);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << log;
+  const std::string again = ReadAll(root_ / "rerun" / "quick" / "fit.json");
+  EXPECT_EQ(value(json, "simulations"), value(again, "simulations"));
+  EXPECT_EQ(value(json, "final_cost_mm2"), value(again, "final_cost_mm2"));
+  EXPECT_EQ(options(json).substr(0, options(json).find("\n  }")),
+            options(again).substr(0, options(again).find("\n  }")));
+  EXPECT_EQ(value(options(again), "multistart_spread"), "0.3,");
+  std::vector<std::string> changed = rerun;
+  changed[3] = (root_ / "changed").string();
+  changed.insert(changed.begin() + 2, {"--seed", "12"});  // before --options-from: still wins
+  status = RunUntilLine(changed, "", &log, &killed);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << log;
+  const std::string other = ReadAll(root_ / "changed" / "quick" / "fit.json");
+  EXPECT_EQ(value(options(other), "seed"), "12,");
+  EXPECT_EQ(value(options(other), "multistart"), "2,");
+  // A file without options is bad input.
+  changed = rerun;
+  changed.back() = (root_ / "s" / "quick.yaml").string();
+  status = RunUntilLine(changed, "", &log, &killed);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << log;
+}
+
 }  // namespace
 }  // namespace tessera

@@ -176,6 +176,9 @@ TEST(CliTest, BadRestAndNewFitOptionsAreBadInput) {
         "calibrate " + good + " --out /tmp/x --tolerance-window -1",
         "calibrate " + good + " --out /tmp/x --tangent-handover -1",
         "calibrate " + good + " --out /tmp/x --tangent-handover x",
+        "calibrate " + good + " --out /tmp/x --multistart-spread -0.1",
+        "calibrate " + good + " --out /tmp/x --multistart-spread 11",
+        "calibrate " + good + " --out /tmp/x --multistart-spread wide",
         "doe " + good + " --out /tmp/x --rest -1"}) {
     const CliRun r = Tessera(bad);
     EXPECT_EQ(r.status, 2) << bad << ": " << r.output;
