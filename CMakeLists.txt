@@ -30,13 +30,13 @@ target_link_libraries(tessera_fixtures PUBLIC tessera_engine)
 # io: YAML specimen loader, STL/CSV readers, trial preprocessing, result writers.
 file(GLOB TESSERA_IO_SRC CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/io/*.cc)
 add_library(tessera_io STATIC ${TESSERA_IO_SRC})
-target_link_libraries(tessera_io PUBLIC tessera_fixtures PRIVATE yaml-cpp)
+target_link_libraries(tessera_io PUBLIC tessera_fixtures yaml-cpp)
 
 # calibrate: Ceres fits, designs of experiments. The only library that includes Ceres.
 find_package(Ceres REQUIRED)
 file(GLOB TESSERA_CALIBRATE_SRC CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/calibrate/*.cc)
 add_library(tessera_calibrate STATIC ${TESSERA_CALIBRATE_SRC})
-target_link_libraries(tessera_calibrate PUBLIC tessera_io tessera_fixtures PRIVATE Ceres::ceres Threads::Threads yaml-cpp)
+target_link_libraries(tessera_calibrate PUBLIC tessera_io tessera_fixtures PRIVATE Ceres::ceres Threads::Threads)
 
 add_executable(tessera ${CMAKE_SOURCE_DIR}/cli/main.cc)
 target_link_libraries(tessera PRIVATE tessera_calibrate tessera_io tessera_fixtures)

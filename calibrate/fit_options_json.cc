@@ -10,6 +10,7 @@
 
 #include "io/simulation_export.h"
 #include "io/specimen_yaml.h"
+#include "io/yaml_file.h"
 
 namespace tessera {
 namespace {
@@ -236,14 +237,7 @@ JsonValue FitOptionsToJson(const FitOptions& o) {
 
 FitOptions ReadFitOptionsJson(const std::string& path, const FitOptions& base) {
   Reader r{path, {}};
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw SpecimenYamlError(path, 1, 1, "(root)", "cannot read the file");
-  } catch (const YAML::ParserException& e) {
-    throw SpecimenYamlError(path, e.mark.line + 1, e.mark.column + 1, "(root)", e.msg);
-  }
+  YAML::Node root = LoadYamlFile(path);
   if (!root.IsMap()) r.Fail(root, "(root)", "a JSON object expected");
   const YAML::Node options = root["options"];
   if (!options) r.Fail(root, "options", "no \"options\" object (a fit.json written by tessera calibrate has one)");

@@ -18,6 +18,7 @@
 #include "io/simulation_export.h"
 #include "io/specimen_pipeline.h"
 #include "io/specimen_yaml.h"
+#include "io/yaml_file.h"
 #include "io/trial_csv.h"
 
 namespace tessera {
@@ -65,14 +66,7 @@ struct Reader {
 
 TruthDescription LoadTruthYaml(const std::string& path) {
   Reader r{path};
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw SpecimenYamlError(path, 1, 1, "(root)", "cannot read the file");
-  } catch (const YAML::ParserException& e) {
-    throw SpecimenYamlError(path, e.mark.line + 1, e.mark.column + 1, "(root)", e.msg);
-  }
+  YAML::Node root = LoadYamlFile(path);
   r.CheckKeys(root, "", {"schema_version", "truth", "specimen", "parameter_set", "seed",
                          "time_step_s", "rest_s", "trials", "recording", "noise", "effects",
                          "skip_after_trigger_s", "ramp_stop_fraction"});
