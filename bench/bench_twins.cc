@@ -18,7 +18,8 @@
 //
 // Usage: bench_twins [--out DIR] [--threads N] [--offset-pass N]
 //                    [--jacobian NAME] [--tangent-handover R]
-//                    [--project-idisps on|off] [--freeze-bounds on|off] [NAME ...]
+//                    [--project-idisps on|off] [--freeze-bounds on|off]
+//                    [--multistart-spread U] [NAME ...]
 //   NAME: a truth in specimens/truths/ (default: the five with a sine trial:
 //   11L-medial-wide 14L-lateral-narrow 2R-lateral-narrow 2R-lateral-wide
 //   2R-medial-narrow). DIR (default /tmp/tessera_bench_twins) gets the
@@ -48,6 +49,7 @@ int main(int argc, char** argv) {
   double handover = defaults.tangent_handover_ratio;
   bool project_idisps = defaults.project_idisps;
   bool freeze_bounds = defaults.freeze_bound_columns;
+  double spread = defaults.multistart_spread;
   std::vector<std::string> names;
   // on / off into *flag; false for another value.
   auto on_off = [](const char* option, const std::string& v, bool* flag) {
@@ -65,6 +67,7 @@ int main(int argc, char** argv) {
     else if (a == "--offset-pass" && i + 1 < argc) offset_pass = std::atoi(argv[++i]);
     else if (a == "--jacobian" && i + 1 < argc) jacobian = argv[++i];
     else if (a == "--tangent-handover" && i + 1 < argc) handover = std::atof(argv[++i]);
+    else if (a == "--multistart-spread" && i + 1 < argc) spread = std::atof(argv[++i]);
     else if (a == "--project-idisps" && i + 1 < argc) {
       if (!on_off("--project-idisps", argv[++i], &project_idisps)) return 2;
     } else if (a == "--freeze-bounds" && i + 1 < argc) {
@@ -79,10 +82,10 @@ int main(int argc, char** argv) {
              "2R-medial-narrow"};
   constexpr double kMm = 1e3;  // m -> mm for printing
   std::printf("noise-only twins, default fit options%s, jacobian %s, tangent handover %g, iDisps %s, "
-              "bound columns %s, %d threads; machine: 2 cores, 24 GiB\n",
+              "bound columns %s, multistart spread %g, %d threads; machine: 2 cores, 24 GiB\n",
               offset_pass > 0 ? (" with --offset-pass " + std::to_string(offset_pass)).c_str() : "",
               jacobian.c_str(), handover, project_idisps ? "projected" : "fitted",
-              freeze_bounds ? "frozen" : "free", threads);
+              freeze_bounds ? "frozen" : "free", spread, threads);
   std::printf("%-20s %-18s %9s %8s %8s %8s %8s\n", "twin", "trial", "rmse_mm", "/stated", "/truth",
               "/floor", "role");
   int within_stated = 0, within_truth = 0, sines = 0;
@@ -114,6 +117,7 @@ int main(int argc, char** argv) {
     o.offset_pass_iterations = offset_pass;
     o.project_idisps = project_idisps;
     o.freeze_bound_columns = freeze_bounds;
+    o.multistart_spread = spread;
     o.jacobian = jacobian;
     o.tangent_handover_ratio = handover;
     const auto t0 = std::chrono::steady_clock::now();
