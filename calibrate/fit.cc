@@ -1375,7 +1375,13 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         // when fewer than confirming_starts starts end near-optimal
         // ("unconfirmed": other minima at the same cost are not excluded);
         // or the curves at the interval's ends are not what the linear
-        // model predicts ("nonlinear", FitOptions::linearity_factor).
+        // model predicts ("nonlinear", FitOptions::linearity_factor); or it
+        // ended on one of its bounds ("at bound": the fit's minimum is the
+        // bound's, its interval is cut there and the linearity check cannot
+        // look past it, and starts that agree on it agree on the bound;
+        // session 23, the 14L nightly twin with wider start draws: T_r on
+        // its lower bound, 0.40 N*mm/deg against the truth's 4.67, confirmed
+        // by two starts and passed by the check's one end inside the bounds).
         std::vector<std::string> reasons(n);
         for (int i = 0; i < n; ++i) {
           bool flat = false;
@@ -1400,7 +1406,8 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
                                            {summary.standard_error[i] > 1.0, "wide"},
                                            {!summary.validation_consistent, "validation"},
                                            {summary.near_optimal_starts < options.confirming_starts,
-                                            "unconfirmed"}})
+                                            "unconfirmed"},
+                                           {summary.at_bound.at(free[i]), "at bound"}})
             if (on) why += std::string(why.empty() ? "" : ", ") + reason;
           reasons[i] = why;
         }

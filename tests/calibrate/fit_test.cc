@@ -716,8 +716,33 @@ class FitBoundActiveSetTest : public TwinFitTest {
     o.freeze_bound_columns = freeze;
     return o;
   }
-  static void SetUpTestSuite() { FitTwin("fit_bound_active_set_test", BoundedOptions(true)); }
+  static void SetUpTestSuite() {
+    FitOptions o = BoundedOptions(true);
+    o.compute_covariance = true;  // for AParameterOnABoundIsUndetermined (the starts are the same)
+    FitTwin("fit_bound_active_set_test", o);
+  }
 };
+
+// The identifiability report on that fit: K_theta ends on its bound, so its
+// interval is cut there and says nothing about where the data would put it:
+// "at bound", whatever else holds; T_z, inside its bounds, is not.
+TEST_F(FitBoundActiveSetTest, AParameterOnABoundIsUndetermined) {
+  const FitSummary& s = *summary_;
+  ASSERT_TRUE(s.covariance_ok) << s.covariance_message;
+  const auto& specs = s.final_parameters.specs();
+  auto reason = [&](const std::string& name) {
+    for (size_t k = 0; k < s.undetermined.size(); ++k)
+      if (s.undetermined[k] == name) return s.undetermined_reason.at(k);
+    return std::string();
+  };
+  for (size_t i = 0; i < specs.size(); ++i) {
+    if (specs[i].frozen) continue;
+    const bool has = reason(specs[i].name).find("at bound") != std::string::npos;
+    EXPECT_EQ(has, static_cast<bool>(s.at_bound[i])) << specs[i].name << ": " << reason(specs[i].name);
+    if (specs[i].name == "k_theta") EXPECT_TRUE(has);
+    if (specs[i].name == "t_z") EXPECT_FALSE(has);
+  }
+}
 
 TEST_F(FitBoundActiveSetTest, EndsOnTheBoundAtTheConstrainedMinimum) {
   const FitSummary& frozen = *summary_;

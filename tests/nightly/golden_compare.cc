@@ -62,8 +62,8 @@ int main(int argc, char** argv) {
     // reason (flat, correlated, wide, near-optimal spread, nonlinear). One undetermined
     // only because the fit may be one of several minima ("validation": the
     // validation check failed; "unconfirmed": too few near-optimal starts)
-    // still has to come back to the same minimum: the batch is
-    // deterministic.
+    // or because it ended on a bound ("at bound") still has to come back to
+    // the same value: the batch is deterministic.
     std::set<std::string> undetermined;
     const YAML::Node reasons = g["identifiability"]["undetermined_reasons"];
     for (const YAML::Node& u : g["identifiability"]["undetermined"]) {
@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
         std::stringstream list(reasons[p].as<std::string>());
         for (std::string why; std::getline(list, why, ',');) {
           while (!why.empty() && why.front() == ' ') why.erase(0, 1);
-          if (why != "validation" && why != "unconfirmed") local = true;
+          if (why != "validation" && why != "unconfirmed" && why != "at bound") local = true;
         }
       }
       if (local) undetermined.insert(p);
