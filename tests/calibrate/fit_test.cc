@@ -716,6 +716,17 @@ class FitBoundActiveSetTest : public TwinFitTest {
     o.freeze_bound_columns = freeze;
     return o;
   }
+  // The constrained minimum: K_theta held on its bound (768 N/mm) from the
+  // start, the other unknowns fitted with `o`.
+  static FitSummary HeldOnTheBound(FitOptions o) {
+    PreparedSpecimen held = *prepared_;
+    ParameterSet on_bound = held.description.parameter_sets.at("initial");
+    on_bound.tissue.k_theta = 768e3;  // N/m
+    held.description.parameter_sets["on_bound"] = on_bound;
+    o.start_set = "on_bound";
+    o.frozen.push_back("k_theta");
+    return FitSpecimen(held, o);
+  }
   static void SetUpTestSuite() {
     FitOptions o = BoundedOptions(true);
     o.compute_covariance = true;  // for AParameterOnABoundIsUndetermined (the starts are the same)
@@ -748,14 +759,7 @@ TEST_F(FitBoundActiveSetTest, EndsOnTheBoundAtTheConstrainedMinimum) {
   const FitSummary& frozen = *summary_;
   const FitSummary free = FitSpecimen(*prepared_, BoundedOptions(false));
   // The reference: K_theta held on the bound from the start.
-  PreparedSpecimen held = *prepared_;
-  ParameterSet on_bound = held.description.parameter_sets.at("initial");
-  on_bound.tissue.k_theta = 768e3;  // N/m
-  held.description.parameter_sets["on_bound"] = on_bound;
-  FitOptions reference_options = BoundedOptions(false);
-  reference_options.start_set = "on_bound";
-  reference_options.frozen.push_back("k_theta");
-  const FitSummary reference = FitSpecimen(held, reference_options);
+  const FitSummary reference = HeldOnTheBound(BoundedOptions(false));
   ASSERT_TRUE(frozen.IsSolutionUsable()) << frozen.message;
   ASSERT_TRUE(free.IsSolutionUsable()) << free.message;
   ASSERT_TRUE(reference.IsSolutionUsable()) << reference.message;
@@ -795,14 +799,7 @@ TEST_F(FitBoundActiveSetTest, WithTheIdispsProjectedToo) {
   frozen_options.project_idisps = free_options.project_idisps = true;
   const FitSummary frozen = FitSpecimen(*prepared_, frozen_options);
   const FitSummary free = FitSpecimen(*prepared_, free_options);
-  PreparedSpecimen held = *prepared_;
-  ParameterSet on_bound = held.description.parameter_sets.at("initial");
-  on_bound.tissue.k_theta = 768e3;  // N/m
-  held.description.parameter_sets["on_bound"] = on_bound;
-  FitOptions reference_options = free_options;
-  reference_options.start_set = "on_bound";
-  reference_options.frozen.push_back("k_theta");
-  const FitSummary reference = FitSpecimen(held, reference_options);
+  const FitSummary reference = HeldOnTheBound(free_options);
   ASSERT_TRUE(frozen.IsSolutionUsable()) << frozen.message;
   ASSERT_TRUE(free.IsSolutionUsable()) << free.message;
   ASSERT_TRUE(reference.IsSolutionUsable()) << reference.message;
