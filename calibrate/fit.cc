@@ -789,9 +789,6 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   summary.options = options;
   summary.options.progress = nullptr;
   summary.options.threads_now = nullptr;
-  summary.seed = options.seed;
-  summary.jacobian = options.jacobian;
-  summary.line_search_gradient = options.line_search_gradient;
   // FitOptions::project_idisps: the trials whose iDisp is free are
   // projected out, while some tissue parameter is free to fit.
   const bool project =
@@ -801,15 +798,9 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     for (int i : initial.free_indices())
       if (i >= FieldElementParameters::kCount) projected_trials.at(i - FieldElementParameters::kCount) = 1;
   summary.project_idisps = project;
-  summary.time_step = options.rig.time_step;
-  summary.fold_contact_friction = options.rig.fold_contact_friction;
-  summary.freeze_bound_columns = options.freeze_bound_columns;
-  summary.rest = options.rig.rest_duration;
-  summary.model_effects = options.rig.effects;
   summary.fit_residuals = fit.num_residuals();
   summary.held_out_trials = validate != nullptr;
   summary.confirming_starts = options.confirming_starts;
-  summary.coarse_step_factor = options.coarse_step_factor;
 
   // The summary's simulation counts (every objective's) and the measured
   // cost ratios of tangent and coarse simulations.

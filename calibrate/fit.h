@@ -473,31 +473,23 @@ struct FitSummary {
   // a plain one's (NaN without tangents): a tangent simulation's weight
   // when simulations are compared.
   double tangent_cost_ratio = NAN;
-  // The coarse passes (FitOptions::coarse_step_factor used; 1: none): their
+  // The coarse passes (options.coarse_step_factor; 1: none): their
   // simulations (not in `simulations`) and the measured mean wall time of
   // one over a fine one's (NaN without both): their weight when
   // simulations are compared.
-  int coarse_step_factor = 1;
   long coarse_simulations = 0;
   double coarse_cost_ratio = NAN;
   double wall_time = 0.0;          // s
-  std::uint64_t seed = 0;
-  std::string jacobian;            // FitOptions::jacobian used
-  std::string line_search_gradient;  // FitOptions::line_search_gradient used
   bool project_idisps = false;     // FitOptions::project_idisps used (with free iDisps)
-  double time_step = 0.0;          // s, of every simulation (FitOptions::rig)
-  bool fold_contact_friction = false;  // RigOptions::fold_contact_friction of every simulation
-  bool freeze_bound_columns = false;   // FitOptions::freeze_bound_columns
   // The fit trials' noise floor (pooled, m; NAN if unknown) and the extra
   // starts it called for (FitOptions::extra_starts).
   double noise_floor = NAN;
   int extra_starts = 0;
-  double rest = 0.0;               // s, RigOptions::rest_duration of every simulation
-  EffectSet model_effects;         // RigOptions::effects of every simulation (fit.json "model_effects")
   // Every option the fit ran with, as given (fit.json "options": with the
-  // specimen's files they reproduce the fit, the simulations included);
-  // `progress` and `threads_now` are cleared (the results do not depend on
-  // them, nor on `threads`).
+  // specimen's files they reproduce the fit, the simulations included; the
+  // seed, Jacobian, time step, rest, effects ... fit.json also names at its
+  // top come from here); `progress` and `threads_now` are cleared (the
+  // results do not depend on them, nor on `threads`).
   FitOptions options;
   std::vector<TrialFit> trials;    // fit and validation trials, final set
   std::vector<TrialFit> initial_trials;  // the same with the start set

@@ -64,19 +64,19 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("simulations", static_cast<double>(s.simulations));
   j.Set("tangent_simulations", static_cast<double>(s.tangent_simulations));
   if (std::isfinite(s.tangent_cost_ratio)) j.Set("tangent_cost_ratio", s.tangent_cost_ratio);
-  j.Set("coarse_step_factor", s.coarse_step_factor);
+  j.Set("coarse_step_factor", s.options.coarse_step_factor);
   j.Set("coarse_simulations", static_cast<double>(s.coarse_simulations));
   if (std::isfinite(s.coarse_cost_ratio)) j.Set("coarse_cost_ratio", s.coarse_cost_ratio);
   j.Set("wall_time_s", s.wall_time);
-  j.Set("seed", JsonValue::Unsigned(s.seed));
-  j.Set("jacobian", s.jacobian);
-  j.Set("line_search_gradient", s.line_search_gradient);
+  j.Set("seed", JsonValue::Unsigned(s.options.seed));
+  j.Set("jacobian", s.options.jacobian);
+  j.Set("line_search_gradient", s.options.line_search_gradient);
   j.Set("idisps", s.project_idisps ? "projected" : "fitted");
-  j.Set("time_step_s", s.time_step);
-  j.Set("fold_contact_friction", s.fold_contact_friction);
-  j.Set("freeze_bound_columns", s.freeze_bound_columns);
-  j.Set("rest_s", s.rest);
-  j.Set("model_effects", EffectSetToJson(s.model_effects));
+  j.Set("time_step_s", s.options.rig.time_step);
+  j.Set("fold_contact_friction", s.options.rig.fold_contact_friction);
+  j.Set("freeze_bound_columns", s.options.freeze_bound_columns);
+  j.Set("rest_s", s.options.rig.rest_duration);
+  j.Set("model_effects", EffectSetToJson(s.options.rig.effects));
   j.Set("options", FitOptionsToJson(s.options));
   j.Set("noise_floor_mm", units::MToMm(s.noise_floor));
   j.Set("extra_starts", s.extra_starts);
@@ -252,10 +252,10 @@ FitTableColumn MakeFitTableColumn(const std::string& specimen, const FitSummary&
     add("validation check (RMSE / noise floor: validation vs fit)", "",
         Fmt(s.validation_noise_ratio) + " vs " + Fmt(s.fit_noise_ratio) +
             (s.validation_consistent ? ": consistent" : ": inconsistent, no parameter determined"));
-  if (!s.model_effects.empty()) {
+  if (!s.options.rig.effects.empty()) {
     // The effects the model had (--effect): the fit is of that model.
     std::string effects;
-    for (const EffectEntry& e : s.model_effects.ToEntries()) {
+    for (const EffectEntry& e : s.options.rig.effects.ToEntries()) {
       effects += (effects.empty() ? "" : "; ") + e.name;
       for (const auto& [k, v] : e.parameters)
         effects += " " + EffectSet::ParameterKey(e.name, k) + "=" + Fmt(v);

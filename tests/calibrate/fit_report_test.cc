@@ -109,7 +109,7 @@ TEST(FitReport, JsonAndTableCarryTheValidationCheckAndTheReasons) {
 TEST(FitReport, JsonRecordsTheEffectsInTheModel) {
   FitSummary s = TwoStartSummary();
   EXPECT_NE(FitSummaryToJson("x", s).Dump().find("\"model_effects\": []"), std::string::npos);
-  s.model_effects.viscoelastic_relaxation = ViscoelasticRelaxation{0.25, 3.0};
+  s.options.rig.effects.viscoelastic_relaxation = ViscoelasticRelaxation{0.25, 3.0};
   const std::string json = FitSummaryToJson("x", s).Dump();
   EXPECT_NE(json.find("\"viscoelastic_relaxation\""), std::string::npos) << json;
   EXPECT_NE(json.find("\"relaxation_time_s\": 3"), std::string::npos) << json;
@@ -126,7 +126,7 @@ TEST(FitReport, JsonRecordsTheEffectsInTheModel) {
 TEST(FitReport, JsonRecordsTheBoundsActiveSetAndEachStartsFrozenColumns) {
   FitSummary s = TwoStartSummary();
   EXPECT_NE(FitSummaryToJson("x", s).Dump().find("\"freeze_bound_columns\": false"), std::string::npos);
-  s.freeze_bound_columns = true;
+  s.options.freeze_bound_columns = true;
   s.starts[1].frozen_columns = 17;
   const std::string json = FitSummaryToJson("x", s).Dump();
   EXPECT_NE(json.find("\"freeze_bound_columns\": true"), std::string::npos) << json;

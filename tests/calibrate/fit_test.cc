@@ -202,7 +202,7 @@ void CheckDeterminedParametersHoldTheTruth(const FitSummary* summary_, const Pre
 void CheckRunStatistics(const FitSummary* summary_) {
   EXPECT_GT(summary_->iterations, 0);
   EXPECT_GT(summary_->simulations, 10);
-  EXPECT_EQ(summary_->seed, 1u);
+  EXPECT_EQ(summary_->options.seed, 1u);
   EXPECT_EQ(summary_->profile_cost.size(), 3u);
   // The profile's middle point is the optimum itself.
   EXPECT_NEAR(summary_->profile_cost[1], summary_->final_cost, 1e-9 * summary_->final_cost + 1e-12);
@@ -238,13 +238,13 @@ void CheckRunStatistics(const FitSummary* summary_) {
     // One pass, then at most `restarts` (1 by default) from its end point;
     // the secant mode adds at least one secant pass before them.
     const int restarts = FitOptions{}.restarts;
-    if (summary_->jacobian == "secant") {
+    if (summary_->options.jacobian == "secant") {
       EXPECT_GE(r.passes, 2);
     } else {
       // The tangent mode may add one finite-difference pass after its
       // tangent pass (a stall above the floor).
       EXPECT_GE(r.passes, 1);
-      EXPECT_LE(r.passes, 1 + restarts + (summary_->jacobian == "tangent" ? 1 : 0));
+      EXPECT_LE(r.passes, 1 + restarts + (summary_->options.jacobian == "tangent" ? 1 : 0));
     }
     // Ceres counts its iteration 0 among the successful steps.
     EXPECT_EQ(r.successful_steps + r.unsuccessful_steps, r.iterations);
@@ -256,7 +256,7 @@ void CheckRunStatistics(const FitSummary* summary_) {
     const int c = std::min(n, FitOptions{}.secant_columns);
     // (The tangent mode's finite-difference Jacobians: its fallbacks and
     // those of the passes after its handover.)
-    if (summary_->jacobian != "tangent") {
+    if (summary_->options.jacobian != "tangent") {
       EXPECT_EQ(r.tangent_jacobians, 0);
     }
     const long differences = r.jacobian_evaluations - r.tangent_jacobians;
@@ -275,7 +275,7 @@ void CheckRunStatistics(const FitSummary* summary_) {
                                       (c + 1) * fit_trials * r.secant_evaluations +
                                       2 * fit_trials * r.directional_evaluations +
                                       fit_trials * r.probe_retries);
-    if (summary_->jacobian != "secant") {
+    if (summary_->options.jacobian != "secant") {
       EXPECT_EQ(r.secant_evaluations, 0);
     }
     simulations += r.simulations;
@@ -337,7 +337,7 @@ class FitTangentHandoverTest : public TwinFitTest {
 TEST_F(FitTangentHandoverTest, TangentsFarFromTheOptimumThenFiniteDifferences) {
   CheckReachesTheNoise(summary_, noise_);
   const FitOptions defaults;
-  EXPECT_EQ(summary_->jacobian, "tangent");
+  EXPECT_EQ(summary_->options.jacobian, "tangent");
   ASSERT_EQ(defaults.tangent_handover_ratio, 10.0);
   const double rmse0_mm = std::sqrt(2.0 * summary_->initial_cost / summary_->fit_residuals);
   ASSERT_GT(rmse0_mm, defaults.tangent_handover_ratio * units::MToMm(summary_->noise_floor));
@@ -386,7 +386,7 @@ TEST_F(FitSecantTest, SyntheticTwin) {
     const StartResult& r = summary_->starts[0];
     std::printf("secant fit: %ld simulations, %d passes, %d iterations, cost %.6g mm^2; %s\n",
                 r.simulations, r.passes, r.iterations, r.cost, r.message.c_str());
-    EXPECT_EQ(summary_->jacobian, "secant");
+    EXPECT_EQ(summary_->options.jacobian, "secant");
     EXPECT_GT(r.secant_evaluations, 0);
     // The first Jacobian of each pass by finite differences at least.
     EXPECT_GE(r.jacobian_evaluations, 2);
@@ -434,7 +434,7 @@ TEST_F(FitTangentTest, ReachesTheNoiseWithTangentJacobians) {
               r.simulations, summary_->tangent_simulations, r.iterations, r.cost,
               r.jacobian_evaluations, r.tangent_fallbacks, r.message.c_str());
   CheckReachesTheNoise(summary_, noise_);
-  EXPECT_EQ(summary_->jacobian, "tangent");
+  EXPECT_EQ(summary_->options.jacobian, "tangent");
   EXPECT_GT(r.jacobian_evaluations, 0);
   EXPECT_EQ(r.tangent_fallbacks, 0);
   EXPECT_EQ(r.passes, 1);
@@ -466,7 +466,7 @@ TEST_F(FitCoarsePassTest, AFirstPassAtTwiceTheStepThenTheFinePasses) {
               r.coarse_iterations, r.coarse_simulations, summary_->coarse_cost_ratio, r.coarse_cost,
               r.simulations, r.cost, r.message.c_str());
   CheckReachesTheNoise(summary_, noise_);
-  EXPECT_EQ(summary_->coarse_step_factor, 2);
+  EXPECT_EQ(summary_->options.coarse_step_factor, 2);
   EXPECT_GT(r.coarse_iterations, 0);
   EXPECT_GT(r.coarse_simulations, 0);
   EXPECT_EQ(summary_->coarse_simulations, r.coarse_simulations);
@@ -755,23 +755,21 @@ TEST_F(FitBoundActiveSetTest, AParameterOnABoundIsUndetermined) {
   }
 }
 
-TEST_F(FitBoundActiveSetTest, EndsOnTheBoundAtTheConstrainedMinimum) {
-  const FitSummary& frozen = *summary_;
-  const FitSummary free = FitSpecimen(*prepared_, BoundedOptions(false));
-  // The reference: K_theta held on the bound from the start.
-  const FitSummary reference = HeldOnTheBound(BoundedOptions(false));
+// The fit with the active set (`frozen`) ends on the bound at the
+// constrained minimum (`reference`: K_theta held there), the one without
+// (`free`) never lower; `label` names the pair in the printed figures.
+void CheckTheConstrainedMinimum(const FitSummary& frozen, const FitSummary& free, const FitSummary& reference,
+                                const char* label) {
   ASSERT_TRUE(frozen.IsSolutionUsable()) << frozen.message;
   ASSERT_TRUE(free.IsSolutionUsable()) << free.message;
   ASSERT_TRUE(reference.IsSolutionUsable()) << reference.message;
   ASSERT_EQ(frozen.starts.size(), 1u);
   ASSERT_EQ(free.starts.size(), 1u);
   const StartResult &f = frozen.starts[0], &p = free.starts[0];
-  std::printf("frozen bound columns: %ld simulations, cost %.7g, %ld columns frozen; "
+  std::printf("%sfrozen bound columns: %ld simulations, cost %.7g, %ld columns frozen; "
               "projected steps only: %ld, %.7g; K_theta held on the bound: %ld, %.7g\n",
-              f.simulations, f.cost, f.frozen_columns, p.simulations, p.cost, reference.simulations,
+              label, f.simulations, f.cost, f.frozen_columns, p.simulations, p.cost, reference.simulations,
               reference.final_cost);
-  EXPECT_TRUE(frozen.freeze_bound_columns);
-  EXPECT_FALSE(free.freeze_bound_columns);
   EXPECT_GT(f.frozen_columns, 0);
   EXPECT_EQ(p.frozen_columns, 0);
   // K_theta on its lower bound (the summary's at_bound: within 1e-6).
@@ -789,6 +787,14 @@ TEST_F(FitBoundActiveSetTest, EndsOnTheBoundAtTheConstrainedMinimum) {
   EXPECT_LE(f.cost, p.cost);
 }
 
+TEST_F(FitBoundActiveSetTest, EndsOnTheBoundAtTheConstrainedMinimum) {
+  const FitSummary& frozen = *summary_;
+  const FitSummary free = FitSpecimen(*prepared_, BoundedOptions(false));
+  CheckTheConstrainedMinimum(frozen, free, HeldOnTheBound(BoundedOptions(false)), "");
+  EXPECT_TRUE(frozen.options.freeze_bound_columns);
+  EXPECT_FALSE(free.options.freeze_bound_columns);
+}
+
 // The same with the iDisps projected out (FitOptions::project_idisps): Ceres
 // then sees the tissue unknowns alone, and the active set's bounds must be
 // theirs (a column index or bound taken from the full unknowns would freeze
@@ -799,29 +805,8 @@ TEST_F(FitBoundActiveSetTest, WithTheIdispsProjectedToo) {
   frozen_options.project_idisps = free_options.project_idisps = true;
   const FitSummary frozen = FitSpecimen(*prepared_, frozen_options);
   const FitSummary free = FitSpecimen(*prepared_, free_options);
-  const FitSummary reference = HeldOnTheBound(free_options);
-  ASSERT_TRUE(frozen.IsSolutionUsable()) << frozen.message;
-  ASSERT_TRUE(free.IsSolutionUsable()) << free.message;
-  ASSERT_TRUE(reference.IsSolutionUsable()) << reference.message;
-  ASSERT_EQ(frozen.starts.size(), 1u);
-  ASSERT_EQ(free.starts.size(), 1u);
-  const StartResult &f = frozen.starts[0], &p = free.starts[0];
-  std::printf("projected iDisps, frozen bound columns: %ld simulations, cost %.7g, %ld columns frozen; "
-              "projected steps only: %ld, %.7g; K_theta held on the bound: %ld, %.7g\n",
-              f.simulations, f.cost, f.frozen_columns, p.simulations, p.cost, reference.simulations,
-              reference.final_cost);
+  CheckTheConstrainedMinimum(frozen, free, HeldOnTheBound(free_options), "projected iDisps, ");
   EXPECT_TRUE(frozen.project_idisps);
-  EXPECT_GT(f.frozen_columns, 0);
-  EXPECT_EQ(p.frozen_columns, 0);
-  const auto& specs = frozen.final_parameters.specs();
-  for (size_t i = 0; i < specs.size(); ++i) {
-    if (specs[i].name != "k_theta") continue;
-    EXPECT_TRUE(frozen.at_bound[i]);
-    EXPECT_NEAR(specs[i].value, 768.0, 768.0 * 1e-6);
-  }
-  // As above: the constrained minimum to the window's tolerance.
-  EXPECT_LT(std::abs(f.cost - reference.final_cost), 1e-3 * reference.final_cost);
-  EXPECT_LE(f.cost, p.cost);
 }
 
 // A start cut short (1 iteration) ends above the noise floor (measured:
