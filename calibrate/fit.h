@@ -6,10 +6,11 @@
 // thesis ran its ramps with the sine's optimum).
 //
 // Method: bounded trust-region Levenberg-Marquardt (ceres::Solve) on the
-// scaled unknowns of ParameterVector, the iDisps projected out (each
+// scaled unknowns of ParameterVector, the iDisps fitted with the tissue
+// parameters (or, with FitOptions::project_idisps, projected out: each
 // evaluation with every trial's best iDisp in closed form, the tissue
-// parameters Ceres's unknowns: FitOptions::project_idisps,
-// calibrate/idisp_projection.h); the Jacobian by forward differences,
+// parameters Ceres's unknowns, calibrate/idisp_projection.h); the Jacobian
+// by forward differences,
 // its columns simulated in parallel (one ODE world per thread), a probe
 // whose simulation fails taken again from the other side of its point,
 // or (jacobian

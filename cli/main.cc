@@ -68,7 +68,7 @@ const char kUsage[] =
     "           [--time-step S] [--rest S] [--fold-friction on|off] [--poses] [--effect SPEC]\n"
     "      Aligns each specimen in its v-block (initial parameters, thesis 3.3)\n"
     "      and runs its trials; writes DIR/<trial>.csv and DIR/<trial>.json.\n"
-    "  synthesize TRUTH.yaml --out DIR\n"
+    "  synthesize TRUTH.yaml [TRUTH.yaml ...] --out DIR\n"
     "      Simulates the truth's trials and writes synthetic tester recordings\n"
     "      (DIR/data/*.csv), a specimen YAML referencing them and, apart, the\n"
     "      truth's manifest (DIR/manifests/).\n"

@@ -1,6 +1,6 @@
 #pragma once
-// Surface mesh of the parametric meniscus (fixtures/specimen.h,
-// ParametricMeniscus) in the specimen frame M, metres.
+// The parametric meniscus (its named dimensions) and its surface mesh in the
+// specimen frame M, metres.
 //
 // Centre-line: the ellipse c(phi) = (a cos phi, b sin phi, 0), a and b the
 // semi-axes, for phi in [pi/2 - span/2, pi/2 + span/2] (the apex on +y, the
@@ -10,9 +10,23 @@
 // full height h_inner and whose periphery, at s = +w/2, has full height
 // h_periphery (w the radial width).
 #include "engine/mesh.h"
-#include "fixtures/specimen.h"
 
 namespace tessera {
+
+// A wedge cross-section (thick periphery, thin inner edge, symmetric about the
+// mid-plane z = 0) swept along an elliptical centre-line in the x-y plane of
+// the specimen frame M. The C is centred on +y (its apex) and opens towards
+// -y, where the horns are. Defaults: canine lateral (docs/vblock.md,
+// "Geometry").
+struct ParametricMeniscus {
+  double centerline_semi_axis_x = 7.75e-3;  // m
+  double centerline_semi_axis_y = 7.25e-3;  // m
+  double arc_span = 4.886921905584122;      // rad (280 deg), centred on +y
+  double radial_width = 4.0e-3;             // m, inner edge to periphery
+  double height_periphery = 3.0e-3;         // m
+  double height_inner = 0.3e-3;             // m
+  int sweep_divisions = 140;                // facets along the arc
+};
 
 // Sweeps the cross-section over `sweep_divisions` equal steps of phi: 4
 // vertices per station, two triangles per side face per step, and flat end

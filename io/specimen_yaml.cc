@@ -468,9 +468,25 @@ VBlockDescription ReadVBlock(const MapReader& top) {
   const double default_thickness_mm = v.width == VBlockWidth::kNarrow ? 6.0 : 12.0;
   v.support_width = u::MmToM(r.Number("support_width_mm", u::MToMm(d.support_width), Positive(), "mm"));
   v.thickness = u::MmToM(r.Number("thickness_mm", default_thickness_mm, Positive(), "mm"));
-  v.v_half_angle = u::DegToRad(r.Number("v_half_angle_deg", u::RadToDeg(d.v_half_angle), Between(0, true, 90, true), "deg"));
+  // The V's half-angle below 85 deg: VBlock's own check is half_angle < 1.5
+  // rad (85.9 deg), where the flanks' depth D = h / (2 tan(alpha)) has
+  // shrunk to 3.5 % of the mouth height.
+  v.v_half_angle = u::DegToRad(r.Number("v_half_angle_deg", u::RadToDeg(d.v_half_angle), Between(0, true, 85, false), "deg"));
   v.v_mouth_height = u::MmToM(r.Number("v_mouth_height_mm", u::MToMm(d.v_mouth_height), Positive(), "mm"));
   v.nadir_slot_width = u::MmToM(r.Number("nadir_slot_width_mm", u::MToMm(d.nadir_slot_width), NonNegative(), "mm"));
+  // The V is cut into the block's face: it must fit in the thickness, and the
+  // removed nadir slice must leave some flank.
+  const double mouth_mm = u::MToMm(v.v_mouth_height);
+  if (!(v.thickness >= v.v_mouth_height)) {
+    const std::string what = "thickness_mm (" + Num(u::MToMm(v.thickness)) + ") must be >= v_mouth_height_mm (" +
+                             Num(mouth_mm) + ")";
+    r.OutOfRange(r.Has("thickness_mm") ? "thickness_mm" : "v_mouth_height_mm", what);
+  }
+  if (!(v.nadir_slot_width < v.v_mouth_height)) {
+    const std::string what = "nadir_slot_width_mm (" + Num(u::MToMm(v.nadir_slot_width)) +
+                             ") must be < v_mouth_height_mm (" + Num(mouth_mm) + ")";
+    r.OutOfRange(r.Has("nadir_slot_width_mm") ? "nadir_slot_width_mm" : "v_mouth_height_mm", what);
+  }
   v.clearance = u::MmToM(r.Number("clearance_mm", u::MToMm(d.clearance), NonNegative(), "mm"));
   v.moving_mass = u::kKilogramPerGram * r.Number("moving_mass_g", d.moving_mass / u::kKilogramPerGram, Positive(), "g");
   v.edge_end_above_horns = u::MmToM(r.Number("edge_end_above_horns_mm", u::MToMm(d.edge_end_above_horns), NonNegative(), "mm"));

@@ -12,6 +12,7 @@
 
 #include "engine/field_element_parameters.h"
 #include "engine/units.h"
+#include "io/specimen_pipeline.h"
 
 namespace tessera {
 namespace {
@@ -494,6 +495,28 @@ TEST(SpecimenYaml, ErrorOtherRanges) {
   EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "knee: 2R\n"), "bad.yaml:7:1: key 'knee': duplicate key (first given at line 3)");
   // synthetic needs a manifest.
   EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "synthetic: true\n"), "bad.yaml:1:1: key 'manifest': missing required key");
+}
+
+// The v-block's cross-checks (VBlock's geometry invariants), each at the key
+// the user gave: the V must fit in the block's thickness (default mouth
+// height 3 mm), its nadir slot must be narrower than its mouth, and its
+// half-angle below 85 deg.
+TEST(SpecimenYaml, ErrorVBlockGeometry) {
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "vblock:\n  thickness_mm: 2\n"),
+                  "bad.yaml:8:17: key 'vblock.thickness_mm': out of range: thickness_mm (2) must be >= "
+                  "v_mouth_height_mm (3)");
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "vblock:\n  v_mouth_height_mm: 13\n"),
+                  "bad.yaml:8:22: key 'vblock.v_mouth_height_mm': out of range: thickness_mm (12)");
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "vblock:\n  nadir_slot_width_mm: 3.5\n"),
+                  "bad.yaml:8:24: key 'vblock.nadir_slot_width_mm': out of range: nadir_slot_width_mm (3.5) "
+                  "must be < v_mouth_height_mm (3)");
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "vblock:\n  v_half_angle_deg: 88\n"),
+                  "bad.yaml:8:21: key 'vblock.v_half_angle_deg': out of range: must be in (0, 85] deg");
+  // At the limits the loader accepts the geometry and so does the v-block.
+  const SpecimenDescription d = ParseSpecimenYaml(
+      std::string(kMinimal) + "vblock:\n  thickness_mm: 3\n  v_half_angle_deg: 85\n  nadir_slot_width_mm: 2.9\n",
+      "edge.yaml", "");
+  EXPECT_NO_THROW(PrepareSpecimen(d));
 }
 
 TEST(SpecimenYaml, ErrorSyntax) {
