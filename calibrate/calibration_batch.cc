@@ -7,6 +7,8 @@
 #include <mutex>
 #include <thread>
 
+#include <yaml-cpp/yaml.h>
+
 #include "calibrate/fit_report.h"
 #include "calibrate/nominal_sets.h"
 #include "calibrate/specimen_objective.h"
@@ -80,23 +82,47 @@ void WriteNominalTables(const std::vector<SpecimenDescription>& specimens, const
   WriteFileAtomically(o.out_dir + "/nominal.csv", csv);
 }
 
+// Whether `fit_json` holds a finished fit for a resumed batch: written (last
+// and atomically, so whole) and not failed. A failed fit (an unusable
+// solution: termination "failed") is fitted again, as a specimen whose fit
+// threw (error.txt, no fit.json) is.
+bool FinishedFit(const fs::path& fit_json) {
+  if (!fs::exists(fit_json)) return false;
+  try {
+    const YAML::Node root = YAML::LoadFile(fit_json.string());  // JSON is YAML
+    return root["termination"] && root["termination"].as<std::string>() != FitTerminationName(FitTermination::kFailed);
+  } catch (const std::exception&) {
+    return false;  // unreadable: fit again
+  }
+}
+
 }  // namespace
 
 BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const BatchOptions& o) {
   std::string error;
   if (!o.fit.IsValid(&error)) throw std::invalid_argument("fit options: " + error);
   if (o.jobs < 1) throw std::invalid_argument("--jobs must be >= 1");
-  for (const std::string& f : o.fit.frozen) {
-    bool known = f == "initial_displacement";
-    for (const char* n : FieldElementParameters::Names()) known = known || f == n;
-    if (!known)
-      throw std::invalid_argument("--freeze: unknown parameter '" + f +
-                                  "' (k_theta, ..., toe_half_length, damping_ratio, initial_displacement)");
-  }
   std::vector<SpecimenDescription> specimens;
   for (const std::string& f : files) {
     specimens.push_back(LoadSpecimenYaml(f));
     SelectParameterSet(specimens.back(), o.fit.start_set);
+  }
+  // A single trial's iDisp to hold ("initial_displacement:<trial>") must be
+  // a fit trial of every specimen that has one: bad input now, not a failed fit.
+  const std::string per_trial = "initial_displacement:";
+  for (const std::string& f : o.fit.frozen) {
+    if (f.rfind(per_trial, 0) != 0) continue;
+    const std::string trial = f.substr(per_trial.size());
+    for (const SpecimenDescription& d : specimens) {
+      bool has_fit = false, found = false;
+      for (const TrialDescription& t : d.trials) {
+        if (t.role != "fit" || !t.data) continue;
+        has_fit = true;
+        found = found || t.name == trial;
+      }
+      if (has_fit && !found)
+        throw std::invalid_argument(d.source_file + ": frozen '" + f + "': no fit trial '" + trial + "'");
+    }
   }
   // Every data file is read and preprocessed now, so a bad file is bad input
   // (file, row and column in the message) before any fit starts.
@@ -152,11 +178,11 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
             false);
         continue;
       }
-      if (!o.force && fs::exists(dir / "fit.json")) {
+      if (!o.force && FinishedFit(dir / "fit.json")) {
         std::lock_guard<std::mutex> lock(mutex);
         ++summary.skipped;
         log("[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " + d.name +
-                ": fit.json exists, skipped (--force refits)",
+                ": fit.json exists, skipped (--force refits; a failed fit is fitted again)",
             false);
         continue;
       }
@@ -169,10 +195,11 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
         if (!fo.threads_now)
           fo.threads_now = [&] { return std::max(o.fit.threads, cores / std::max(1, running.load())); };
         fo.progress = [&, i](int start, int iteration, double cost, long simulations) {
-          char buf[256];
-          std::snprintf(buf, sizeof(buf),
-                        "[%zu/%zu] %s start %d iteration %d cost %.6g mm^2 simulations %ld elapsed %.0f s",
-                        i + 1, n, d.name.c_str(), start + 1, iteration, cost, simulations, elapsed());
+          char buf[256], cost_text[32];
+          // A candidate whose simulation failed has no cost (Ceres: the largest double).
+          std::snprintf(cost_text, sizeof(cost_text), cost < 1e300 ? "%.6g mm^2" : "failed", cost);
+          std::snprintf(buf, sizeof(buf), "[%zu/%zu] %s start %d iteration %d cost %s simulations %ld elapsed %.0f s",
+                        i + 1, n, d.name.c_str(), start + 1, iteration, cost_text, simulations, elapsed());
           std::lock_guard<std::mutex> lock(mutex);
           log(buf, true);
         };

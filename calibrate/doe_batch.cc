@@ -49,6 +49,7 @@ std::string CeresCell(const fs::path& dir, const std::string& suffix) {
 DoeBatchSummary RunDoeBatch(const std::vector<std::string>& files, const DoeBatchOptions& o) {
   std::string error;
   if (!o.doe.IsValid(&error)) throw std::invalid_argument("DOE options: " + error);
+  if (!o.rig.IsValid(&error)) throw std::invalid_argument("DOE options: rig: " + error);
   std::vector<SpecimenDescription> specimens;
   for (const std::string& f : files) specimens.push_back(LoadSpecimenYaml(f));
   MakeDirectories(o.out_dir);

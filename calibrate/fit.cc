@@ -575,10 +575,14 @@ std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev,
     t.role = role;
     t.ok = e.ok;
     t.message = e.message;
-    t.rmse = e.errors.rmse;
-    t.nrms = e.errors.nrms;
-    t.max_measured = e.errors.max_measured;
-    t.max_simulated = e.errors.max_simulated;
+    // A trial that failed has no error measures (NaN: null in fit.json,
+    // "-" in the tables), only its data's maximum.
+    t.rmse = e.ok ? e.errors.rmse : NAN;
+    t.nrms = e.ok ? e.errors.nrms : NAN;
+    t.max_simulated = e.ok ? e.errors.max_simulated : NAN;
+    t.max_measured = e.ok || i >= objective.trials().size()
+                         ? e.errors.max_measured
+                         : CompareWithMeasured(TrialSeries{}, objective.trials()[i].measured).max_measured;
     if (e.ok && i < objective.trials().size()) {
       const int m = static_cast<int>(e.errors.simulated.size());
       t.noise_floor = EstimateNoiseFloor(e.errors.simulated.data(), e.errors.measured.data(), m,
@@ -711,7 +715,29 @@ bool FitOptions::IsValid(std::string* error) const {
     if (error) *error = e;
     return false;
   };
+  for (const std::string& f : frozen) {
+    // (A single trial's iDisp, "initial_displacement:<trial>", is checked
+    // against the specimen's trials by ParameterVector.)
+    bool known = f == "initial_displacement" || f.rfind("initial_displacement:", 0) == 0;
+    for (const char* name : FieldElementParameters::Names()) known = known || f == name;
+    if (!known)
+      return fail("frozen: unknown parameter '" + f +
+                  "' (k_theta, ..., toe_half_length, damping_ratio, initial_displacement[:trial])");
+  }
+  std::string rig_error;
+  if (!rig.IsValid(&rig_error)) return fail("rig: " + rig_error);
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
+  if (!(bounds.stiffness_factor_below >= 1 && bounds.stiffness_factor_above >= 1 &&
+        std::isfinite(bounds.stiffness_factor_below) && std::isfinite(bounds.stiffness_factor_above)))
+    return fail("bounds: the stiffness factors must be finite and >= 1");
+  if (!(bounds.damping_ratio_min > 0 && bounds.damping_ratio_min <= bounds.damping_ratio_max &&
+        std::isfinite(bounds.damping_ratio_max)))
+    return fail("bounds: need 0 < damping_ratio_min <= damping_ratio_max (finite)");
+  if (!(bounds.toe_min > 0 && bounds.toe_min <= bounds.toe_max && std::isfinite(bounds.toe_max)))
+    return fail("bounds: need 0 < toe_min <= toe_max (finite)");
+  if (!(bounds.idisp_min <= bounds.idisp_max && std::isfinite(bounds.idisp_min) && std::isfinite(bounds.idisp_max)))
+    return fail("bounds: need idisp_min <= idisp_max (finite)");
+  if (!(function_tolerance >= 0)) return fail("function_tolerance must be >= 0");
   if (bounds_line_search_steps < 0) return fail("bounds_line_search_steps must be >= 0");
   if (restarts < 0) return fail("restarts must be >= 0");
   if (function_tolerance_window < 0) return fail("function_tolerance_window must be >= 0");
@@ -725,6 +751,8 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(covariance_step >= 0 && covariance_step <= 1)) return fail("covariance_step must be in [0, 1]");
   if (threads < 1) return fail("threads must be >= 1");
   if (coarse_step_factor < 1) return fail("coarse_step_factor must be >= 1");
+  if (!(rig.time_step * coarse_step_factor <= RigOptions::kMaxTimeStep))
+    return fail("coarse_step_factor x time_step must be <= 0.1 s (the rig's largest step)");
   if (multistart < 1) return fail("multistart must be >= 1");
   if (extra_starts < 0) return fail("extra_starts must be >= 0");
   if (!(extra_start_noise_ratio >= 1)) return fail("extra_start_noise_ratio must be >= 1");

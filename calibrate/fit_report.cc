@@ -14,6 +14,9 @@
 
 namespace tessera {
 std::string FormatCell(double v) {
+  // Not defined (a failed trial's measures, an NRMS whose data never rise
+  // above 0): "-", never "nan" or "inf".
+  if (!std::isfinite(v)) return "-";
   char buf[32];
   std::snprintf(buf, sizeof(buf), "%.4g", v);
   return buf;
@@ -378,8 +381,14 @@ std::string FitHistoryTsv(const FitSummary& s) {
           i < r.history_tangent_simulations.size() ? r.history_tangent_simulations[i] : 0;
       const long coarse_sims = i < r.history_coarse_simulations.size() ? r.history_coarse_simulations[i] : 0;
       const int coarse = i < r.history_coarse.size() ? r.history_coarse[i] : 0;
-      std::snprintf(buf, sizeof(buf), "%zu\t%zu\t%d\t%.10g\t%.10g\t%ld\t%ld\t%.6g\t%ld\t%d\n", k + 1, i,
-                    accepted, r.history_cost[i], rmse, sims, tangent,
+      // A candidate whose simulation failed has no cost (Ceres holds it as
+      // the largest double): "failed" in both columns, not 1.8e308 and inf.
+      const bool failed = !(r.history_cost[i] < 1e300);
+      char cost_cell[32], rmse_cell[32];
+      std::snprintf(cost_cell, sizeof(cost_cell), failed ? "failed" : "%.10g", r.history_cost[i]);
+      std::snprintf(rmse_cell, sizeof(rmse_cell), failed ? "failed" : "%.10g", rmse);
+      std::snprintf(buf, sizeof(buf), "%zu\t%zu\t%d\t%s\t%s\t%ld\t%ld\t%.6g\t%ld\t%d\n", k + 1, i,
+                    accepted, cost_cell, rmse_cell, sims, tangent,
                     static_cast<double>(sims - tangent) + weight * static_cast<double>(tangent) +
                         coarse_weight * static_cast<double>(coarse_sims),
                     coarse_sims, coarse);

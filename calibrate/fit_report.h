@@ -61,6 +61,6 @@ std::string FitTableMarkdown(const std::vector<FitTableColumn>& columns);
 const char* FitTerminationName(FitTermination t);
 
 // A number for a report cell: 4 significant digits (%.4g).
-std::string FormatCell(double v);
+std::string FormatCell(double v);  // "-" when not finite
 
 }  // namespace tessera

@@ -1,7 +1,10 @@
 // tessera: command-line front end. It parses arguments and calls the library.
 // Exit status: 0 success, 2 bad input (arguments, YAML, data files),
 // 1 a run that failed (an unstable or failed simulation).
+#include <cctype>
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <unistd.h>
 #include <exception>
@@ -51,9 +54,20 @@ void AddEffect(const std::string& spec, std::vector<tessera::EffectEntry>* entri
 }
 
 // The value after option argv[*i]; advances *i. @throws UsageError at the end.
+// An empty value ("--trial ''") is an error too: no option takes one.
 std::string OptionValue(int argc, char** argv, int* i) {
   if (*i + 1 >= argc) throw UsageError(std::string(argv[*i]) + " needs a value");
-  return argv[++*i];
+  const std::string flag = argv[*i];
+  const std::string v = argv[++*i];
+  if (v.empty()) throw UsageError(flag + " needs a non-empty value");
+  return v;
+}
+
+// --out DIR: a folder, or a path not there yet (created); an existing file is bad input.
+void CheckOutputFolder(const std::string& command, const std::string& out) {
+  std::error_code ec;
+  if (std::filesystem::exists(out, ec) && !std::filesystem::is_directory(out, ec))
+    throw UsageError(command + ": --out " + out + " exists and is not a folder");
 }
 
 const char kUsage[] =
@@ -142,6 +156,31 @@ bool ParseOnOff(const std::string& flag, const std::string& v) {
   return v == "on";
 }
 
+// A whole number in [lo, hi] (no fraction, no exponent: "--jobs 1.5" is an error).
+long long ParseInteger(const std::string& flag, const std::string& v, long long lo, long long hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long long x = std::strtoll(v.c_str(), &end, 10);
+  // strtoll would skip leading blanks and take a sign: only digits, or '-' then digits.
+  const bool digits_first = !v.empty() && (std::isdigit(static_cast<unsigned char>(v[0])) ||
+                                           (v[0] == '-' && v.size() > 1 && std::isdigit(static_cast<unsigned char>(v[1]))));
+  if (!digits_first || end == v.c_str() || *end != '\0' || errno == ERANGE || x < lo || x > hi)
+    throw UsageError(flag + " must be a whole number in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                     "], got '" + v + "'");
+  return x;
+}
+
+// A seed: any 64-bit unsigned integer (the manifests' noise seeds too).
+std::uint64_t ParseSeed(const std::string& flag, const std::string& v) {
+  char* end = nullptr;
+  errno = 0;
+  const unsigned long long x = std::strtoull(v.c_str(), &end, 10);
+  if (v.empty() || !std::isdigit(static_cast<unsigned char>(v[0])) || end == v.c_str() || *end != '\0' ||
+      errno == ERANGE)
+    throw UsageError(flag + " must be a whole number in [0, 18446744073709551615], got '" + v + "'");
+  return static_cast<std::uint64_t>(x);
+}
+
 double ParseNumber(const std::string& flag, const std::string& v, double lo, double hi) {
   char* end = nullptr;
   const double x = std::strtod(v.c_str(), &end);
@@ -163,13 +202,10 @@ SimulateArgs ParseSimulate(int argc, char** argv) {
     } else if (arg == "--params") {
       a.params = value("--params");
     } else if (arg == "--time-step") {
-      const std::string v = value("--time-step");
-      char* end = nullptr;
-      a.time_step = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(a.time_step > 0) || a.time_step > 0.1)
-        throw UsageError("--time-step must be a number in (0, 0.1] seconds, got '" + v + "'");
+      a.time_step = ParseNumber(arg, value("--time-step"), tessera::RigOptions::kMinTimeStep,
+                                tessera::RigOptions::kMaxTimeStep);
     } else if (arg == "--rest") {
-      a.rest = ParseNumber(arg, value("--rest"), 0, 600);
+      a.rest = ParseNumber(arg, value("--rest"), 0, tessera::RigOptions::kMaxRestDuration);
     } else if (arg == "--fold-friction") {
       a.fold_friction = ParseOnOff(arg, value("--fold-friction"));
     } else if (arg == "--poses") {
@@ -184,6 +220,7 @@ SimulateArgs ParseSimulate(int argc, char** argv) {
   }
   if (a.specimens.empty()) throw UsageError("simulate: no specimen file given");
   if (a.out.empty()) throw UsageError("simulate: --out DIR is required");
+  CheckOutputFolder("simulate", a.out);
   return a;
 }
 
@@ -233,6 +270,38 @@ int RunSimulate(const SimulateArgs& args) {
     }
     if (!found && descriptions.size() == 1)
       throw std::invalid_argument(d.source_file + ": no trial '" + args.trial + "'");
+  }
+  // Every trial writes DIR/<trial>.csv, .json (and .poses.json): two trials
+  // of the same name, or an output that is one of the inputs (--out given
+  // as the data folder), would overwrite each other. Checked before anything runs.
+  {
+    namespace fs = std::filesystem;
+    auto canonical = [](const std::string& path) { return fs::weakly_canonical(fs::absolute(path)).string(); };
+    std::map<std::string, std::string> inputs;  // canonical path -> what it is
+    for (const SpecimenDescription& d : descriptions) {
+      inputs[canonical(d.source_file)] = d.source_file;
+      for (const TrialDescription& t : d.trials)
+        if (t.data) inputs[canonical(t.data->file)] = t.data->file;
+    }
+    std::error_code ec;
+    if (!args.params.empty() && fs::is_regular_file(args.params, ec)) inputs[canonical(args.params)] = args.params;
+    std::map<std::string, std::string> outputs;  // trial name -> its specimen file
+    for (const SpecimenDescription& d : descriptions) {
+      for (const TrialDescription& t : d.trials) {
+        if (!args.trial.empty() && t.name != args.trial) continue;
+        const auto [it, fresh] = outputs.emplace(t.name, d.source_file);
+        if (!fresh)
+          throw std::invalid_argument(d.source_file + ": trial '" + t.name + "' is also a trial of " + it->second +
+                                      ": their outputs in " + args.out + " would overwrite each other (simulate "
+                                      "them into separate --out folders)");
+        for (const char* ext : {".csv", ".json", ".poses.json"}) {
+          const auto in = inputs.find(canonical(args.out + "/" + t.name + ext));
+          if (in != inputs.end())
+            throw std::invalid_argument("--out " + args.out + ": trial '" + t.name + "' would overwrite the input " +
+                                        in->second);
+        }
+      }
+    }
   }
   RigOptions options;
   options.time_step = args.time_step;
@@ -316,18 +385,18 @@ int RunCalibrate(int argc, char** argv) {
     auto value = [&] { return OptionValue(argc, argv, &i); };
     if (arg == "--out") o.out_dir = value();
     else if (arg == "--options-from") value();  // read above
-    else if (arg == "--jobs") o.jobs = static_cast<int>(ParseNumber(arg, value(), 1, 64));
+    else if (arg == "--jobs") o.jobs = static_cast<int>(ParseInteger(arg, value(), 1, 64));
     else if (arg == "--force") o.force = true;
     else if (arg == "--start") o.fit.start_set = value();
-    else if (arg == "--multistart") o.fit.multistart = static_cast<int>(ParseNumber(arg, value(), 1, 100));
-    else if (arg == "--extra-starts") o.fit.extra_starts = static_cast<int>(ParseNumber(arg, value(), 0, 100));
+    else if (arg == "--multistart") o.fit.multistart = static_cast<int>(ParseInteger(arg, value(), 1, 100));
+    else if (arg == "--extra-starts") o.fit.extra_starts = static_cast<int>(ParseInteger(arg, value(), 0, 100));
     else if (arg == "--extra-start-ratio") o.fit.extra_start_noise_ratio = ParseNumber(arg, value(), 1, 1e6);
     else if (arg == "--validation-ratio") o.fit.validation_noise_ratio = ParseNumber(arg, value(), 1, 1e6);
-    else if (arg == "--seed") o.fit.seed = static_cast<std::uint64_t>(ParseNumber(arg, value(), 0, 9e15));
-    else if (arg == "--max-iterations") o.fit.max_iterations = static_cast<int>(ParseNumber(arg, value(), 1, 1000));
-    else if (arg == "--threads") threads = static_cast<int>(ParseNumber(arg, value(), 1, 64));
-    else if (arg == "--time-step") o.fit.rig.time_step = ParseNumber(arg, value(), 1e-5, 0.1);
-    else if (arg == "--rest") o.fit.rig.rest_duration = ParseNumber(arg, value(), 0, 600);
+    else if (arg == "--seed") o.fit.seed = ParseSeed(arg, value());
+    else if (arg == "--max-iterations") o.fit.max_iterations = static_cast<int>(ParseInteger(arg, value(), 1, 1000));
+    else if (arg == "--threads") threads = static_cast<int>(ParseInteger(arg, value(), 1, 64));
+    else if (arg == "--time-step") o.fit.rig.time_step = ParseNumber(arg, value(), tessera::RigOptions::kMinTimeStep, tessera::RigOptions::kMaxTimeStep);
+    else if (arg == "--rest") o.fit.rig.rest_duration = ParseNumber(arg, value(), 0, tessera::RigOptions::kMaxRestDuration);
     else if (arg == "--fold-friction") o.fit.rig.fold_contact_friction = ParseOnOff(arg, value());
     else if (arg == "--fd-step") o.fit.finite_difference_step = ParseNumber(arg, value(), 1e-8, 0.5);
     else if (arg == "--covariance-step") o.fit.covariance_step = ParseNumber(arg, value(), 0, 1);
@@ -336,17 +405,17 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--tolerance-variance")
       o.fit.function_tolerance_variance = ParseNumber(arg, value(), 0, 1e6);
     else if (arg == "--tolerance-window")
-      o.fit.function_tolerance_window = static_cast<int>(ParseNumber(arg, value(), 0, 100));
+      o.fit.function_tolerance_window = static_cast<int>(ParseInteger(arg, value(), 0, 100));
     else if (arg == "--line-search-steps")
-      o.fit.bounds_line_search_steps = static_cast<int>(ParseNumber(arg, value(), 0, 100));
+      o.fit.bounds_line_search_steps = static_cast<int>(ParseInteger(arg, value(), 0, 100));
     else if (arg == "--multistart-spread") o.fit.multistart_spread = ParseNumber(arg, value(), 0, 10);
     else if (arg == "--multistart-from") {
       o.fit.multistart_from = value();
-    } else if (arg == "--restarts") o.fit.restarts = static_cast<int>(ParseNumber(arg, value(), 0, 100));
+    } else if (arg == "--restarts") o.fit.restarts = static_cast<int>(ParseInteger(arg, value(), 0, 100));
     else if (arg == "--restart-at-noise") o.fit.restart_only_above_noise = false;
     else if (arg == "--fit-ramps") o.fit.fit_validation_trials = true;
     else if (arg == "--confirming-starts")
-      o.fit.confirming_starts = static_cast<int>(ParseNumber(arg, value(), 1, 100));
+      o.fit.confirming_starts = static_cast<int>(ParseInteger(arg, value(), 1, 100));
     else if (arg == "--linearity-factor")
       o.fit.linearity_factor = ParseNumber(arg, value(), 0, 1e6);
     else if (arg == "--tangent-handover")
@@ -359,11 +428,11 @@ int RunCalibrate(int argc, char** argv) {
     } else if (arg == "--freeze-bounds") {
       o.fit.freeze_bound_columns = ParseOnOff(arg, value());
     } else if (arg == "--offset-pass")
-      o.fit.offset_pass_iterations = static_cast<int>(ParseNumber(arg, value(), 0, 1000));
+      o.fit.offset_pass_iterations = static_cast<int>(ParseInteger(arg, value(), 0, 1000));
     else if (arg == "--coarse-factor")
-      o.fit.coarse_step_factor = static_cast<int>(ParseNumber(arg, value(), 1, 16));
+      o.fit.coarse_step_factor = static_cast<int>(ParseInteger(arg, value(), 1, 16));
     else if (arg == "--secant-columns")
-      o.fit.secant_columns = static_cast<int>(ParseNumber(arg, value(), 0, 100));
+      o.fit.secant_columns = static_cast<int>(ParseInteger(arg, value(), 0, 100));
     else if (arg == "--line-search") {
       o.fit.line_search_interpolation = value();
     } else if (arg == "--monotonic-steps") {
@@ -382,6 +451,7 @@ int RunCalibrate(int argc, char** argv) {
   }
   if (files.empty()) throw UsageError("calibrate: no specimen file given");
   if (o.out_dir.empty()) throw UsageError("calibrate: --out DIR is required");
+  CheckOutputFolder("calibrate", o.out_dir);
   // The machine's cores are shared between parallel specimens.
   o.fit.threads = threads > 0 ? threads : std::max(1, o.fit.threads / o.jobs);
   if (std::string error; !o.fit.IsValid(&error)) throw UsageError(error);
@@ -396,8 +466,12 @@ int RunCalibrate(int argc, char** argv) {
   };
   const BatchSummary s = RunCalibrationBatch(files, o);
   if (tty) std::fprintf(stderr, "\r\033[K");
-  std::printf("calibrate: %d fitted, %d skipped, %d failed; results in %s (summary.md)\n", s.fitted,
-              s.skipped, s.failed, o.out_dir.c_str());
+  std::error_code ec;
+  const bool tables = std::filesystem::exists(std::filesystem::path(o.out_dir) / "summary.md", ec);
+  std::printf("calibrate: %d fitted, %d skipped, %d failed; %s\n", s.fitted, s.skipped, s.failed,
+              tables     ? ("results in " + o.out_dir + " (summary.md)").c_str()
+              : s.failed ? "no fit to tabulate"
+                         : "nothing to tabulate (no specimen with a sine trial and data)");
   for (const std::string& f : s.failed_specimens) std::printf("  failed: %s\n", f.c_str());
   return s.failed ? kExitFailedRun : kExitOk;
 }
@@ -411,12 +485,12 @@ int RunDoe(int argc, char** argv) {
     const std::string arg = argv[i];
     auto value = [&] { return OptionValue(argc, argv, &i); };
     if (arg == "--out") o.out_dir = value();
-    else if (arg == "--threads") o.doe.threads = static_cast<int>(ParseNumber(arg, value(), 1, 64));
-    else if (arg == "--time-step") o.rig.time_step = ParseNumber(arg, value(), 1e-5, 0.1);
-    else if (arg == "--rest") o.rig.rest_duration = ParseNumber(arg, value(), 0, 600);
+    else if (arg == "--threads") o.doe.threads = static_cast<int>(ParseInteger(arg, value(), 1, 64));
+    else if (arg == "--time-step") o.rig.time_step = ParseNumber(arg, value(), tessera::RigOptions::kMinTimeStep, tessera::RigOptions::kMaxTimeStep);
+    else if (arg == "--rest") o.rig.rest_duration = ParseNumber(arg, value(), 0, tessera::RigOptions::kMaxRestDuration);
     else if (arg == "--fold-friction") o.rig.fold_contact_friction = ParseOnOff(arg, value());
     else if (arg == "--effect") AddEffect(value(), &effect_entries, &o.rig.effects);
-    else if (arg == "--max-rounds") o.doe.max_rounds = static_cast<int>(ParseNumber(arg, value(), 1, 100));
+    else if (arg == "--max-rounds") o.doe.max_rounds = static_cast<int>(ParseInteger(arg, value(), 1, 100));
     else if (arg == "--variant") {
       const std::string v = value();
       if (v != "thesis" && v != "lean")
@@ -428,6 +502,7 @@ int RunDoe(int argc, char** argv) {
   }
   if (files.empty()) throw UsageError("doe: no specimen file given");
   if (o.out_dir.empty()) throw UsageError("doe: --out DIR is required");
+  CheckOutputFolder("doe", o.out_dir);
   o.log = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
   const DoeBatchSummary s = RunDoeBatch(files, o);
   std::printf("doe: %d done, %d skipped, %d failed; %s/doe_vs_ceres.md\n", s.done, s.skipped, s.failed,
@@ -450,8 +525,35 @@ int RunSynthesize(int argc, char** argv) {
   }
   if (truths.empty()) throw UsageError("synthesize: no truth file given");
   if (out.empty()) throw UsageError("synthesize: --out DIR is required");
+  CheckOutputFolder("synthesize", out);
   std::vector<tessera::TruthDescription> loaded;
   for (const std::string& t : truths) loaded.push_back(tessera::LoadTruthYaml(t));
+  // No output may replace an input (a truth, its base specimen, the base's
+  // recordings: --out given as the base's folder) or another truth's output
+  // (two truths of the same trial names into one folder).
+  {
+    namespace fs = std::filesystem;
+    auto canonical = [](const std::string& path) { return fs::weakly_canonical(fs::absolute(path)).string(); };
+    std::map<std::string, std::string> inputs, outputs;  // canonical path -> what
+    for (const tessera::TruthDescription& t : loaded) {
+      inputs[canonical(t.source_file)] = t.source_file;
+      inputs[canonical(t.specimen_file)] = t.specimen_file;
+      for (const tessera::TrialDescription& trial : tessera::LoadSpecimenYaml(t.specimen_file).trials)
+        if (trial.data) inputs[canonical(trial.data->file)] = trial.data->file;
+    }
+    for (const tessera::TruthDescription& t : loaded) {
+      for (const std::string& rel : tessera::SynthesisOutputs(t)) {
+        const std::string path = canonical(out + "/" + rel);
+        if (const auto in = inputs.find(path); in != inputs.end())
+          throw std::invalid_argument(t.source_file + ": synthesize would overwrite the input " + in->second +
+                                      " (give another --out)");
+        const auto [it, fresh] = outputs.emplace(path, t.source_file);
+        if (!fresh)
+          throw std::invalid_argument(t.source_file + ": its " + rel + " would overwrite that of " + it->second +
+                                      " in " + out + " (synthesize them into separate --out folders)");
+      }
+    }
+  }
   int failures = 0;
   for (const tessera::TruthDescription& t : loaded) {
     const tessera::SynthesisSummary s = tessera::Synthesize(t, out);

@@ -1,5 +1,6 @@
 #include "io/atomic_file.h"
 
+#include <cctype>
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
@@ -84,5 +85,16 @@ void MakeDirectories(const std::string& path) {
   std::filesystem::create_directories(path, ec);
   if (ec) throw std::runtime_error(path + ": cannot create directory: " + ec.message());
 }
+
+bool IsPortableFileName(const std::string& name) {
+  if (name.empty() || name.size() > 100 || name[0] == '.') return false;
+  for (char ch : name)
+    if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '.' || ch == '_' || ch == '+' || ch == '-'))
+      return false;
+  return true;
+}
+
+const char kPortableFileNameRule[] =
+    "it names output files: use letters, digits, '.', '_', '+' and '-' (not first: '.'), 1 to 100 characters";
 
 }  // namespace tessera

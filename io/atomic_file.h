@@ -27,4 +27,12 @@ std::string ReadFileText(const std::string& path);
 // Creates the directory and its parents (like mkdir -p).
 void MakeDirectories(const std::string& path);
 
+// Whether `name` can be one component of an output path as it is (a
+// specimen's or a trial's name becomes a folder or file name under --out):
+// letters, digits, '.', '_', '+' and '-', not starting with '.', 1 to 100
+// characters, so that no name reaches outside the output folder.
+bool IsPortableFileName(const std::string& name);
+// The rule above in words, for error messages.
+extern const char kPortableFileNameRule[];
+
 }  // namespace tessera

@@ -104,14 +104,17 @@ std::vector<std::string> WriteTrialExport(const std::string& dir, const TrialExp
   j.Set("parameters", ParameterSetToJson(e.parameters));
   j.Set("status", TerminationName(sum.termination));
   j.Set("message", sum.message);
-  j.Set("max_displacement_mm", units::MToMm(sum.max_displacement));
+  // A trial that did not complete has no maximum or error measures (null),
+  // whatever part of its curve it left: not 0.
+  const bool completed = sum.ok();
+  j.Set("max_displacement_mm", completed ? units::MToMm(sum.max_displacement) : NAN);
   if (e.errors) {
     // The columns of thesis Table 8.
     JsonValue err = JsonValue::Object();
-    err.Set("rmse_mm", units::MToMm(e.errors->rmse));
+    err.Set("rmse_mm", completed ? units::MToMm(e.errors->rmse) : NAN);
     err.Set("max_measured_displacement_mm", units::MToMm(e.errors->max_measured));
-    err.Set("max_simulated_displacement_mm", units::MToMm(e.errors->max_simulated));
-    err.Set("nrms", e.errors->nrms);
+    err.Set("max_simulated_displacement_mm", completed ? units::MToMm(e.errors->max_simulated) : NAN);
+    err.Set("nrms", completed ? e.errors->nrms : NAN);
     err.Set("samples", e.errors->samples);
     j.Set("errors", err);
     j.Set("preprocessing", e.preprocessing);

@@ -8,24 +8,41 @@
 
 namespace tessera {
 
+namespace {
+
+// Runs one stage of the preparation; an std::invalid_argument it throws (the
+// engine's checks of what the loader's ranges let through, e.g. a radial
+// width beyond the centre-line's curvature, or cells too wide for the
+// v-block's fit) comes back naming the specimen's file and the YAML section
+// of that stage. StlFileError keeps its type (and the STL file's name).
+template <typename Stage>
+void Run(const SpecimenDescription& d, const char* section, Stage stage) {
+  try {
+    stage();
+  } catch (const StlFileError& e) {
+    throw StlFileError(d.source_file + ": " + section + ": " + e.what());
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(d.source_file + ": " + section + ": cannot build the specimen: " + e.what());
+  }
+}
+
+}  // namespace
+
 PreparedSpecimen PrepareSpecimen(const SpecimenDescription& d) {
   PreparedSpecimen p;
   p.description = d;
-  if (d.parametric) {
-    p.mesh = MakeParametricMeniscusMesh(*d.parametric);
-  } else if (d.stl) {
-    p.mesh = LoadStlMeniscus(*d.stl);
-  } else {
-    throw std::invalid_argument(d.source_file + ": specimen has no geometry");
-  }
+  if (!d.parametric && !d.stl) throw std::invalid_argument(d.source_file + ": specimen has no geometry");
+  Run(d, "geometry", [&] { p.mesh = d.parametric ? MakeParametricMeniscusMesh(*d.parametric) : LoadStlMeniscus(*d.stl); });
   AngularSegmentationOptions seg;
   seg.cell_angle = d.segmentation.cell_angle;
   seg.center_offset = d.segmentation.center_offset;
   seg.density = d.segmentation.density;
   if (d.segmentation.start_angle) seg.start_angle = *d.segmentation.start_angle;
-  p.segmentation = SegmentAngularly(p.mesh, seg);
-  p.tissue = BuildCircumferentialChain(p.segmentation);
-  p.rig = MakeVBlockRig(d, p.tissue);
+  Run(d, "segmentation", [&] {
+    p.segmentation = SegmentAngularly(p.mesh, seg);
+    p.tissue = BuildCircumferentialChain(p.segmentation);
+  });
+  Run(d, "vblock", [&] { p.rig = MakeVBlockRig(d, p.tissue); });
   return p;
 }
 

@@ -19,8 +19,8 @@ struct PreparedSpecimen {
   VBlockRig rig;
 };
 
-// @throws std::invalid_argument (bad description) or std::runtime_error
-// (unreadable geometry file), with the specimen's file name in the message.
+// @throws std::invalid_argument (bad description, or an unusable geometry
+// file: StlFileError), with the specimen's file name in the message.
 PreparedSpecimen PrepareSpecimen(const SpecimenDescription& description);
 
 // The named parameter set of the specimen, or, when `name` is a path to a

@@ -18,6 +18,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "engine/units.h"
+#include "io/atomic_file.h"
 
 namespace tessera {
 
@@ -148,6 +149,8 @@ Range Positive() { return Range{0.0, true, kInf, false}; }
 Range NonNegative() { return Range{0.0, false, kInf, false}; }
 Range Above(double lo) { return Range{lo, true, kInf, false}; }
 Range Between(double lo, bool lo_open, double hi, bool hi_open) { return Range{lo, lo_open, hi, hi_open}; }
+// A trial's profile lasts at most an hour (the thesis's are 5-20 s).
+const Range kDurationRange = Between(0, true, 3600, false);
 
 double ScalarToDouble(const Context& c, const YAML::Node& n, const YAML::Mark& fallback,
                       const std::string& path) {
@@ -251,6 +254,13 @@ class MapReader {
     if (!n.IsScalar()) Fail(c_, ValueMark(k), PathOf(k), "wrong type: expected a string, got " + DescribeNode(n));
     if (n.Scalar().empty()) OutOfRange(k, "must not be empty");
     return n.Scalar();
+  }
+  // A name that becomes a file or folder name in the outputs (a specimen's,
+  // a trial's): IsPortableFileName (io/atomic_file.h).
+  std::string FileName(const std::string& k) const {
+    const std::string v = String(k);
+    if (!IsPortableFileName(v)) OutOfRange(k, "'" + v + "': " + kPortableFileNameRule);
+    return v;
   }
   std::optional<std::string> OptionalString(const std::string& k) const {
     if (!Has(k)) return std::nullopt;
@@ -361,7 +371,7 @@ ParametricMeniscus ReadParametric(const MapReader& g) {
   ParametricMeniscus p;
   p.centerline_semi_axis_x = u::MmToM(r.Number("centerline_semi_axis_x_mm", u::MToMm(d.centerline_semi_axis_x), Positive(), "mm"));
   p.centerline_semi_axis_y = u::MmToM(r.Number("centerline_semi_axis_y_mm", u::MToMm(d.centerline_semi_axis_y), Positive(), "mm"));
-  p.arc_span = u::DegToRad(r.Number("arc_span_deg", u::RadToDeg(d.arc_span), Between(0, true, 360, false), "deg"));
+  p.arc_span = u::DegToRad(r.Number("arc_span_deg", u::RadToDeg(d.arc_span), Between(0, true, 360, true), "deg"));
   p.radial_width = u::MmToM(r.Number("radial_width_mm", u::MToMm(d.radial_width), Positive(), "mm"));
   p.height_periphery = u::MmToM(r.Number("height_periphery_mm", u::MToMm(d.height_periphery), Positive(), "mm"));
   const double inner_mm = r.Number("height_inner_mm", u::MToMm(d.height_inner), Positive(), "mm");
@@ -422,7 +432,7 @@ SegmentationOptions ReadSegmentation(const MapReader& top) {
     s.center_offset = Eigen::Vector2d(u::MmToM((*off)[0]), u::MmToM((*off)[1]));
   }
   if (auto a = r.OptionalNumber("start_angle_deg", Between(-360, false, 360, false), "deg")) s.start_angle = u::DegToRad(*a);
-  s.density = r.Number("density_kg_per_m3", d.density, Positive(), "kg/m^3");  // already SI
+  s.density = r.Number("density_kg_per_m3", d.density, Between(0, true, 1e5, false), "kg/m^3");  // already SI
   return s;
 }
 
@@ -487,7 +497,7 @@ VBlockDescription ReadVBlock(const MapReader& top) {
                              ") must be < v_mouth_height_mm (" + Num(mouth_mm) + ")";
     r.OutOfRange(r.Has("nadir_slot_width_mm") ? "nadir_slot_width_mm" : "v_mouth_height_mm", what);
   }
-  v.clearance = u::MmToM(r.Number("clearance_mm", u::MToMm(d.clearance), NonNegative(), "mm"));
+  v.clearance = u::MmToM(r.Number("clearance_mm", u::MToMm(d.clearance), Between(0, false, 1, false), "mm"));
   v.moving_mass = u::kKilogramPerGram * r.Number("moving_mass_g", d.moving_mass / u::kKilogramPerGram, Positive(), "g");
   v.edge_end_above_horns = u::MmToM(r.Number("edge_end_above_horns_mm", u::MToMm(d.edge_end_above_horns), NonNegative(), "mm"));
   return v;
@@ -640,14 +650,14 @@ LoadProfile ReadLoad(const Context& c, const MapReader& trial) {
   LoadProfile p;
   if (shape == 0) {
     p.shape = LoadShape::kSine;
-    p.frequency = r.Number("frequency_Hz", d.frequency, Positive(), "Hz");
+    p.frequency = r.Number("frequency_Hz", d.frequency, Between(0, true, 100, false), "Hz");
     p.force_min = r.Number("force_min_N", d.force_min, NonNegative(), "N");
     p.force_max = r.Number("force_max_N", d.force_max, Positive(), "N");
     if (!(p.force_max > p.force_min)) {
       const std::string what = "force_max_N (" + Num(p.force_max) + ") must be > force_min_N (" + Num(p.force_min) + ")";
       r.OutOfRange(r.Has("force_max_N") ? "force_max_N" : "force_min_N", what);
     }
-    p.duration = r.Number("duration_s", d.duration, Positive(), "s");
+    p.duration = r.Number("duration_s", d.duration, kDurationRange, "s");
   } else if (shape == 1) {
     p.shape = LoadShape::kRamp;
     p.rate = r.Number("rate_N_per_s", d.rate, Positive(), "N/s");
@@ -657,12 +667,12 @@ LoadProfile ReadLoad(const Context& c, const MapReader& trial) {
       r.OutOfRange(r.Has("force_max_N") ? "force_max_N" : "preload_N",
                    "force_max_N (" + Num(p.force_max) + ") must be 0 (no stop) or > preload_N (" + Num(p.preload) + ")");
     }
-    p.duration = r.Number("duration_s", d.duration, Positive(), "s");
+    p.duration = r.Number("duration_s", d.duration, kDurationRange, "s");
   } else {
     p.shape = LoadShape::kRecorded;
     if (!r.Has("times_s")) r.Missing("times_s");
     if (!r.Has("forces_N")) r.Missing("forces_N");
-    p.times = *r.OptionalNumbers("times_s", 0, NonNegative(), "s");
+    p.times = *r.OptionalNumbers("times_s", 0, Between(0, false, 3600, false), "s");
     p.forces = *r.OptionalNumbers("forces_N", 0, AnyFinite(), "N");
     if (p.times.size() != p.forces.size() || p.times.size() < 2) {
       r.OutOfRange("forces_N", "times_s and forces_N must have the same length >= 2 (got " + std::to_string(p.times.size()) +
@@ -674,7 +684,7 @@ LoadProfile ReadLoad(const Context& c, const MapReader& trial) {
                                     " s after " + Num(p.times[i - 1]) + " s)");
       }
     }
-    p.duration = r.Number("duration_s", p.times.back(), Positive(), "s");
+    p.duration = r.Number("duration_s", p.times.back(), kDurationRange, "s");
   }
   return p;
 }
@@ -742,7 +752,7 @@ void ReadTrials(const Context& c, const MapReader& top, SpecimenDescription* out
     if (!item.IsMap()) Fail(c, m, path, "wrong type: expected a mapping, got " + DescribeNode(item));
     const MapReader r(c, item, m, path, {"name", "role", "load", "initial_displacement_mm", "data"});
     TrialDescription t;
-    t.name = r.String("name");
+    t.name = r.FileName("name");
     if (seen.count(t.name) != 0) {
       r.OutOfRange("name", "trial name '" + t.name + "' is already used by trials[" + std::to_string(seen[t.name]) + "]");
     }
@@ -812,7 +822,13 @@ std::string ReadWholeFile(const std::string& path) {
 YAML::Node LoadRoot(const Context& c, const std::string& text) {
   YAML::Node root;
   try {
-    root = YAML::Load(text);
+    const std::vector<YAML::Node> documents = YAML::LoadAll(text);
+    for (size_t k = 1; k < documents.size(); ++k)
+      if (!documents[k].IsNull())
+        Fail(c, documents[k].Mark(), "(root)", "a second YAML document: one document per file");
+    if (!documents.empty()) root = documents[0];
+  } catch (const SpecimenYamlError&) {
+    throw;
   } catch (const YAML::Exception& e) {
     const int line0 = e.mark.is_null() ? 0 : e.mark.line;
     Fail(c, e.mark, GuessKeyPath(text, line0), "syntax error: " + e.msg);
@@ -851,7 +867,7 @@ SpecimenDescription ParseSpecimenYaml(const std::string& text, const std::string
 
   SpecimenDescription out;
   out.source_file = source_name;
-  out.name = top.String("specimen");
+  out.name = top.FileName("specimen");
   out.knee = top.String("knee");
   if (!top.Has("side")) top.Missing("side", " (medial or lateral)");
   out.side = top.Enum("side", {"medial", "lateral"}) == 0 ? MeniscusSide::kMedial : MeniscusSide::kLateral;

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iterator>
 #include <sstream>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -24,6 +25,9 @@ constexpr std::size_t kBinaryFacetBytes = 50;  // normal, 3 vertices (12 float32
 
 // Weld tolerance relative to the bounding-box diagonal (LoadStlMeniscus).
 constexpr double kRelativeWeldTolerance = 1e-7;
+// The bounding-box diagonal a specimen's mesh may have (LoadStlMeniscus), m.
+constexpr double kMinimumSize = 1e-3;
+constexpr double kMaximumSize = 0.5;
 
 std::uint32_t ReadUint32Le(const char* bytes) {
   const auto* u = reinterpret_cast<const unsigned char*>(bytes);
@@ -59,7 +63,7 @@ TriangleMesh ParseBinary(const std::string& path, const std::string& contents,
       const char* xyz = facet + 12 * (v + 1);
       const Eigen::Vector3d p(ReadFloat32Le(xyz), ReadFloat32Le(xyz + 4), ReadFloat32Le(xyz + 8));
       if (!p.allFinite()) {
-        throw std::runtime_error(path + ": facet " + std::to_string(f) +
+        throw StlFileError(path + ": facet " + std::to_string(f) +
                                  " has a non-finite vertex");
       }
       mesh.vertices.push_back(metres_per_file_unit * p);
@@ -150,7 +154,7 @@ class AsciiStlParser {
   }
 
   [[noreturn]] void Fail(const std::string& message) const {
-    throw std::runtime_error(path_ + ":" + std::to_string(line_number_) + ": " + message);
+    throw StlFileError(path_ + ":" + std::to_string(line_number_) + ": " + message);
   }
 
   const std::string& path_;
@@ -166,17 +170,17 @@ TriangleMesh ReadStl(const std::string& path, double metres_per_unit, double sca
     throw std::invalid_argument("ReadStl(" + path + "): metres_per_unit and scale must be > 0");
   }
   std::ifstream file(path, std::ios::binary);
-  if (!file) throw std::runtime_error(path + ": cannot open");
+  if (!file) throw StlFileError(path + ": cannot open");
   const std::string contents((std::istreambuf_iterator<char>(file)),
                              std::istreambuf_iterator<char>());
-  if (file.bad()) throw std::runtime_error(path + ": read error");
+  if (file.bad()) throw StlFileError(path + ": read error");
 
   const double metres_per_file_unit = scale * metres_per_unit;
   if (IsBinary(contents)) return ParseBinary(path, contents, metres_per_file_unit);
   if (Lowercase(contents.substr(0, 5)) == "solid") {
     return AsciiStlParser(path, contents).Parse(metres_per_file_unit);
   }
-  throw std::runtime_error(path +
+  throw StlFileError(path +
                            ": not an STL file (not 84 + 50 n bytes for binary, and does "
                            "not start with 'solid')");
 }
@@ -189,12 +193,23 @@ TriangleMesh LoadStlMeniscus(const StlMeniscus& stl) {
                                 "): rotation is not orthogonal");
   }
   TriangleMesh mesh = ReadStl(stl.path, stl.metres_per_unit, stl.scale);
-  if (mesh.triangles.empty()) throw std::runtime_error(stl.path + ": no facets");
+  if (mesh.triangles.empty()) throw StlFileError(stl.path + ": no facets");
+  // A meniscus or a cartilage sample is millimetres to centimetres across; a
+  // mesh metres across is a wrong unit or scale (at 100 x a human meniscus
+  // the contact samples alone take gigabytes).
+  const double across = BoundingBox(mesh).diagonal().norm();
+  if (!(across >= kMinimumSize && across <= kMaximumSize)) {
+    char what[160];
+    std::snprintf(what, sizeof(what),
+                  ": the mesh is %.3g m across after unit and scale; a specimen is %g to %g m: check unit and scale",
+                  across, kMinimumSize, kMaximumSize);
+    throw StlFileError(stl.path + what);
+  }
 
-  WeldVertices(&mesh, kRelativeWeldTolerance * BoundingBox(mesh).diagonal().norm());
+  WeldVertices(&mesh, kRelativeWeldTolerance * across);
   const HoleClosingReport holes = CloseHoles(&mesh);
   if (holes.boundary_edges_after != 0) {
-    throw std::runtime_error(stl.path + ": " + std::to_string(holes.boundary_edges_after) +
+    throw StlFileError(stl.path + ": " + std::to_string(holes.boundary_edges_after) +
                              " boundary edges remain after closing holes");
   }
   TransformMesh(stl.rotation, stl.translation, &mesh);

@@ -3,6 +3,7 @@
 //
 // Units: a file coordinate u becomes scale * metres_per_unit * u metres. The
 // frame is the file's; LoadStlMeniscus() re-expresses the mesh in frame M.
+#include <stdexcept>
 #include <string>
 
 #include "engine/mesh.h"
@@ -22,11 +23,19 @@ namespace tessera {
 //     endloop / endfacet   (repeated)
 //   endsolid [name]
 // Keywords are case-insensitive and whitespace is free within a line.
-// @throws std::runtime_error naming the file if it cannot be read, is neither
+// @throws StlFileError naming the file if it cannot be read, is neither
 // format, or (ASCII) is malformed, with the line number of the fault (facets
-// with other than 3 vertices included).
+// with other than 3 vertices included): bad input, as a bad YAML file is.
 // @throws std::invalid_argument if metres_per_unit or scale is not > 0.
 TriangleMesh ReadStl(const std::string& path, double metres_per_unit, double scale);
+
+// A geometry file that cannot be used (unreadable, not an STL, malformed,
+// open after repair). An std::invalid_argument: the user's input is at fault
+// (the command line's exit 2).
+class StlFileError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
 
 // Loads a specimen's STL mesh in frame M:
 //   1. ReadStl(path, metres_per_unit, scale);
@@ -38,7 +47,7 @@ TriangleMesh ReadStl(const std::string& path, double metres_per_unit, double sca
 //   5. OrientOutward() (after the transform, which may be a reflection);
 //   6. if center_on_com, translate in x and y so that the centre of mass of
 //      the (uniform) solid is on the z axis of M.
-// @throws std::runtime_error as ReadStl, or if the mesh is still open after
+// @throws StlFileError as ReadStl, or if the mesh is still open after
 // CloseHoles().
 // @throws std::invalid_argument if `rotation` is not orthogonal (|R^T R - 1|
 // > 1e-9) or as ReadStl.

@@ -43,15 +43,20 @@ struct Reader {
     }
   }
   double Number(const YAML::Node& map, const std::string& key, const std::string& path,
-                double def, double lo, bool lo_open) const {
+                double def, double lo, bool lo_open, double hi = INFINITY) const {
     const YAML::Node n = map[key];
     if (!n) return def;
     double v;
     if (!n.IsScalar() || n.Tag() == "!" || !YAML::convert<double>::decode(n, v) || !std::isfinite(v))
       Fail(n, path + key, "wrong type: expected a finite number");
-    if (lo_open ? !(v > lo) : !(v >= lo))
-      Fail(n, path + key, std::string("out of range: must be ") + (lo_open ? "> " : ">= ") +
-                              std::to_string(lo));
+    if ((lo_open ? !(v > lo) : !(v >= lo)) || !(v <= hi)) {
+      char range[96];
+      if (std::isfinite(hi))
+        std::snprintf(range, sizeof(range), "in %s%g, %g]", lo_open ? "(" : "[", lo, hi);
+      else
+        std::snprintf(range, sizeof(range), "%s %g", lo_open ? ">" : ">=", lo);
+      Fail(n, path + key, std::string("out of range: must be ") + range);
+    }
     return v;
   }
   std::string String(const YAML::Node& map, const std::string& key, const std::string& path) const {
@@ -76,6 +81,10 @@ TruthDescription LoadTruthYaml(const std::string& path) {
   TruthDescription t;
   t.source_file = path;
   t.name = r.String(root, "truth", "");
+  // It names the synthesized specimen and its files (as a specimen's name,
+  // io/specimen_yaml.cc): nothing may land outside the output folder.
+  if (!IsPortableFileName(t.name))
+    r.Fail(root["truth"], "truth", "out of range: '" + t.name + "': " + kPortableFileNameRule);
   const fs::path base = fs::absolute(fs::path(path)).parent_path();
   t.specimen_file = (base / r.String(root, "specimen", "")).lexically_normal().string();
   if (!fs::exists(t.specimen_file)) r.Fail(root["specimen"], "specimen", "no such file: " + t.specimen_file);
@@ -87,9 +96,10 @@ TruthDescription LoadTruthYaml(const std::string& path) {
       r.Fail(n, "seed", "wrong type: expected a non-negative integer");
     t.seed = v;
   }
-  t.time_step = r.Number(root, "time_step_s", "", t.time_step, 0.0, true);
-  t.rest = r.Number(root, "rest_s", "", t.rest, 0.0, false);
-  t.skip_after_trigger = r.Number(root, "skip_after_trigger_s", "", t.skip_after_trigger, 0.0, false);
+  t.time_step = r.Number(root, "time_step_s", "", t.time_step, RigOptions::kMinTimeStep, false,
+                         RigOptions::kMaxTimeStep);
+  t.rest = r.Number(root, "rest_s", "", t.rest, 0.0, false, RigOptions::kMaxRestDuration);
+  t.skip_after_trigger = r.Number(root, "skip_after_trigger_s", "", t.skip_after_trigger, 0.0, false, 60.0);
   if (root["ramp_stop_fraction"]) {
     const double f = r.Number(root, "ramp_stop_fraction", "", 1.0, 0.0, true);
     if (f > 1.0) r.Fail(root["ramp_stop_fraction"], "ramp_stop_fraction", "out of range: must be in (0, 1]");
@@ -102,19 +112,24 @@ TruthDescription LoadTruthYaml(const std::string& path) {
   if (const YAML::Node n = root["recording"]) {
     r.CheckKeys(n, "recording", {"sample_rate_Hz", "pre_s", "post_s", "takeup_mm", "takeup_s"});
     RecordingOptions& o = t.recording;
-    o.sample_rate = r.Number(n, "sample_rate_Hz", "recording.", o.sample_rate, 0.0, true);
-    o.pre = r.Number(n, "pre_s", "recording.", o.pre, 0.0, false);
-    o.post = r.Number(n, "post_s", "recording.", o.post, 0.0, false);
-    o.takeup = units::MmToM(r.Number(n, "takeup_mm", "recording.", units::MToMm(o.takeup), 0.0, false));
-    o.takeup_time = r.Number(n, "takeup_s", "recording.", o.takeup_time, 0.0, true);
+    // A recording above twice the data's 10 Hz low-pass cutoff (its
+    // preprocessing filters it) and at most 10 kHz, and at most an hour on
+    // either side of the trial.
+    o.sample_rate = r.Number(n, "sample_rate_Hz", "recording.", o.sample_rate, 20.0, true, 1e4);
+    o.pre = r.Number(n, "pre_s", "recording.", o.pre, 0.0, false, 3600.0);
+    o.post = r.Number(n, "post_s", "recording.", o.post, 0.0, false, 3600.0);
+    o.takeup = units::MmToM(r.Number(n, "takeup_mm", "recording.", units::MToMm(o.takeup), 0.0, false, 100.0));
+    o.takeup_time = r.Number(n, "takeup_s", "recording.", o.takeup_time, 0.0, true, 60.0);
   }
   if (const YAML::Node n = root["noise"]) {
     r.CheckKeys(n, "noise", {"displacement_sd_mm", "displacement_quantum_mm", "load_sd_N", "load_quantum_N"});
     NoiseOptions& o = t.noise;
-    o.displacement_sd = units::MmToM(r.Number(n, "displacement_sd_mm", "noise.", units::MToMm(o.displacement_sd), 0, false));
-    o.displacement_quantum = units::MmToM(r.Number(n, "displacement_quantum_mm", "noise.", units::MToMm(o.displacement_quantum), 0, false));
-    o.load_sd = r.Number(n, "load_sd_N", "noise.", o.load_sd, 0, false);
-    o.load_quantum = r.Number(n, "load_quantum_N", "noise.", o.load_quantum, 0, false);
+    // Noise far above any tester's (its displacements are a few mm, its
+    // loads tens of N) is a mistake, not an experiment.
+    o.displacement_sd = units::MmToM(r.Number(n, "displacement_sd_mm", "noise.", units::MToMm(o.displacement_sd), 0, false, 10.0));
+    o.displacement_quantum = units::MmToM(r.Number(n, "displacement_quantum_mm", "noise.", units::MToMm(o.displacement_quantum), 0, false, 1.0));
+    o.load_sd = r.Number(n, "load_sd_N", "noise.", o.load_sd, 0, false, 100.0);
+    o.load_quantum = r.Number(n, "load_quantum_N", "noise.", o.load_quantum, 0, false, 10.0);
   }
   if (const YAML::Node n = root["effects"]) {
     // effects: [{tester_control_error: {time_constant_s: 0.45, dead_time_s: 0}},
@@ -222,6 +237,14 @@ double Interpolate(const std::vector<double>& t, const std::vector<double>& y, d
 }
 
 }  // namespace
+
+std::vector<std::string> SynthesisOutputs(const TruthDescription& truth) {
+  std::vector<std::string> out = {truth.name + ".yaml", "manifests/" + truth.name + ".manifest.json"};
+  for (const TrialDescription& t : LoadSpecimenYaml(truth.specimen_file).trials)
+    if (truth.trials.empty() || std::count(truth.trials.begin(), truth.trials.end(), t.name))
+      out.push_back("data/" + t.name + ".csv");
+  return out;
+}
 
 SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& out_dir) {
   SynthesisSummary summary;

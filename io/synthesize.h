@@ -102,6 +102,11 @@ struct SynthesisSummary {
 
 SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& out_dir);
 
+// The files Synthesize(truth, out_dir) writes, relative to out_dir:
+// <truth>.yaml, manifests/<truth>.manifest.json and data/<trial>.csv per
+// synthesized trial. @throws as LoadSpecimenYaml for the truth's base.
+std::vector<std::string> SynthesisOutputs(const TruthDescription& truth);
+
 // sqrt(sum h^2) of FiltFilt's impulse response for the 2nd-order Butterworth
 // at cutoff/sample rate (0.40839 at 10 Hz / 100 Hz).
 double FiltFiltNoiseGain(double cutoff_hz, double sample_rate_hz);

@@ -218,6 +218,13 @@ TrialCsv ParseTrialCsv(std::istream& in, const std::string& name, const TrialCol
       if (!std::isfinite(v)) {
         throw TrialFileError(name, row, line_no, s.name, "NaN or infinite value '" + cell + "'");
       }
+      // A displacement, load or command beyond any tester's range in any of
+      // the file's units (mm, N, ...): a corrupt cell, whose square would
+      // overflow the error measures. (Times are re-zeroed at the trigger, so
+      // an export's absolute clock, e.g. Unix seconds, is fine.)
+      if (s.target != &result.trial.time_s && !(std::abs(v) <= 1e9)) {
+        throw TrialFileError(name, row, line_no, s.name, "value '" + cell + "' beyond +-1e9 (a corrupt cell?)");
+      }
       const double si = v * s.factor;
       if (!std::isfinite(si)) {
         throw TrialFileError(name, row, line_no, s.name,

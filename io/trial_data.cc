@@ -30,7 +30,15 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
   MeasuredTrial m;
   m.file = d.file;
   m.metadata_lines = csv.metadata_lines;
-  m.trial = Preprocess(csv.trial, o);
+  // The filter's and the trim's checks against the data (a cutoff at or
+  // above half the sample rate, too few samples for the filter) come back
+  // naming the data file and the preprocessing keys.
+  try {
+    m.trial = Preprocess(csv.trial, o);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(d.file + ": preprocessing (preprocessing.cutoff_Hz, .filter, .window_s): " +
+                                e.what());
+  }
   m.compare_from = d.skip_after_trigger;
   return m;
 }
@@ -66,7 +74,14 @@ std::vector<SampleInterpolation> InterpolationAtMeasuredTimes(const std::vector<
 ErrorMeasures CompareWithMeasured(const TrialSeries& sim, const MeasuredTrial& m) {
   ErrorMeasures e;
   const PreprocessedTrial& t = m.trial;
-  if (sim.time.size() < 2) return e;
+  if (sim.time.size() < 2) {
+    // No curve (the run failed before its first samples): no error
+    // measures, but the data's maximum over the compared samples stands.
+    for (size_t i = 0; i < t.time_s.size(); ++i)
+      if (t.time_s[i] >= m.compare_from) e.max_measured = std::max(e.max_measured, t.displacement_m[i]);
+    e.rmse = e.max_simulated = e.nrms = NAN;
+    return e;
+  }
   double sum = 0.0;
   for (const SampleInterpolation& w : InterpolationAtMeasuredTimes(sim.time, m)) {
     const double s = sim.displacement[w.j] + w.u * (sim.displacement[w.j + 1] - sim.displacement[w.j]);

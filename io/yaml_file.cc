@@ -1,16 +1,63 @@
 #include "io/yaml_file.h"
 
+#include <filesystem>
+#include <fstream>
+#include <ios>
+#include <map>
+#include <vector>
+
 #include "io/specimen_yaml.h"
 
 namespace tessera {
 
+namespace {
+
+// Throws at the second of two equal keys in any mapping below `node`.
+void CheckNoDuplicateKeys(const std::string& path, const YAML::Node& node, const std::string& where) {
+  if (node.IsMap()) {
+    std::map<std::string, int> lines;
+    for (auto it = node.begin(); it != node.end(); ++it) {
+      const std::string key = it->first.IsScalar() ? it->first.Scalar() : "?";
+      const std::string at = where.empty() ? key : where + "." + key;
+      const YAML::Mark m = it->first.Mark();
+      const int line = m.is_null() ? 1 : m.line + 1;
+      const auto [first, fresh] = lines.emplace(key, line);
+      if (!fresh)
+        throw SpecimenYamlError(path, line, m.is_null() ? 1 : m.column + 1, at,
+                                "duplicate key (first given at line " + std::to_string(first->second) + ")");
+      CheckNoDuplicateKeys(path, it->second, at);
+    }
+  } else if (node.IsSequence()) {
+    for (size_t i = 0; i < node.size(); ++i)
+      CheckNoDuplicateKeys(path, node[i], where + "[" + std::to_string(i) + "]");
+  }
+}
+
+}  // namespace
+
 YAML::Node LoadYamlFile(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw SpecimenYamlError(path, 1, 1, "(root)", "cannot read the file: is a directory");
   try {
-    return YAML::LoadFile(path);
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw YAML::BadFile(path);
+    const std::vector<YAML::Node> documents = YAML::LoadAll(in);
+    for (size_t k = 1; k < documents.size(); ++k) {
+      if (documents[k].IsNull()) continue;  // a trailing "---" with nothing after it
+      const YAML::Mark m = documents[k].Mark();
+      throw SpecimenYamlError(path, m.is_null() ? 1 : m.line + 1, 1, "(root)",
+                              "a second YAML document: one document per file");
+    }
+    const YAML::Node root = documents.empty() ? YAML::Node() : documents[0];
+    CheckNoDuplicateKeys(path, root, "");
+    return root;
   } catch (const YAML::BadFile&) {
     throw SpecimenYamlError(path, 1, 1, "(root)", "cannot read the file");
   } catch (const YAML::ParserException& e) {
     throw SpecimenYamlError(path, e.mark.line + 1, e.mark.column + 1, "(root)", e.msg);
+  } catch (const std::ios_base::failure& e) {
+    throw SpecimenYamlError(path, 1, 1, "(root)", std::string("cannot read the file: ") + e.what());
   }
 }
 

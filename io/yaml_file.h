@@ -7,8 +7,10 @@
 namespace tessera {
 
 // The document of `path`. @throws SpecimenYamlError (io/specimen_yaml.h)
-// with key "(root)": "cannot read the file", or the parser's message at
-// its line and column.
+// with key "(root)": "cannot read the file" (a folder included), or the
+// parser's message at its line and column; and at the key, a key given
+// twice in one mapping (YAML and JSON leave it to the reader, which would
+// take the first and drop the other silently) or a second document.
 YAML::Node LoadYamlFile(const std::string& path);
 
 }  // namespace tessera

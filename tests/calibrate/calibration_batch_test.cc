@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "calibrate/fit.h"
+#include "io/atomic_file.h"
 #include "io/specimen_pipeline.h"
 #include "io/specimen_yaml.h"
 #include "io/synthesize.h"
@@ -87,6 +88,37 @@ TEST_F(CalibrationBatchTest, WritesResultsResumesAndRefitsOnForce) {
   options_.force = true;
   s = RunCalibrationBatch(files_, options_);
   EXPECT_EQ(s.fitted, 1);
+
+  // A failed fit is not a finished one: without --force a rerun fits it
+  // again (its fit.json said "termination": "failed"), as a specimen whose
+  // fit threw (no fit.json) is.
+  options_.force = false;
+  std::string json = ReadFileText((root_ / "out" / "a" / "fit.json").string());
+  const size_t at = json.find("\"termination\": ");
+  ASSERT_NE(at, std::string::npos) << json;
+  json.replace(at, json.find(',', at) - at, "\"termination\": \"failed\"");
+  std::ofstream(root_ / "out" / "a" / "fit.json") << json;
+  s = RunCalibrationBatch(files_, options_);
+  EXPECT_EQ(s.fitted, 1);
+  EXPECT_EQ(s.skipped, 1);
+  EXPECT_EQ(ReadFileText((root_ / "out" / "a" / "fit.json").string()).find("\"termination\": \"failed\""),
+            std::string::npos);
+}
+
+TEST_F(CalibrationBatchTest, APerTrialFreezeOfATrialTheSpecimenLacksIsBadInput) {
+  // "initial_displacement:<trial>" must name a fit trial of every specimen
+  // with one (a's is quick-sine); ramp-only has none and is not asked.
+  options_.fit.frozen.pop_back();  // initial_displacement (all of them)
+  options_.fit.frozen.push_back("initial_displacement:nosuch");
+  try {
+    RunCalibrationBatch(files_, options_);
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("no fit trial 'nosuch'"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(root_ / "out" / "a" / "fit.json"));
+  options_.fit.frozen.back() = "initial_displacement:quick-sine";
+  EXPECT_EQ(RunCalibrationBatch(files_, options_).fitted, 1);
 }
 
 TEST_F(CalibrationBatchTest, AFailingSpecimenDoesNotStopTheOthers) {

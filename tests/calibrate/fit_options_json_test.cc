@@ -170,6 +170,20 @@ TEST_F(FitOptionsJsonTest, BadFilesNameTheFileTheLineAndTheKey) {
   e = ErrorFor("{\"options\": {\"multistart_from\": \"worst\"}}");
   EXPECT_EQ(e.key(), "options");
   EXPECT_NE(std::string(e.what()).find("multistart_from"), std::string::npos) << e.what();
+  // The rig's and the bounds' ranges (RigOptions::IsValid, FitOptions::
+  // IsValid): a tiny step had crashed the run, the others had failed it (exit 1).
+  for (const char* bad : {"{\"options\": {\"rig\": {\"time_step_s\": 1e-12}}}",
+                          "{\"options\": {\"rig\": {\"time_step_s\": 0}}}",
+                          "{\"options\": {\"rig\": {\"time_step_s\": 10}}}",
+                          "{\"options\": {\"rig\": {\"output_period_s\": 0}}}",
+                          "{\"options\": {\"rig\": {\"rest_duration_s\": -1}}}",
+                          "{\"options\": {\"function_tolerance\": -1}}",
+                          "{\"options\": {\"bounds\": {\"damping_ratio_min_s\": 5}}}"}) {
+    e = ErrorFor(bad);
+    EXPECT_EQ(e.key(), "options") << bad;
+  }
+  EXPECT_NE(std::string(ErrorFor("{\"options\": {\"rig\": {\"time_step_s\": 0}}}").what()).find("rig: time_step"),
+            std::string::npos);
   EXPECT_EQ(ErrorFor("{\"specimen\": \"x\"}").key(), "options");
   EXPECT_EQ(ErrorFor("[1, 2]").key(), "(root)");
   EXPECT_EQ(ErrorFor("{\"options\": {").key(), "(root)");  // not JSON

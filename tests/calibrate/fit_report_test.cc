@@ -4,6 +4,7 @@
 #include "calibrate/fit_report.h"
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -55,6 +56,19 @@ TEST(FitReport, HistoryHasOneLinePerIterationWithTheRmseOfTheCost) {
             "3\t0\t1\t20\t0.4472135955\t41\t0\t46\t10\t1\n"
             "3\t1\t1\t0.0001\t0.001\t41\t0\t51\t20\t1\n"
             "3\t2\t1\t0.0016\t0.004\t54\t0\t64\t20\t0\n");
+}
+
+TEST(FitReport, AFailedCandidateIsWrittenFailedNotAsTheLargestDouble) {
+  // Ceres holds a candidate whose simulation failed at the largest double;
+  // sqrt(2 x 1.8e308 / m) is inf. The row says "failed" in both columns and
+  // SimulationsToReach passes over it.
+  FitSummary s = TwoStartSummary();
+  s.starts[0].history_cost[2] = std::numeric_limits<double>::max();
+  const std::string tsv = FitHistoryTsv(s);
+  EXPECT_NE(tsv.find("1\t2\t0\tfailed\tfailed\t15\t0\t15\t0\t0\n"), std::string::npos) << tsv;
+  EXPECT_EQ(tsv.find("inf"), std::string::npos) << tsv;
+  EXPECT_EQ(tsv.find("e+308"), std::string::npos) << tsv;
+  EXPECT_EQ(SimulationsToReach(tsv, 0.05).simulations, 27);
 }
 
 TEST(FitReport, SimulationsToReachIsTheFirstIterationAtOrBelowTheTarget) {

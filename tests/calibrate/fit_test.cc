@@ -942,9 +942,11 @@ TEST(FitFrozenTest, EveryParameterFrozenEndsAtTheStartWithItsWallTimeAndSimulati
 }
 
 TEST(FitNoUsableStartTest, StartsThatCannotBeSimulatedHaveNoCostNotALowOne) {
-  // Every simulation fails: a negative rest duration, which alignment does
-  // not use and RunVBlockTrial rejects (SpecimenObjective turns the
-  // exception into a failed trial), as an unstable model's would fail.
+  // Every simulation fails: the vises hold the horns with 1 mN and no
+  // damper (grip_slip, which alignment does not use), so every trial's
+  // block runs away at its first load, an unstable status, as an unstable
+  // model's would fail. (Until session 24 a negative rest duration did it,
+  // which the options' check now refuses before any simulation.)
   // Every cost is then unknown (NaN), where the fit used to report an
   // initial cost of 0 (the unset residuals summed) and each start Ceres's
   // initial cost of -1 (what it reports when the first evaluation fails),
@@ -955,7 +957,7 @@ TEST(FitNoUsableStartTest, StartsThatCannotBeSimulatedHaveNoCostNotALowOne) {
   ASSERT_NE(twin, nullptr);
   FitOptions o = TwinFitOptions();
   o.multistart = 2;
-  o.rig.rest_duration = -1.0;
+  o.rig.effects = EffectSet::FromEntries({EffectEntry{"grip_slip", {{"slip_force", 1e-3}, {"slip_damping", 0.0}}}});
   const FitSummary fit = FitSpecimen(*twin, o);
   FitOptions projected = o;
   projected.project_idisps = true;
@@ -985,6 +987,27 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   FitOptions o;
   std::string error;
   EXPECT_TRUE(o.IsValid(&error));
+  // The rig's options (RigOptions::IsValid), the bounds and the frozen names.
+  o.rig.rest_duration = -1.0;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("rig: rest_duration"), std::string::npos) << error;
+  o = FitOptions();
+  o.bounds.damping_ratio_min = 5.0;  // above damping_ratio_max (2 s)
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("damping_ratio_min <= damping_ratio_max"), std::string::npos) << error;
+  o = FitOptions();
+  o.bounds.stiffness_factor_below = 0.5;
+  EXPECT_FALSE(o.IsValid(&error));
+  o = FitOptions();
+  o.frozen = {"k_theta", "initial_displacement:sine", "k_thetta"};
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("'k_thetta'"), std::string::npos) << error;
+  o.frozen.pop_back();
+  EXPECT_TRUE(o.IsValid(&error)) << error;
+  o = FitOptions();
+  o.function_tolerance = -1.0;
+  EXPECT_FALSE(o.IsValid(&error));
+  o = FitOptions();
   o.multistart = 0;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("multistart"), std::string::npos);

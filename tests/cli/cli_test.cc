@@ -303,3 +303,133 @@ TEST(CliTest, FreezeBoundsIsOnlyOnOrOff) {
 }
 
 }  // namespace
+
+namespace {
+
+// Session 24's review of bad input: each case was a crash, an exit 1 or a
+// file written where it must not be; each is now bad input (exit 2) before
+// anything runs.
+TEST(CliTest, TimeStepsAndRestOutsideTheRigsRangeAreBadInput) {
+  // RigOptions::IsValid: steps in [1e-5, 0.1] s (1e-12 had crashed simulate).
+  const std::string good = TempYaml("good.yaml", kGood);
+  for (const std::string& bad :
+       {"simulate " + good + " --out /tmp/x --time-step 1e-12", "simulate " + good + " --out /tmp/x --time-step 1e-300",
+        "simulate " + good + " --out /tmp/x --time-step 0.2", "calibrate " + good + " --out /tmp/x --time-step 1e-6",
+        "doe " + good + " --out /tmp/x --time-step 1", "simulate " + good + " --out /tmp/x --rest 601"}) {
+    const CliRun r = Tessera(bad);
+    EXPECT_EQ(r.status, 2) << bad << ": " << r.output;
+    EXPECT_NE(r.output.find("must be a number in"), std::string::npos) << bad << ": " << r.output;
+  }
+}
+
+TEST(CliTest, WholeNumberOptionsRejectFractionsAndNoOptionTakesAnEmptyValue) {
+  const std::string good = TempYaml("good.yaml", kGood);
+  for (const std::string& bad :
+       {"calibrate " + good + " --out /tmp/x --jobs 1.5", "calibrate " + good + " --out /tmp/x --max-iterations 2.5",
+        "calibrate " + good + " --out /tmp/x --multistart 1.9", "calibrate " + good + " --out /tmp/x --seed 2.7",
+        "calibrate " + good + " --out /tmp/x --seed -1", "calibrate " + good + " --out /tmp/x --seed ' -5'",
+        "calibrate " + good + " --out /tmp/x --jobs ' 2'", "doe " + good + " --out /tmp/x --max-rounds 1e3",
+        // A coarse pass's step (factor x 20 ms) above the rig's 0.1 s.
+        "calibrate " + good + " --out /tmp/x --coarse-factor 6",
+        "simulate " + good + " --out /tmp/x --trial ''", "simulate " + good + " --out ''",
+        "calibrate " + good + " --out /tmp/x --freeze ''"}) {
+    const CliRun r = Tessera(bad);
+    EXPECT_EQ(r.status, 2) << bad << ": " << r.output;
+  }
+  // A seed is any 64-bit integer (the manifests' noise seeds included): the
+  // largest is taken as it is, with every digit. kGood has no fit trial, so
+  // the run ends at once.
+  const CliRun big = Tessera("calibrate " + good + " --out " + (ScratchFolder() / "seed").string() +
+                             " --seed 18446744073709551615");
+  EXPECT_EQ(big.status, 0) << big.output;
+  EXPECT_EQ(Tessera("calibrate " + good + " --out /tmp/x --seed 18446744073709551616").status, 2);
+}
+
+TEST(CliTest, OutMustBeAFolderAndInputsMustBeFiles) {
+  const std::string good = TempYaml("good.yaml", kGood);
+  const std::string file = TempYaml("not_a_folder", "x\n");
+  for (const char* command : {"simulate", "calibrate", "doe"}) {
+    const CliRun r = Tessera(std::string(command) + " " + good + " --out " + file);
+    EXPECT_EQ(r.status, 2) << command << ": " << r.output;
+    EXPECT_NE(r.output.find("exists and is not a folder"), std::string::npos) << r.output;
+  }
+  // A folder where a file is expected: a truth, an options file.
+  const CliRun truth = Tessera("synthesize " + ScratchFolder().string() + " --out " + (ScratchFolder() / "s").string());
+  EXPECT_EQ(truth.status, 2) << truth.output;
+  EXPECT_NE(truth.output.find("is a directory"), std::string::npos) << truth.output;
+  const CliRun options = Tessera("calibrate " + good + " --out /tmp/x --options-from " + ScratchFolder().string());
+  EXPECT_EQ(options.status, 2) << options.output;
+  EXPECT_NE(options.output.find("is a directory"), std::string::npos) << options.output;
+}
+
+TEST(CliTest, SimulateNeverOverwritesItsInputsOrItsOwnOutputs) {
+  const auto dir = ScratchFolder() / "clobber";
+  std::filesystem::create_directories(dir / "data");
+  // A ramp recording (100 Hz, 0.5 s) the trial reads.
+  {
+    std::ofstream csv(dir / "data" / "t.csv");
+    csv << "# synthetic: true\ntime_s,displacement_mm,load_N\n";
+    for (int i = 0; i <= 50; ++i) csv << 0.01 * i << ",0," << 0.1 + 10.0 * 0.01 * i << "\n";
+  }
+  const std::string recording = ReadText(dir / "data" / "t.csv");
+  const std::string yaml_text =
+      "schema_version: 1\nspecimen: cli\nknee: T\nside: lateral\ngeometry:\n  parametric: {}\n"
+      "segmentation:\n  cell_angle_deg: 30\ntrials:\n  - name: t\n    role: validate\n"
+      "    load: {shape: ramp, rate_N_per_s: 10, preload_N: 0.1, force_max_N: 0, duration_s: 0.5}\n"
+      "    data: {file: data/t.csv, preprocessing: {trim: false}}\n";
+  std::ofstream(dir / "s.yaml") << yaml_text;
+  // The trial itself runs (so the refusals below are for their outputs alone).
+  const CliRun fine = Tessera("simulate " + (dir / "s.yaml").string() + " --out " + (dir / "ok").string());
+  EXPECT_EQ(fine.status, 0) << fine.output;
+  // --out the data folder: t.csv would replace the recording.
+  const CliRun onto = Tessera("simulate " + (dir / "s.yaml").string() + " --out " + (dir / "data").string());
+  EXPECT_EQ(onto.status, 2) << onto.output;
+  EXPECT_NE(onto.output.find("would overwrite the input"), std::string::npos) << onto.output;
+  EXPECT_EQ(ReadText(dir / "data" / "t.csv"), recording);
+  // Two specimens with a trial of the same name would write the same files.
+  std::ofstream(dir / "twin.yaml") << yaml_text;
+  const CliRun twice = Tessera("simulate " + (dir / "s.yaml").string() + " " + (dir / "twin.yaml").string() +
+                               " --out " + (dir / "o").string());
+  EXPECT_EQ(twice.status, 2) << twice.output;
+  EXPECT_NE(twice.output.find("would overwrite each other"), std::string::npos) << twice.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "o" / "t.csv"));
+}
+
+TEST(CliTest, SynthesizeNeverOverwritesItsInputsOrAnotherTruthsOutputs) {
+  const auto dir = ScratchFolder() / "synth";
+  std::filesystem::create_directories(dir / "base");
+  std::ofstream(dir / "base" / "b.yaml") << kGood;
+  std::ofstream(dir / "t.truth.yaml") << "schema_version: 1\ntruth: b\nspecimen: base/b.yaml\nparameter_set: initial\n";
+  std::ofstream(dir / "u.truth.yaml") << "schema_version: 1\ntruth: u\nspecimen: base/b.yaml\nparameter_set: initial\n";
+  const std::string base = ReadText(dir / "base" / "b.yaml");
+  // --out the base's folder: b.yaml would replace the base specimen.
+  const CliRun onto = Tessera("synthesize " + (dir / "t.truth.yaml").string() + " --out " + (dir / "base").string());
+  EXPECT_EQ(onto.status, 2) << onto.output;
+  EXPECT_NE(onto.output.find("would overwrite the input"), std::string::npos) << onto.output;
+  EXPECT_EQ(ReadText(dir / "base" / "b.yaml"), base);
+  // Two truths of one base: the same data/cli-ramp.csv.
+  const CliRun both = Tessera("synthesize " + (dir / "t.truth.yaml").string() + " " + (dir / "u.truth.yaml").string() +
+                              " --out " + (dir / "o").string());
+  EXPECT_EQ(both.status, 2) << both.output;
+  EXPECT_NE(both.output.find("data/cli-ramp.csv would overwrite"), std::string::npos) << both.output;
+  // Each alone is fine.
+  const CliRun one = Tessera("synthesize " + (dir / "t.truth.yaml").string() + " --out " + (dir / "o").string());
+  EXPECT_EQ(one.status, 0) << one.output;
+  EXPECT_TRUE(std::filesystem::exists(dir / "o" / "data" / "cli-ramp.csv"));
+}
+
+TEST(CliTest, NamesThatWouldLeaveTheOutputFolderAreBadInput) {
+  // A specimen's and a trial's names become file names under --out.
+  for (const std::string& text :
+       {std::string("schema_version: 1\nspecimen: ../escaped\nknee: T\nside: lateral\ngeometry:\n  parametric: {}\n"),
+        std::string(kGood).replace(std::string(kGood).find("cli-ramp"), 8, "../../escaped")}) {
+    const std::string yaml = TempYaml("escape.yaml", text);
+    const CliRun r = Tessera("simulate " + yaml + " --out " + (ScratchFolder() / "a" / "b").string());
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_NE(r.output.find("names output files"), std::string::npos) << r.output;
+  }
+  EXPECT_FALSE(std::filesystem::exists(ScratchFolder() / "escaped.csv"));
+  EXPECT_FALSE(std::filesystem::exists(ScratchFolder() / "a" / "escaped.csv"));
+}
+
+}  // namespace

@@ -493,6 +493,9 @@ TEST(SpecimenYaml, ErrorOtherRanges) {
   EXPECT_CONTAINS(ErrorOf("schema_version: 2\nspecimen: s\n"), "bad.yaml:1:17: key 'schema_version': out of range: unsupported schema_version 2");
   // Duplicate key.
   EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "knee: 2R\n"), "bad.yaml:7:1: key 'knee': duplicate key (first given at line 3)");
+  // A second document would be ignored.
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "---\nfoo: 1\n"), "key '(root)': a second YAML document");
+  EXPECT_NO_THROW(ParseSpecimenYaml(std::string(kMinimal) + "---\n", "trailing.yaml", ""));
   // synthetic needs a manifest.
   EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "synthetic: true\n"), "bad.yaml:1:1: key 'manifest': missing required key");
 }
@@ -517,6 +520,33 @@ TEST(SpecimenYaml, ErrorVBlockGeometry) {
       std::string(kMinimal) + "vblock:\n  thickness_mm: 3\n  v_half_angle_deg: 85\n  nadir_slot_width_mm: 2.9\n",
       "edge.yaml", "");
   EXPECT_NO_THROW(PrepareSpecimen(d));
+}
+
+// Values in a number's type but far outside any experiment, which the engine
+// could not run (an ODE abort at a density of 1e200, a vector of 1e302
+// samples for a profile of 1e300 s), and names that would put outputs
+// outside --out.
+TEST(SpecimenYaml, ErrorPhysicalRangesAndUnsafeNames) {
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "segmentation:\n  density_kg_per_m3: 1e200\n"),
+                  "bad.yaml:8:22: key 'segmentation.density_kg_per_m3': out of range: must be in (0, 100000] kg/m^3");
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) +
+                          "trials:\n  - name: a\n    role: fit\n    load: {shape: ramp, duration_s: 1e300}\n"),
+                  "key 'trials[0].load.duration_s': out of range: must be in (0, 3600] s");
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "trials:\n  - name: a\n    role: fit\n"
+                          "    load: {shape: recorded, times_s: [0, 4000], forces_N: [0, 1]}\n"),
+                  "key 'trials[0].load.times_s[1]': out of range: must be in [0, 3600] s, got 4000 s");
+  // The centre-line's C cannot close (the horns would meet).
+  EXPECT_CONTAINS(ErrorOf("schema_version: 1\nspecimen: s\nknee: k\nside: medial\ngeometry:\n"
+                          "  parametric: {arc_span_deg: 360}\n"),
+                  "key 'geometry.parametric.arc_span_deg': out of range: must be in (0, 360) deg");
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "vblock:\n  clearance_mm: 100\n"),
+                  "key 'vblock.clearance_mm': out of range: must be in [0, 1] mm");
+  EXPECT_CONTAINS(ErrorOf("schema_version: 1\nspecimen: ../up\nknee: k\nside: medial\ngeometry:\n  parametric: {}\n"),
+                  "bad.yaml:2:11: key 'specimen': out of range: '../up': it names output files");
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "trials:\n  - name: a/b\n    role: fit\n    load: {shape: ramp}\n"),
+                  "bad.yaml:8:11: key 'trials[0].name': out of range: 'a/b': it names output files");
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "trials:\n  - name: .hidden\n    role: fit\n    load: {shape: ramp}\n"),
+                  "key 'trials[0].name': out of range");
 }
 
 TEST(SpecimenYaml, ErrorSyntax) {

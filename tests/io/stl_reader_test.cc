@@ -110,15 +110,17 @@ void ExpectTetrahedronSoup(const TriangleMesh& mesh, double metres_per_file_unit
   }
 }
 
-// Runs `read` and returns the message of the std::runtime_error it throws.
+// Runs `read` and returns the message of the StlFileError it throws (an
+// std::invalid_argument: bad input, the command line's exit 2).
 template <typename Read>
 std::string RuntimeErrorMessage(Read read) {
   try {
     read();
-  } catch (const std::runtime_error& e) {
-    return e.what();
+  } catch (const StlFileError& e) {
+    const std::invalid_argument& bad_input = e;
+    return bad_input.what();
   }
-  ADD_FAILURE() << "no std::runtime_error thrown";
+  ADD_FAILURE() << "no StlFileError thrown";
   return {};
 }
 
@@ -194,6 +196,29 @@ TEST(StlReaderTest, LoadStlMeniscusWeldsClosesTransformsAndCentres) {
 
   stl.rotation(0, 1) = 0.5;  // not orthogonal
   EXPECT_THROW(LoadStlMeniscus(stl), std::invalid_argument);
+}
+
+TEST(StlReaderTest, AMeshMetresAcrossOrBelowAMillimetreIsAWrongUnitOrScale) {
+  // The unit tetrahedron's bounding box is 1 x 1 x 1 file units: sqrt(3)
+  // units across. In mm at scale 3: 5.2 mm, fine; read as metres: 1.73 m,
+  // beyond 0.5 m; in um: 1.7 um, below 1 mm. The limits themselves: scale
+  // 0.5 / sqrt(3) m is 0.5 m across exactly (accepted), and a little more is not.
+  StlMeniscus stl;
+  stl.path = WriteFile("unit.stl", AsciiTetrahedron());
+  stl.metres_per_unit = 1e-3;
+  stl.scale = 3.0;
+  EXPECT_NO_THROW(LoadStlMeniscus(stl));
+  stl.metres_per_unit = 1.0;
+  stl.scale = 1.0;
+  const std::string metres = RuntimeErrorMessage([&] { LoadStlMeniscus(stl); });
+  EXPECT_NE(metres.find("the mesh is 1.73 m across after unit and scale"), std::string::npos) << metres;
+  stl.metres_per_unit = 1e-6;
+  EXPECT_NE(RuntimeErrorMessage([&] { LoadStlMeniscus(stl); }).find("check unit and scale"), std::string::npos);
+  stl.metres_per_unit = 1.0;
+  stl.scale = 0.5 / std::sqrt(3.0) * (1.0 - 1e-12);
+  EXPECT_NO_THROW(LoadStlMeniscus(stl));
+  stl.scale = 0.5 / std::sqrt(3.0) * (1.0 + 1e-9);
+  EXPECT_THROW(LoadStlMeniscus(stl), StlFileError);
 }
 
 // The reference mesh: Smith et al. 2019 right lateral meniscus (metres,

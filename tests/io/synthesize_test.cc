@@ -232,5 +232,42 @@ TEST(TruthYamlTest, BadEffectNamesFileLineAndKey) {
   fs::remove_all(dir);
 }
 
+// Values the synthesis could not run (a 1e-12 s step had crashed it) or
+// would write as null (a noise of 1e300 mm), and a truth name that would
+// write outside the output folder: each an error at its line and key.
+TEST(TruthYamlTest, OutOfRangeValuesAndUnsafeNamesNameTheLineAndKey) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("tessera_truth_range_test." + std::to_string(::getpid()));
+  WriteTruth(dir, 1);
+  struct Case {
+    const char* text;
+    int line;
+    const char* key;
+  };
+  for (const Case& c : {Case{"time_step_s: 1e-12\n", 4, "time_step_s"}, Case{"time_step_s: 0.5\n", 4, "time_step_s"},
+                        Case{"rest_s: 1e9\n", 4, "rest_s"},
+                        Case{"noise:\n  displacement_sd_mm: 1e300\n", 5, "noise.displacement_sd_mm"},
+                        Case{"recording:\n  post_s: 1e300\n", 5, "recording.post_s"}}) {
+    std::ofstream(dir / "bad.truth.yaml") << "schema_version: 1\ntruth: x\nspecimen: base.yaml\n" << c.text;
+    try {
+      LoadTruthYaml((dir / "bad.truth.yaml").string());
+      ADD_FAILURE() << "no exception for " << c.text;
+    } catch (const SpecimenYamlError& e) {
+      EXPECT_EQ(e.line(), c.line) << c.text;
+      EXPECT_EQ(e.key(), c.key) << c.text;
+      EXPECT_NE(std::string(e.what()).find("out of range: must be in"), std::string::npos) << e.what();
+    }
+  }
+  std::ofstream(dir / "bad.truth.yaml") << "schema_version: 1\ntruth: ../x\nspecimen: base.yaml\n";
+  try {
+    LoadTruthYaml((dir / "bad.truth.yaml").string());
+    ADD_FAILURE() << "no exception for truth: ../x";
+  } catch (const SpecimenYamlError& e) {
+    EXPECT_EQ(e.key(), "truth");
+    EXPECT_NE(std::string(e.what()).find("names output files"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace tessera

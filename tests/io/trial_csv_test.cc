@@ -205,6 +205,9 @@ TEST_F(TrialCsvFile, NanAndInf) {
               Elf());
   ExpectError("Time,Disp,Load\n0,1,inf\n", 2, "Load", "NaN or infinite", Elf());
   ExpectError("Time,Disp,Load\n0,1,-Infinity\n", 2, "Load", "NaN or infinite", Elf());
+  // Finite but beyond any tester's range: its square overflowed the RMSE to inf.
+  ExpectError("Time,Disp,Load\n0,1,2\n0.01,1e200,2\n", 3, "Disp", "beyond +-1e9", Elf());
+  ExpectError("Time,Disp,Load\n0,1,-2e9\n", 2, "Load", "beyond +-1e9", Elf());
 }
 
 TEST_F(TrialCsvFile, NonIncreasingTime) {

@@ -37,5 +37,46 @@ TEST(YamlFileTest, ReadsTheDocumentAndNamesTheFileAndLineOfAFailure) {
   fs::remove_all(dir);
 }
 
+// What YAML and JSON leave to the reader: a key given twice (yaml-cpp would
+// hand out the first and drop the second) and a second document (ignored)
+// are errors at their line and key; a folder is not a file.
+TEST(YamlFileTest, DuplicateKeysSecondDocumentsAndFoldersAreErrors) {
+  const fs::path dir = fs::temp_directory_path() / ("tessera_yaml_file_test2." + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  auto error_of = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir / name) << text;
+    try {
+      LoadYamlFile((dir / name).string());
+    } catch (const SpecimenYamlError& e) {
+      return e;
+    }
+    ADD_FAILURE() << "no error for " << text;
+    return SpecimenYamlError("", 0, 0, "", "");
+  };
+  SpecimenYamlError e = error_of("dup.json", "{\"options\": {\"rig\": {\"time_step_s\": 0.01,\n  \"time_step_s\": 0.02}}}");
+  EXPECT_EQ(e.key(), "options.rig.time_step_s");
+  EXPECT_EQ(e.line(), 2);
+  EXPECT_NE(std::string(e.what()).find("duplicate key (first given at line 1)"), std::string::npos) << e.what();
+  e = error_of("dup_in_list.yaml", "effects:\n  - a: {x: 1, x: 2}\n");
+  EXPECT_EQ(e.key(), "effects[0].a.x");
+  e = error_of("two.yaml", "a: 1\n---\nb: 2\n");
+  EXPECT_EQ(e.key(), "(root)");
+  EXPECT_EQ(e.line(), 3);
+  EXPECT_NE(std::string(e.what()).find("second YAML document"), std::string::npos) << e.what();
+  try {
+    LoadYamlFile(dir.string());
+    ADD_FAILURE() << "no error for a folder";
+  } catch (const SpecimenYamlError& f) {
+    EXPECT_NE(std::string(f.what()).find("is a directory"), std::string::npos) << f.what();
+  }
+  // A trailing "---" with nothing after it is an empty document, not a second one.
+  std::ofstream(dir / "trailing.yaml") << "a: 1\n---\n";
+  EXPECT_EQ(LoadYamlFile((dir / "trailing.yaml").string())["a"].as<int>(), 1);
+  // The same keys in different mappings are fine.
+  std::ofstream(dir / "fine.yaml") << "a: {x: 1}\nb: {x: 2}\n";
+  EXPECT_EQ(LoadYamlFile((dir / "fine.yaml").string())["b"]["x"].as<int>(), 2);
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace tessera
