@@ -63,6 +63,13 @@ std::string OptionValue(int argc, char** argv, int* i) {
   return v;
 }
 
+// A path as the file system resolves it (symlinks, "..", "."), for telling
+// whether an output would be one of the inputs; the path need not exist.
+std::string CanonicalPath(const std::string& path) {
+  namespace fs = std::filesystem;
+  return fs::weakly_canonical(fs::absolute(path)).string();
+}
+
 // --out DIR: a folder, or a path not there yet (created); an existing file is bad input.
 void CheckOutputFolder(const std::string& command, const std::string& out) {
   std::error_code ec;
@@ -276,15 +283,14 @@ int RunSimulate(const SimulateArgs& args) {
   // as the data folder), would overwrite each other. Checked before anything runs.
   {
     namespace fs = std::filesystem;
-    auto canonical = [](const std::string& path) { return fs::weakly_canonical(fs::absolute(path)).string(); };
     std::map<std::string, std::string> inputs;  // canonical path -> what it is
     for (const SpecimenDescription& d : descriptions) {
-      inputs[canonical(d.source_file)] = d.source_file;
+      inputs[CanonicalPath(d.source_file)] = d.source_file;
       for (const TrialDescription& t : d.trials)
-        if (t.data) inputs[canonical(t.data->file)] = t.data->file;
+        if (t.data) inputs[CanonicalPath(t.data->file)] = t.data->file;
     }
     std::error_code ec;
-    if (!args.params.empty() && fs::is_regular_file(args.params, ec)) inputs[canonical(args.params)] = args.params;
+    if (!args.params.empty() && fs::is_regular_file(args.params, ec)) inputs[CanonicalPath(args.params)] = args.params;
     std::map<std::string, std::string> outputs;  // trial name -> its specimen file
     for (const SpecimenDescription& d : descriptions) {
       for (const TrialDescription& t : d.trials) {
@@ -295,7 +301,7 @@ int RunSimulate(const SimulateArgs& args) {
                                       ": their outputs in " + args.out + " would overwrite each other (simulate "
                                       "them into separate --out folders)");
         for (const char* ext : {".csv", ".json", ".poses.json"}) {
-          const auto in = inputs.find(canonical(args.out + "/" + t.name + ext));
+          const auto in = inputs.find(CanonicalPath(args.out + "/" + t.name + ext));
           if (in != inputs.end())
             throw std::invalid_argument("--out " + args.out + ": trial '" + t.name + "' would overwrite the input " +
                                         in->second);
@@ -532,18 +538,16 @@ int RunSynthesize(int argc, char** argv) {
   // recordings: --out given as the base's folder) or another truth's output
   // (two truths of the same trial names into one folder).
   {
-    namespace fs = std::filesystem;
-    auto canonical = [](const std::string& path) { return fs::weakly_canonical(fs::absolute(path)).string(); };
     std::map<std::string, std::string> inputs, outputs;  // canonical path -> what
     for (const tessera::TruthDescription& t : loaded) {
-      inputs[canonical(t.source_file)] = t.source_file;
-      inputs[canonical(t.specimen_file)] = t.specimen_file;
+      inputs[CanonicalPath(t.source_file)] = t.source_file;
+      inputs[CanonicalPath(t.specimen_file)] = t.specimen_file;
       for (const tessera::TrialDescription& trial : tessera::LoadSpecimenYaml(t.specimen_file).trials)
-        if (trial.data) inputs[canonical(trial.data->file)] = trial.data->file;
+        if (trial.data) inputs[CanonicalPath(trial.data->file)] = trial.data->file;
     }
     for (const tessera::TruthDescription& t : loaded) {
       for (const std::string& rel : tessera::SynthesisOutputs(t)) {
-        const std::string path = canonical(out + "/" + rel);
+        const std::string path = CanonicalPath(out + "/" + rel);
         if (const auto in = inputs.find(path); in != inputs.end())
           throw std::invalid_argument(t.source_file + ": synthesize would overwrite the input " + in->second +
                                       " (give another --out)");
