@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <mutex>
@@ -224,9 +225,12 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
         std::lock_guard<std::mutex> lock(mutex);
         ++summary.fitted;
         char buf[256];
-        std::snprintf(buf, sizeof(buf), "[%zu/%zu] %s: %s, cost %.4g -> %.4g mm^2, %ld simulations, %.1f s",
-                      i + 1, n, d.name.c_str(), FitTerminationName(fit.termination),
-                      fit.initial_cost, fit.final_cost, fit.simulations, fit.wall_time);
+        // A cost no simulation gave (every start failed) is said so, not "nan".
+        const std::string cost = std::isfinite(fit.initial_cost) && std::isfinite(fit.final_cost)
+                                     ? "cost " + FormatCell(fit.initial_cost) + " -> " + FormatCell(fit.final_cost) + " mm^2"
+                                     : "no usable cost";
+        std::snprintf(buf, sizeof(buf), "[%zu/%zu] %s: %s, %s, %ld simulations, %.1f s", i + 1, n, d.name.c_str(),
+                      FitTerminationName(fit.termination), cost.c_str(), fit.simulations, fit.wall_time);
         log(buf, false);
         if (!fit.IsSolutionUsable()) {
           ++summary.failed;

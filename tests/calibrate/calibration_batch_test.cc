@@ -121,6 +121,24 @@ TEST_F(CalibrationBatchTest, APerTrialFreezeOfATrialTheSpecimenLacksIsBadInput) 
   EXPECT_EQ(RunCalibrationBatch(files_, options_).fitted, 1);
 }
 
+TEST_F(CalibrationBatchTest, AFitWhoseSimulationsAllFailSaysSoNotNan) {
+  // The vises hold the horns with 1 mN and no damper (grip_slip): every
+  // simulation runs away, no start has a cost. The fit is failed, its
+  // fit.json says so and its log line has no "nan" (nor the 1.8e308 Ceres
+  // holds a failed candidate at).
+  options_.fit.rig.effects =
+      EffectSet::FromEntries({EffectEntry{"grip_slip", {{"slip_force", 1e-3}, {"slip_damping", 0.0}}}});
+  std::string lines;
+  options_.log = [&](const std::string& line, bool) { lines += line + "\n"; };
+  const BatchSummary s = RunCalibrationBatch(files_, options_);
+  EXPECT_EQ(s.failed, 1);
+  EXPECT_NE(lines.find("a: failed, no usable cost"), std::string::npos) << lines;
+  EXPECT_EQ(lines.find("nan"), std::string::npos) << lines;
+  EXPECT_EQ(lines.find("e+308"), std::string::npos) << lines;
+  EXPECT_NE(ReadFileText((root_ / "out" / "a" / "fit.json").string()).find("\"termination\": \"failed\""),
+            std::string::npos);
+}
+
 TEST_F(CalibrationBatchTest, AFailingSpecimenDoesNotStopTheOthers) {
   // A parameter set whose start lies outside its bounds makes that fit throw
   // at run time; the other specimen still finishes.
