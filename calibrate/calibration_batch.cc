@@ -1,5 +1,6 @@
 #include "calibrate/calibration_batch.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -8,8 +9,6 @@
 #include <mutex>
 #include <thread>
 
-#include <yaml-cpp/yaml.h>
-
 #include "calibrate/fit_report.h"
 #include "calibrate/nominal_sets.h"
 #include "calibrate/specimen_objective.h"
@@ -17,6 +16,7 @@
 #include "io/specimen_pipeline.h"
 #include "io/specimen_yaml.h"
 #include "io/trial_data.h"
+#include "io/yaml_file.h"
 
 namespace tessera {
 namespace fs = std::filesystem;
@@ -90,7 +90,7 @@ void WriteNominalTables(const std::vector<SpecimenDescription>& specimens, const
 bool FinishedFit(const fs::path& fit_json) {
   if (!fs::exists(fit_json)) return false;
   try {
-    const YAML::Node root = YAML::LoadFile(fit_json.string());  // JSON is YAML
+    const YAML::Node root = LoadYamlFile(fit_json.string());  // JSON is YAML
     return root["termination"] && root["termination"].as<std::string>() != FitTerminationName(FitTermination::kFailed);
   } catch (const std::exception&) {
     return false;  // unreadable: fit again
@@ -115,12 +115,10 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
     if (f.rfind(per_trial, 0) != 0) continue;
     const std::string trial = f.substr(per_trial.size());
     for (const SpecimenDescription& d : specimens) {
-      bool has_fit = false, found = false;
-      for (const TrialDescription& t : d.trials) {
-        if (t.role != "fit" || !t.data) continue;
-        has_fit = true;
-        found = found || t.name == trial;
-      }
+      auto fitted = [](const TrialDescription& t) { return t.role == "fit" && t.data.has_value(); };
+      const bool has_fit = std::any_of(d.trials.begin(), d.trials.end(), fitted);
+      const bool found = std::any_of(d.trials.begin(), d.trials.end(),
+                                     [&](const TrialDescription& t) { return fitted(t) && t.name == trial; });
       if (has_fit && !found)
         throw std::invalid_argument(d.source_file + ": frozen '" + f + "': no fit trial '" + trial + "'");
     }
@@ -198,7 +196,7 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
         fo.progress = [&, i](int start, int iteration, double cost, long simulations) {
           char buf[256], cost_text[32];
           // A candidate whose simulation failed has no cost (Ceres: the largest double).
-          std::snprintf(cost_text, sizeof(cost_text), cost < 1e300 ? "%.6g mm^2" : "failed", cost);
+          std::snprintf(cost_text, sizeof(cost_text), IsFailedCandidateCost(cost) ? "failed" : "%.6g mm^2", cost);
           std::snprintf(buf, sizeof(buf), "[%zu/%zu] %s start %d iteration %d cost %s simulations %ld elapsed %.0f s",
                         i + 1, n, d.name.c_str(), start + 1, iteration, cost_text, simulations, elapsed());
           std::lock_guard<std::mutex> lock(mutex);

@@ -582,7 +582,7 @@ std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev,
     t.max_simulated = e.ok ? e.errors.max_simulated : NAN;
     t.max_measured = e.ok || i >= objective.trials().size()
                          ? e.errors.max_measured
-                         : CompareWithMeasured(TrialSeries{}, objective.trials()[i].measured).max_measured;
+                         : MaxMeasuredDisplacement(objective.trials()[i].measured);
     if (e.ok && i < objective.trials().size()) {
       const int m = static_cast<int>(e.errors.simulated.size());
       t.noise_floor = EstimateNoiseFloor(e.errors.simulated.data(), e.errors.measured.data(), m,

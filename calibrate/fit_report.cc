@@ -383,7 +383,7 @@ std::string FitHistoryTsv(const FitSummary& s) {
       const int coarse = i < r.history_coarse.size() ? r.history_coarse[i] : 0;
       // A candidate whose simulation failed has no cost (Ceres holds it as
       // the largest double): "failed" in both columns, not 1.8e308 and inf.
-      const bool failed = !(r.history_cost[i] < 1e300);
+      const bool failed = IsFailedCandidateCost(r.history_cost[i]);
       char cost_cell[32], rmse_cell[32];
       std::snprintf(cost_cell, sizeof(cost_cell), failed ? "failed" : "%.10g", r.history_cost[i]);
       std::snprintf(rmse_cell, sizeof(rmse_cell), failed ? "failed" : "%.10g", rmse);

@@ -63,4 +63,9 @@ const char* FitTerminationName(FitTermination t);
 // A number for a report cell: 4 significant digits (%.4g).
 std::string FormatCell(double v);  // "-" when not finite
 
+// Whether a cost Ceres reports is a candidate whose simulation failed (it
+// holds such a candidate at the largest double): history.tsv and the
+// progress line say "failed" for it.
+inline bool IsFailedCandidateCost(double cost) { return !(cost < 1e300); }
+
 }  // namespace tessera

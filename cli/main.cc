@@ -63,12 +63,36 @@ std::string OptionValue(int argc, char** argv, int* i) {
   return v;
 }
 
-// A path as the file system resolves it (symlinks, "..", "."), for telling
-// whether an output would be one of the inputs; the path need not exist.
-std::string CanonicalPath(const std::string& path) {
-  namespace fs = std::filesystem;
-  return fs::weakly_canonical(fs::absolute(path)).string();
-}
+// What a command will read and write, checked before it runs: an output
+// that is one of the inputs (--out given as the data folder) or another
+// output (two trials or truths of one name) is bad input. Paths are
+// compared as the file system resolves them (symlinks, "..", "."); they need
+// not exist.
+class OutputPlan {
+ public:
+  explicit OutputPlan(std::string out_dir) : out_dir_(std::move(out_dir)) {}
+  void Input(const std::string& path) { inputs_[Canonical(path)] = path; }
+  // `relative` under the output folder, written for `owner`.
+  // @throws std::invalid_argument.
+  void Output(const std::string& relative, const std::string& owner) {
+    const std::string path = Canonical(out_dir_ + "/" + relative);
+    if (const auto in = inputs_.find(path); in != inputs_.end())
+      throw std::invalid_argument(owner + ": its " + relative + " in --out " + out_dir_ +
+                                  " would overwrite the input " + in->second + " (give another --out)");
+    const auto [it, fresh] = outputs_.emplace(path, owner);
+    if (!fresh)
+      throw std::invalid_argument(owner + ": its " + relative + " would overwrite that of " + it->second +
+                                  ": their outputs in " + out_dir_ +
+                                  " would overwrite each other (give them separate --out folders)");
+  }
+
+ private:
+  static std::string Canonical(const std::string& path) {
+    return std::filesystem::weakly_canonical(std::filesystem::absolute(path)).string();
+  }
+  std::string out_dir_;
+  std::map<std::string, std::string> inputs_, outputs_;  // canonical path -> as given / its owner
+};
 
 // --out DIR: a folder, or a path not there yet (created); an existing file is bad input.
 void CheckOutputFolder(const std::string& command, const std::string& out) {
@@ -278,36 +302,21 @@ int RunSimulate(const SimulateArgs& args) {
     if (!found && descriptions.size() == 1)
       throw std::invalid_argument(d.source_file + ": no trial '" + args.trial + "'");
   }
-  // Every trial writes DIR/<trial>.csv, .json (and .poses.json): two trials
-  // of the same name, or an output that is one of the inputs (--out given
-  // as the data folder), would overwrite each other. Checked before anything runs.
+  // Every trial writes DIR/<trial>.csv, .json (and .poses.json).
   {
-    namespace fs = std::filesystem;
-    std::map<std::string, std::string> inputs;  // canonical path -> what it is
+    OutputPlan plan(args.out);
     for (const SpecimenDescription& d : descriptions) {
-      inputs[CanonicalPath(d.source_file)] = d.source_file;
+      plan.Input(d.source_file);
       for (const TrialDescription& t : d.trials)
-        if (t.data) inputs[CanonicalPath(t.data->file)] = t.data->file;
+        if (t.data) plan.Input(t.data->file);
     }
     std::error_code ec;
-    if (!args.params.empty() && fs::is_regular_file(args.params, ec)) inputs[CanonicalPath(args.params)] = args.params;
-    std::map<std::string, std::string> outputs;  // trial name -> its specimen file
-    for (const SpecimenDescription& d : descriptions) {
-      for (const TrialDescription& t : d.trials) {
-        if (!args.trial.empty() && t.name != args.trial) continue;
-        const auto [it, fresh] = outputs.emplace(t.name, d.source_file);
-        if (!fresh)
-          throw std::invalid_argument(d.source_file + ": trial '" + t.name + "' is also a trial of " + it->second +
-                                      ": their outputs in " + args.out + " would overwrite each other (simulate "
-                                      "them into separate --out folders)");
-        for (const char* ext : {".csv", ".json", ".poses.json"}) {
-          const auto in = inputs.find(CanonicalPath(args.out + "/" + t.name + ext));
-          if (in != inputs.end())
-            throw std::invalid_argument("--out " + args.out + ": trial '" + t.name + "' would overwrite the input " +
-                                        in->second);
-        }
-      }
-    }
+    if (!args.params.empty() && std::filesystem::is_regular_file(args.params, ec)) plan.Input(args.params);
+    for (const SpecimenDescription& d : descriptions)
+      for (const TrialDescription& t : d.trials)
+        if (args.trial.empty() || t.name == args.trial)
+          for (const char* ext : {".csv", ".json", ".poses.json"})
+            plan.Output(t.name + ext, d.source_file + " (trial '" + t.name + "')");
   }
   RigOptions options;
   options.time_step = args.time_step;
@@ -534,29 +543,17 @@ int RunSynthesize(int argc, char** argv) {
   CheckOutputFolder("synthesize", out);
   std::vector<tessera::TruthDescription> loaded;
   for (const std::string& t : truths) loaded.push_back(tessera::LoadTruthYaml(t));
-  // No output may replace an input (a truth, its base specimen, the base's
-  // recordings: --out given as the base's folder) or another truth's output
-  // (two truths of the same trial names into one folder).
+  // Inputs: each truth, its base specimen and the base's recordings.
   {
-    std::map<std::string, std::string> inputs, outputs;  // canonical path -> what
+    OutputPlan plan(out);
     for (const tessera::TruthDescription& t : loaded) {
-      inputs[CanonicalPath(t.source_file)] = t.source_file;
-      inputs[CanonicalPath(t.specimen_file)] = t.specimen_file;
+      plan.Input(t.source_file);
+      plan.Input(t.specimen_file);
       for (const tessera::TrialDescription& trial : tessera::LoadSpecimenYaml(t.specimen_file).trials)
-        if (trial.data) inputs[CanonicalPath(trial.data->file)] = trial.data->file;
+        if (trial.data) plan.Input(trial.data->file);
     }
-    for (const tessera::TruthDescription& t : loaded) {
-      for (const std::string& rel : tessera::SynthesisOutputs(t)) {
-        const std::string path = CanonicalPath(out + "/" + rel);
-        if (const auto in = inputs.find(path); in != inputs.end())
-          throw std::invalid_argument(t.source_file + ": synthesize would overwrite the input " + in->second +
-                                      " (give another --out)");
-        const auto [it, fresh] = outputs.emplace(path, t.source_file);
-        if (!fresh)
-          throw std::invalid_argument(t.source_file + ": its " + rel + " would overwrite that of " + it->second +
-                                      " in " + out + " (synthesize them into separate --out folders)");
-      }
-    }
+    for (const tessera::TruthDescription& t : loaded)
+      for (const std::string& rel : tessera::SynthesisOutputs(t)) plan.Output(rel, t.source_file);
   }
   int failures = 0;
   for (const tessera::TruthDescription& t : loaded) {

@@ -101,9 +101,7 @@ TruthDescription LoadTruthYaml(const std::string& path) {
   t.rest = r.Number(root, "rest_s", "", t.rest, 0.0, false, RigOptions::kMaxRestDuration);
   t.skip_after_trigger = r.Number(root, "skip_after_trigger_s", "", t.skip_after_trigger, 0.0, false, 60.0);
   if (root["ramp_stop_fraction"]) {
-    const double f = r.Number(root, "ramp_stop_fraction", "", 1.0, 0.0, true);
-    if (f > 1.0) r.Fail(root["ramp_stop_fraction"], "ramp_stop_fraction", "out of range: must be in (0, 1]");
-    t.ramp_stop_fraction = f;
+    t.ramp_stop_fraction = r.Number(root, "ramp_stop_fraction", "", 1.0, 0.0, true, 1.0);
   }
   if (const YAML::Node n = root["trials"]) {
     if (!n.IsSequence()) r.Fail(n, "trials", "wrong type: expected a list of trial names");

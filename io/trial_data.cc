@@ -71,14 +71,21 @@ std::vector<SampleInterpolation> InterpolationAtMeasuredTimes(const std::vector<
   return out;
 }
 
+double MaxMeasuredDisplacement(const MeasuredTrial& m) {
+  double max = 0.0;
+  const PreprocessedTrial& t = m.trial;
+  for (size_t i = 0; i < t.time_s.size(); ++i)
+    if (t.time_s[i] >= m.compare_from) max = std::max(max, t.displacement_m[i]);
+  return max;
+}
+
 ErrorMeasures CompareWithMeasured(const TrialSeries& sim, const MeasuredTrial& m) {
   ErrorMeasures e;
   const PreprocessedTrial& t = m.trial;
   if (sim.time.size() < 2) {
     // No curve (the run failed before its first samples): no error
     // measures, but the data's maximum over the compared samples stands.
-    for (size_t i = 0; i < t.time_s.size(); ++i)
-      if (t.time_s[i] >= m.compare_from) e.max_measured = std::max(e.max_measured, t.displacement_m[i]);
+    e.max_measured = MaxMeasuredDisplacement(m);
     e.rmse = e.max_simulated = e.nrms = NAN;
     return e;
   }

@@ -41,8 +41,14 @@ struct ErrorMeasures {
 };
 
 // Simulated displacement interpolated linearly at the measured times (the
-// simulation's t = 0 is the window start).
+// simulation's t = 0 is the window start). Without a curve (fewer than 2
+// samples: a run that failed at once) RMSE, NRMS and the simulated maximum
+// are NaN and the measured one is MaxMeasuredDisplacement.
 ErrorMeasures CompareWithMeasured(const TrialSeries& simulated, const MeasuredTrial& measured);
+
+// The largest measured displacement over the compared samples (t >=
+// compare_from), m; 0 when none rises above 0.
+double MaxMeasuredDisplacement(const MeasuredTrial& measured);
 
 // The interpolation CompareWithMeasured uses, per compared sample: the
 // measured sample i, the simulated sample j and weight u, value =
