@@ -221,7 +221,6 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
         WriteFileAtomically((dir / "fit.json").string(), FitSummaryToJson(d.name, fit).Dump());
         fs::remove(dir / "error.txt");
         std::lock_guard<std::mutex> lock(mutex);
-        ++summary.fitted;
         char buf[256];
         // A cost no simulation gave (every start failed) is said so, not "nan".
         const std::string cost = std::isfinite(fit.initial_cost) && std::isfinite(fit.final_cost)
@@ -230,7 +229,10 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
         std::snprintf(buf, sizeof(buf), "[%zu/%zu] %s: %s, %s, %ld simulations, %.1f s", i + 1, n, d.name.c_str(),
                       FitTerminationName(fit.termination), cost.c_str(), fit.simulations, fit.wall_time);
         log(buf, false);
-        if (!fit.IsSolutionUsable()) {
+        // Each specimen is counted once: fitted, or failed (no usable solution).
+        if (fit.IsSolutionUsable()) {
+          ++summary.fitted;
+        } else {
           ++summary.failed;
           summary.failed_specimens.push_back(d.name);
         }

@@ -32,6 +32,9 @@ struct BatchOptions {
 };
 
 struct BatchSummary {
+  // Each specimen is counted once: fitted (a usable solution, fit.json
+  // written), skipped (finished before, resumed), or failed (its fit threw or
+  // found no usable solution; fit.json of the latter says "failed").
   int fitted = 0, skipped = 0, failed = 0;
   std::vector<std::string> failed_specimens;
   std::vector<std::string> messages;

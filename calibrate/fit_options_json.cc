@@ -126,7 +126,7 @@ struct Reader {
   std::string Path(const char* key) const { return stack.back().path + "." + key; }
 
   double Number(const YAML::Node& n, const std::string& key) const {
-    if (!n.IsScalar() || n.Tag() == "!") Fail(n, key, "a number expected");
+    if (!n.IsScalar() || IsStringScalar(n)) Fail(n, key, "a number expected");
     try {
       const double x = n.as<double>();
       if (!std::isfinite(x)) Fail(n, key, "a finite number expected");
@@ -146,7 +146,7 @@ struct Reader {
   }
   void Read(const YAML::Node& n, const std::string& key, std::uint64_t* x) const {
     // All 64 bits, as JsonValue::Unsigned writes them (a double holds 53).
-    if (!n.IsScalar() || n.Tag() == "!") Fail(n, key, "a non-negative integer expected");
+    if (!n.IsScalar() || IsStringScalar(n)) Fail(n, key, "a non-negative integer expected");
     try {
       *x = n.as<std::uint64_t>();
     } catch (const YAML::BadConversion&) {
@@ -156,11 +156,12 @@ struct Reader {
       Fail(n, key, "a non-negative integer expected, got '" + n.Scalar() + "'");
   }
   void Read(const YAML::Node& n, const std::string& key, bool* x) const {
-    if (!n.IsScalar() || (n.Scalar() != "true" && n.Scalar() != "false")) Fail(n, key, "true or false expected");
+    if (!n.IsScalar() || IsStringScalar(n) || (n.Scalar() != "true" && n.Scalar() != "false"))
+      Fail(n, key, "true or false expected");
     *x = n.Scalar() == "true";
   }
   void Read(const YAML::Node& n, const std::string& key, std::string* x) const {
-    if (!n.IsScalar() || n.Tag() != "!") Fail(n, key, "a quoted string expected");
+    if (!n.IsScalar() || !IsStringScalar(n)) Fail(n, key, "a quoted string expected");
     *x = n.Scalar();
   }
   void Read(const YAML::Node& n, const std::string& key, std::vector<std::string>* x) const {

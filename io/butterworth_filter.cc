@@ -78,7 +78,13 @@ FilterCoefficients DesignButterworthLowPass(double cutoff_hz, double sample_rate
     throw std::invalid_argument(msg.str());
   }
   const double nyquist_hz = 0.5 * sample_rate_hz;
-  if (!(std::isfinite(cutoff_hz) && cutoff_hz > 0.0 && cutoff_hz < nyquist_hz)) {
+  // A cutoff within kNyquistTolerance (relative) of fs/2 is at fs/2: a
+  // sample rate taken from sample times written in decimal is exact only to
+  // its last bits (0.01 s steps can read as 100.00000000000002 Hz), and a
+  // cutoff of 50 Hz at 100 Hz must not pass on that rounding.
+  constexpr double kNyquistTolerance = 1e-9;
+  if (!(std::isfinite(cutoff_hz) && cutoff_hz > 0.0 &&
+        cutoff_hz < nyquist_hz * (1.0 - kNyquistTolerance))) {
     std::ostringstream msg;
     msg << "DesignButterworthLowPass: cutoff must satisfy 0 < fc < fs/2 = " << nyquist_hz
         << " Hz, got " << cutoff_hz << " Hz";

@@ -19,6 +19,7 @@
 
 #include "engine/units.h"
 #include "io/atomic_file.h"
+#include "io/yaml_file.h"
 
 namespace tessera {
 
@@ -103,7 +104,7 @@ std::string DescribeNode(const YAML::Node& n) {
     case YAML::NodeType::Map:
       return "a mapping";
     case YAML::NodeType::Scalar:
-      return (n.Tag() == "!" ? "the quoted string '" : "'") + n.Scalar() + "'";
+      return (IsStringScalar(n) ? "the string '" : "'") + n.Scalar() + "'";
     default:
       return "an undefined node";
   }
@@ -155,7 +156,7 @@ const Range kDurationRange = Between(0, true, 3600, false);
 double ScalarToDouble(const Context& c, const YAML::Node& n, const YAML::Mark& fallback,
                       const std::string& path) {
   const YAML::Mark m = (n.IsNull() || n.Mark().is_null()) ? fallback : n.Mark();
-  if (!n.IsScalar() || n.Tag() == "!") {
+  if (!n.IsScalar() || IsStringScalar(n)) {
     Fail(c, m, path, "wrong type: expected a number, got " + DescribeNode(n));
   }
   double v = 0.0;
@@ -229,7 +230,7 @@ class MapReader {
     if (!Has(k)) return def;
     const YAML::Node n = Value(k);
     int v = 0;
-    if (!n.IsScalar() || n.Tag() == "!" || !YAML::convert<int>::decode(n, v)) {
+    if (!n.IsScalar() || IsStringScalar(n) || !YAML::convert<int>::decode(n, v)) {
       Fail(c_, ValueMark(k), PathOf(k), "wrong type: expected an integer, got " + DescribeNode(n));
     }
     if (v < lo || v > hi) {
@@ -242,7 +243,7 @@ class MapReader {
     if (!Has(k)) return def;
     const YAML::Node n = Value(k);
     bool v = false;
-    if (!n.IsScalar() || n.Tag() == "!" || !YAML::convert<bool>::decode(n, v)) {
+    if (!n.IsScalar() || IsStringScalar(n) || !YAML::convert<bool>::decode(n, v)) {
       Fail(c_, ValueMark(k), PathOf(k), "wrong type: expected true or false, got " + DescribeNode(n));
     }
     return v;
@@ -432,7 +433,10 @@ SegmentationOptions ReadSegmentation(const MapReader& top) {
     s.center_offset = Eigen::Vector2d(u::MmToM((*off)[0]), u::MmToM((*off)[1]));
   }
   if (auto a = r.OptionalNumber("start_angle_deg", Between(-360, false, 360, false), "deg")) s.start_angle = u::DegToRad(*a);
-  s.density = r.Number("density_kg_per_m3", d.density, Between(0, true, 1e5, false), "kg/m^3");  // already SI
+  // [1, 1e5] kg/m^3: tissues are about 1000-1200; far lighter segments
+  // (1e-6 kg/m^3) leave the step matrix singular in rounding, far heavier
+  // ones (1e200) abort ODE.
+  s.density = r.Number("density_kg_per_m3", d.density, Between(1, false, 1e5, false), "kg/m^3");  // already SI
   return s;
 }
 

@@ -47,7 +47,7 @@ struct Reader {
     const YAML::Node n = map[key];
     if (!n) return def;
     double v;
-    if (!n.IsScalar() || n.Tag() == "!" || !YAML::convert<double>::decode(n, v) || !std::isfinite(v))
+    if (!n.IsScalar() || IsStringScalar(n) || !YAML::convert<double>::decode(n, v) || !std::isfinite(v))
       Fail(n, path + key, "wrong type: expected a finite number");
     if ((lo_open ? !(v > lo) : !(v >= lo)) || !(v <= hi)) {
       char range[96];

@@ -61,4 +61,8 @@ YAML::Node LoadYamlFile(const std::string& path) {
   }
 }
 
+bool IsStringScalar(const YAML::Node& n) {
+  return n.IsScalar() && (n.Tag() == "!" || n.Tag() == "tag:yaml.org,2002:str");
+}
+
 }  // namespace tessera

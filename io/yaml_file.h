@@ -13,4 +13,9 @@ namespace tessera {
 // take the first and drop the other silently) or a second document.
 YAML::Node LoadYamlFile(const std::string& path);
 
+// Whether the file marks scalar `n` as a string: quoted ('12', "12"; tag
+// "!") or tagged !!str (`!!str 12`). Such a value is never read as a
+// number or a truth value, whatever its text.
+bool IsStringScalar(const YAML::Node& n);
+
 }  // namespace tessera

@@ -131,7 +131,11 @@ TEST_F(CalibrationBatchTest, AFitWhoseSimulationsAllFailSaysSoNotNan) {
   std::string lines;
   options_.log = [&](const std::string& line, bool) { lines += line + "\n"; };
   const BatchSummary s = RunCalibrationBatch(files_, options_);
+  // Counted once, as failed (it was also counted as fitted before); the
+  // ramp-only specimen is the one skipped.
   EXPECT_EQ(s.failed, 1);
+  EXPECT_EQ(s.fitted, 0);
+  EXPECT_EQ(s.skipped, 1);
   EXPECT_NE(lines.find("a: failed, no usable cost"), std::string::npos) << lines;
   EXPECT_EQ(lines.find("nan"), std::string::npos) << lines;
   EXPECT_EQ(lines.find("e+308"), std::string::npos) << lines;

@@ -156,6 +156,11 @@ TEST_F(FitOptionsJsonTest, BadFilesNameTheFileTheLineAndTheKey) {
   EXPECT_NE(std::string(e.what()).find("bad.json:3:"), std::string::npos) << e.what();
   EXPECT_EQ(ErrorFor("{\"options\": {\"max_iterations\": \"ten\"}}").key(), "options.max_iterations");
   EXPECT_EQ(ErrorFor("{\"options\": {\"max_iterations\": 2.5}}").key(), "options.max_iterations");
+  // Strings, quoted or tagged !!str, are not numbers or truth values.
+  EXPECT_EQ(ErrorFor("{\"options\": {\"max_iterations\": !!str 10}}").key(), "options.max_iterations");
+  EXPECT_EQ(ErrorFor("{\"options\": {\"function_tolerance\": !!str 1e-3}}").key(), "options.function_tolerance");
+  EXPECT_EQ(ErrorFor("{\"options\": {\"seed\": \"7\"}}").key(), "options.seed");
+  EXPECT_EQ(ErrorFor("{\"options\": {\"project_idisps\": \"true\"}}").key(), "options.project_idisps");
   EXPECT_EQ(ErrorFor("{\"options\": {\"seed\": -1}}").key(), "options.seed");
   EXPECT_EQ(ErrorFor("{\"options\": {\"seed\": 1e3}}").key(), "options.seed");
   EXPECT_EQ(ErrorFor("{\"options\": {\"jacobian\": 3}}").key(), "options.jacobian");

@@ -395,6 +395,32 @@ TEST(CliTest, SimulateNeverOverwritesItsInputsOrItsOwnOutputs) {
   EXPECT_FALSE(std::filesystem::exists(dir / "o" / "t.csv"));
 }
 
+TEST(CliTest, ACutoffAtTheDatasNyquistFrequencyIsBadInput) {
+  // 100 Hz samples with times in decimal: their median step reads a little
+  // under 0.01 s, so fs/2 a little over 50 Hz, and a cutoff of 50 Hz had
+  // passed the filter's check (0 < fc < fs/2).
+  const auto dir = ScratchFolder() / "nyquist";
+  std::filesystem::create_directories(dir / "data");
+  {
+    std::ofstream csv(dir / "data" / "t.csv");
+    csv << "# synthetic: true\ntime_s,displacement_mm,load_N\n";
+    for (int i = 0; i <= 50; ++i) csv << 0.01 * i << ",0," << 0.1 + 10.0 * 0.01 * i << "\n";
+  }
+  auto run = [&](const std::string& cutoff) {
+    std::ofstream(dir / "s.yaml")
+        << "schema_version: 1\nspecimen: cli\nknee: T\nside: lateral\ngeometry:\n  parametric: {}\n"
+           "segmentation:\n  cell_angle_deg: 30\ntrials:\n  - name: t\n    role: validate\n"
+           "    load: {shape: ramp, rate_N_per_s: 10, preload_N: 0.1, force_max_N: 0, duration_s: 0.5}\n"
+           "    data: {file: data/t.csv, preprocessing: {trim: false, cutoff_Hz: " + cutoff + "}}\n";
+    return Tessera("simulate " + (dir / "s.yaml").string() + " --out " + (dir / ("o" + cutoff)).string());
+  };
+  const CliRun at = run("50");
+  EXPECT_EQ(at.status, 2) << at.output;
+  EXPECT_NE(at.output.find("t.csv: preprocessing (preprocessing.cutoff_Hz"), std::string::npos) << at.output;
+  EXPECT_NE(at.output.find("cutoff must satisfy 0 < fc < fs/2"), std::string::npos) << at.output;
+  EXPECT_EQ(run("40").status, 0);
+}
+
 TEST(CliTest, SynthesizeNeverOverwritesItsInputsOrAnotherTruthsOutputs) {
   const auto dir = ScratchFolder() / "synth";
   std::filesystem::create_directories(dir / "base");

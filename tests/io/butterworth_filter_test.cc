@@ -135,6 +135,12 @@ TEST(ButterworthFilter, RejectsBadCutoffsAndRates) {
   EXPECT_THROW(DesignButterworthLowPass(0.0, 100.0), std::invalid_argument);
   EXPECT_THROW(DesignButterworthLowPass(-1.0, 100.0), std::invalid_argument);
   EXPECT_THROW(DesignButterworthLowPass(50.0, 100.0), std::invalid_argument);  // = Nyquist
+  // The rate a median of decimal 0.01 s steps gives (1 / 0.009999999999999995
+  // = 100.00000000000006 Hz): 50 Hz is still at Nyquist, not below it.
+  const double rate_from_steps = 1.0 / (0.11 - 0.10);
+  ASSERT_GT(0.5 * rate_from_steps, 50.0);
+  EXPECT_THROW(DesignButterworthLowPass(50.0, rate_from_steps), std::invalid_argument);
+  EXPECT_NO_THROW(DesignButterworthLowPass(49.999, rate_from_steps));
   EXPECT_THROW(DesignButterworthLowPass(60.0, 100.0), std::invalid_argument);
   EXPECT_THROW(DesignButterworthLowPass(std::nan(""), 100.0), std::invalid_argument);
   EXPECT_THROW(DesignButterworthLowPass(10.0, 0.0), std::invalid_argument);

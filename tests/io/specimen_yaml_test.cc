@@ -442,6 +442,18 @@ TEST(SpecimenYaml, ErrorWrongType) {
   EXPECT_CONTAINS(msg, "expected a number, got 'stiff'");
   // A quoted number is a string too.
   EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "contact: {exponent: \"2.25\"}\n"), "bad.yaml:7:21: key 'contact.exponent': wrong type");
+  // So is a value tagged !!str, whatever its text (it was read as 12); and
+  // for integers and truth values too.
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "contact: {exponent: !!str 2.25}\n"),
+                  "bad.yaml:7:21: key 'contact.exponent': wrong type: expected a number, got the string '2.25'");
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "synthetic: !!str true\n"),
+                  "bad.yaml:7:12: key 'synthetic': wrong type: expected true or false");
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "segmentation: {cell_angle_deg: !!str 30}\n"),
+                  "key 'segmentation.cell_angle_deg': wrong type");
+  // A number tagged as one is a number.
+  EXPECT_EQ(ParseSpecimenYaml(std::string(kMinimal) + "contact: {exponent: !!float 2.25}\n", "ok.yaml", "")
+                .contact.exponent,
+            2.25);
 }
 
 TEST(SpecimenYaml, ErrorNegativeStiffness) {
@@ -528,7 +540,11 @@ TEST(SpecimenYaml, ErrorVBlockGeometry) {
 // outside --out.
 TEST(SpecimenYaml, ErrorPhysicalRangesAndUnsafeNames) {
   EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "segmentation:\n  density_kg_per_m3: 1e200\n"),
-                  "bad.yaml:8:22: key 'segmentation.density_kg_per_m3': out of range: must be in (0, 100000] kg/m^3");
+                  "bad.yaml:8:22: key 'segmentation.density_kg_per_m3': out of range: must be in [1, 100000] kg/m^3");
+  // A density of 1e-300 (or 1e-6) had failed the run (exit 1: the step
+  // matrix not positive definite) instead of naming the key.
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "segmentation:\n  density_kg_per_m3: 1e-300\n"),
+                  "bad.yaml:8:22: key 'segmentation.density_kg_per_m3': out of range: must be in [1, 100000] kg/m^3");
   EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) +
                           "trials:\n  - name: a\n    role: fit\n    load: {shape: ramp, duration_s: 1e300}\n"),
                   "key 'trials[0].load.duration_s': out of range: must be in (0, 3600] s");

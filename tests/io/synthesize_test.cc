@@ -258,6 +258,15 @@ TEST(TruthYamlTest, OutOfRangeValuesAndUnsafeNamesNameTheLineAndKey) {
       EXPECT_NE(std::string(e.what()).find("out of range: must be in"), std::string::npos) << e.what();
     }
   }
+  // A string (here tagged !!str) where a number belongs.
+  std::ofstream(dir / "bad.truth.yaml") << "schema_version: 1\ntruth: x\nspecimen: base.yaml\nrest_s: !!str 2\n";
+  try {
+    LoadTruthYaml((dir / "bad.truth.yaml").string());
+    ADD_FAILURE() << "no exception for rest_s: !!str 2";
+  } catch (const SpecimenYamlError& e) {
+    EXPECT_EQ(e.line(), 4);
+    EXPECT_EQ(e.key(), "rest_s");
+  }
   std::ofstream(dir / "bad.truth.yaml") << "schema_version: 1\ntruth: ../x\nspecimen: base.yaml\n";
   try {
     LoadTruthYaml((dir / "bad.truth.yaml").string());
