@@ -187,7 +187,8 @@ struct DoeOptions {
   double linear_half_width = 0.3;       // mm
   int center_points = 2;                // screening centre runs (>= 0)
   double alpha = 0.05;                  // significance level of the t-tests
-  int max_ccd_factors = 5;              // 1..10 (the CCD is a full 2^kc factorial)
+  int max_ccd_factors = 5;              // 1..10 (the CCD's cube: the full 2^kc for kc <= 5,
+                                        // CcdFactorialDesign's resolution >= V fraction above)
   CcdType ccd_type = CcdType::kFaceCentred;
   int ccd_center_points = 2;            // (>= 0; face-centred needs >= 1)
   // Parameter names (ParameterVector spec names, e.g. "damping_ratio") always

@@ -70,7 +70,8 @@ struct FitOptions {
   bool fit_validation_trials = false;
   ParameterBounds bounds;
   RigOptions rig;                         // time step etc. of every simulation
-  // Per start, Ceres iterations, the rejected trust-region steps included.
+  // Per start, Ceres iterations, the rejected trust-region steps included
+  // (>= 1).
   int max_iterations = 100;
   // Step-size iterations of Ceres's projected line search on the bounds
   // (Ceres's default, 20); 0: steps are only projected onto the bounds.
@@ -143,7 +144,12 @@ struct FitOptions {
   // four shipped specimens: 0-24 % fewer simulations, each at its previous
   // cost to within 0.05 % (docs/benchmarks.md).
   double function_tolerance_variance = 1.0;
+  // Ceres's gradient tolerance: it stops when max_i |x - Project(x - g(x))|
+  // falls to this (scaled unknowns, cost in mm^2).
   double gradient_tolerance = 1e-10;
+  // Ceres's parameter tolerance (a step relative to the unknowns' norm,
+  // scaled unknowns); with function_tolerance_window > 0 Ceres gets 1e-4 x
+  // this, and the window decides convergence.
   double parameter_tolerance = 1e-6;
   // In scaled unknowns: 1 % of a stiffness, 10 um of iDisp. Smaller steps
   // resolve the contact and friction switching of the simulation as noise
@@ -162,7 +168,7 @@ struct FitOptions {
   // fit's Jacobian, 13 / 14 / 15 / 14 with central 0.05, 13 / 14 / 14 / 16
   // with central 0.1; two fits ending at the same point (K_theta 533 N/mm)
   // got K_theta intervals of +-0.2 % and +-9 % from the fit's Jacobian, of
-  // +-9 % and +-8 % from central 0.1.
+  // +-9 % and +-8 % from central 0.1. In [0, 1].
   double covariance_step = 0.1;
   // "finite_differences" (the default): every Jacobian by forward differences (n
   // simulations). "secant": after a pass's first, each Jacobian is the last
@@ -301,7 +307,7 @@ struct FitOptions {
   // that move the fits to other minima.
   bool freeze_bound_columns = false;
   // Simulations in parallel: a Jacobian's probes and a joint fit's trials,
-  // each (point, trial) pair one task (calibrate/point_evaluation.h).
+  // each (point, trial) pair one task (calibrate/point_evaluation.h); >= 1.
   int threads = 2;
   // When set, asked before each parallel set of simulations for the
   // threads to use instead of `threads` (at least 1): a calibration batch
@@ -372,9 +378,12 @@ struct FitOptions {
   // along the near-optimal valley, which map its spread; each such start
   // begins near the valley floor, so it converges in fewer iterations).
   std::string multistart_from = "initial";
+  // The multi-start draws' RNG seed (std::mt19937_64); written into fit.json.
   std::uint64_t seed = 1;
   // Near-optimal set: starts whose final cost is within this factor of the best.
   double near_optimal_factor = 1.1;
+  // Standard errors, correlations and identifiability at the optimum
+  // (covariance_step's 2n + 1 simulations); false: none.
   bool compute_covariance = true;
   int profile_points = 7;                 // K_theta-T_z trade-off profile (0: none)
   // Called after every Ceres iteration: start index, iteration, cost, and
@@ -464,7 +473,9 @@ struct FitSummary {
   std::string message;             // Ceres's or ours
   ParameterVector initial;         // as given
   ParameterVector final_parameters;
-  std::vector<bool> at_bound;      // per spec: ended within 1e-6 of a bound
+  // Per spec: ended within 1e-6 x max(1, upper - lower) (thesis units) of
+  // a bound; false for a frozen one.
+  std::vector<bool> at_bound;
   double initial_cost = 0.0, final_cost = 0.0;
   int fit_residuals = 0;           // m: RMSE = sqrt(2 cost / m), mm
   int iterations = 0;              // of the best start

@@ -12,7 +12,9 @@
 namespace tessera {
 
 struct NominalSets {
-  FieldElementParameters mean, median, average;  // x_l: left at the mean's
+  // Every parameter, x_l and DR included, takes each statistic over the
+  // sets (x_l is not nominal in the thesis: callers apply WithOwnToe).
+  FieldElementParameters mean, median, average;
   int specimens = 0;
 };
 

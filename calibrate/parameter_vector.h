@@ -15,7 +15,7 @@
 namespace tessera {
 
 struct ParameterSpec {
-  std::string name;          // FieldElementParameters::Names(), or idisp:<trial>
+  std::string name;          // FieldElementParameters::Names(), or initial_displacement:<trial>
   std::string unit;          // the thesis's unit, for reports
   double value = 0.0;        // in that unit
   double lower = 0.0;        // bounds, in that unit
@@ -24,8 +24,12 @@ struct ParameterSpec {
   bool frozen = false;
 };
 
+// Ranges, checked by FitOptions::IsValid: the stiffness factors finite and
+// >= 1; 0 < damping_ratio_min <= damping_ratio_max; 0 < toe_min <= toe_max;
+// idisp_min <= idisp_max; all finite.
 struct ParameterBounds {
-  // Tissue stiffnesses: [start / factor_below, start * factor_above].
+  // Tissue stiffnesses: [start / factor_below, start * factor_above]
+  // (dimensionless factors).
   double stiffness_factor_below = 100.0;
   double stiffness_factor_above = 30.0;
   double damping_ratio_min = 0.02, damping_ratio_max = 2.0;   // s

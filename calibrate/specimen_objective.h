@@ -37,8 +37,9 @@ struct TrialEvaluation {
 class SpecimenObjective {
  public:
   // Trials with the given role ("fit" or "validate"; empty: all) that have
-  // measured data. @throws std::invalid_argument when there is none, or the
-  // data cannot be read or trimmed.
+  // measured data. @throws std::invalid_argument when there is none, the
+  // data cannot be read or trimmed, or the alignment (at the specimen's
+  // initial set) fails.
   SpecimenObjective(const PreparedSpecimen& specimen, const std::string& role,
                     const RigOptions& options);
 

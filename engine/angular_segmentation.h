@@ -37,18 +37,19 @@ struct SegmentCell {
 };
 
 struct AngularSegmentationOptions {
-  double cell_angle = 0.20943951023931956;               // rad (12 deg), > 0
-  Eigen::Vector2d center_offset = Eigen::Vector2d(0.0, -2.0e-3);  // m
+  // Ranges (SegmentAngularly throws std::invalid_argument outside them).
+  double cell_angle = 0.20943951023931956;               // rad (12 deg), in (0, pi]
+  Eigen::Vector2d center_offset = Eigen::Vector2d(0.0, -2.0e-3);  // m, finite
   // First cut angle; when NaN the cuts are symmetric about the mean direction
   // of the material seen from C (so both horns get equal cells).
-  double start_angle = std::numeric_limits<double>::quiet_NaN();  // rad
-  double density = 1100.0;                               // kg/m^3
+  double start_angle = std::numeric_limits<double>::quiet_NaN();  // rad, finite or NaN
+  double density = 1100.0;                               // kg/m^3, > 0
   // Target spacing of surface samples; each triangle clipped to the cell is
   // subdivided until its edges are shorter than this.
-  double sample_spacing = 0.4e-3;                        // m
+  double sample_spacing = 0.4e-3;                        // m, > 0
   // Cells with less than this fraction of the total volume are dropped
   // (slivers at the horns).
-  double min_volume_fraction = 1e-3;
+  double min_volume_fraction = 1e-3;                     // dimensionless, in [0, 1)
 };
 
 struct AngularSegmentation {

@@ -11,8 +11,11 @@
 // relative to Ej, expressed in Ej:
 //     x = R_WEj^T (p_WoEio_W - p_WoEjo_W)         (m)
 //     a = log(R_EjEi)  (rotation vector)           (rad)
-// and its rate qdot = [v; w] (relative velocity of the marker points and
-// relative angular velocity, expressed in Ej).
+// and its rate qdot = [v; w]: v the velocity of I's material point at the
+// markers' midpoint M = (Eio + Ejo) / 2 relative to J's material point at
+// M, w the relative angular velocity, both expressed in Ej (MultibodyWorld
+// evaluates it so, where the rows act; it is not dx/dt, which differs from
+// v by the rotation rates times the markers' separation).
 //
 // Law (units SI). The wrench on I, expressed in Ej, is
 //     F = -f_el(q) - C qdot,       C = DR * K,
@@ -73,7 +76,8 @@ FieldElementEvaluation EvaluateFieldElement(const FieldElementParameters& p,
 // the linear K, and the toe enters through
 //     dg/dx_l = -x|x| / (4 x_l^2) (|x| <= 2 x_l),  -sign(x) beyond;
 //     d(dg/dx)/dx_l = -|x| / (2 x_l^2) (|x| <= 2 x_l),  0 beyond.
-// x_l == 0 (linear) has no toe derivative (dx_l must be 0 there).
+// x_l == 0 (linear) has no toe derivative (dx_l must be 0 there: a non-zero
+// dp.toe_half_length throws std::invalid_argument).
 struct FieldElementParameterTangent {
   Vector6d elastic = Vector6d::Zero();             // d f_el
   Matrix6d tangent_stiffness = Matrix6d::Zero();   // d K_t

@@ -101,7 +101,9 @@ struct ImplicitStepSolution {
 
 // min 1/2 x^T S x - r^T x subject to lo <= x <= hi, S symmetric positive
 // definite (n small). Exact active-set iteration; returns false when it does
-// not settle within max_iterations (x is then the last feasible iterate).
+// not settle within max_iterations (x is then the last iterate clamped to
+// the box). @throws std::invalid_argument for an initial_state whose size
+// is not n.
 // On success, optionally: each row's final state (0 free, -1 at lo, +1 at
 // hi) and the factorisation of S over the free rows (ascending order).
 // initial_state (optional, n entries of 0 / -1 / +1; rows whose bound is
@@ -123,9 +125,10 @@ class ImplicitForceSolver {
   explicit ImplicitForceSolver(ImplicitForceSolverOptions options = {});
 
   // One step of length h (s). Throws std::invalid_argument on malformed
-  // input (index out of range, wrong row sizes, non-positive mass, a folded
-  // row without cfm > 0); a matrix that is not positive definite is a
-  // status, not an exception.
+  // input (h <= 0, index out of range, wrong row sizes, non-positive mass, a
+  // hard row with cfm < 0 or bounds not lo <= 0 <= hi, a folded row without
+  // cfm > 0); a matrix that is not positive definite is a status, not an
+  // exception.
   //
   // Folded rows (HardRow::fold). Inside its bounds a row with cfm > 0 is
   // J u = rhs - cfm lambda, i.e. lambda = (rhs - J u) / cfm: a one-row soft

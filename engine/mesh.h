@@ -1,8 +1,8 @@
 #pragma once
 // Triangle surface meshes and their mass properties.
 //
-// Frames and units: vertices are points p_WoV_W in metres in whatever frame the
-// producer states (the STL reader: the file's frame after unit and scale; the
+// Frames and units: vertices are points in metres, in whatever frame F the
+// producer states (written p_WoV_W below for that frame) (the STL reader: the file's frame after unit and scale; the
 // parametric meniscus: the specimen frame M, see docs/notation.md).
 #include <array>
 #include <string>

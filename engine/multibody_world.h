@@ -123,7 +123,9 @@ enum class StepMethod {
 // Counters since the world was built.
 struct StepStatistics {
   long steps = 0;
-  long solves = 0;  // linear solves (active-set iterations) of kBandedImplicit
+  // Linear solves: the active-set passes of kBandedImplicit, or the
+  // dWorldStep calls of kOdeRows (its friction re-solves included).
+  long solves = 0;
   long unconverged_active_sets = 0;  // steps that kept the last iterate
   // Largest |v_ODE - v_predicted| (m/s) and |w_ODE - w_predicted| (rad/s)
   // of a body after dWorldStep: how far ODE's integration of the banded
@@ -182,13 +184,17 @@ class MultibodyWorld {
   // Ball joint between body a and body b (-1: world) at p_WoJ_W. Returns the
   // joint index. Joint feedback is always on.
   int AddBallJoint(int body_a, int body_b, const Eigen::Vector3d& p_WoJ_W);
-  // stiffness = 0 means rigid (the default).
+  // stiffness (N/m) and damping (N*s/m), both >= 0 (else
+  // std::invalid_argument); stiffness = 0 means rigid (the default), the
+  // damping then unused.
   void SetBallJointCompliance(int joint, double stiffness, double damping);
   // Moves the joint's anchors to body a's anchor point as it is now (the
   // joint then carries no error), keeping the compliance.
   void ReanchorBallJoint(int joint);
   // Friction in the joint: torque bounded by mu |R| arm, mu = mu_static
-  // below transition_velocity (rad/s of relative rotation), mu_dynamic above.
+  // below transition_velocity (rad/s of relative rotation), mu_dynamic above;
+  // arm in m. @throws std::invalid_argument unless the coefficients and the
+  // arm are >= 0 and transition_velocity > 0.
   void SetBallJointFriction(int joint, double mu_static, double mu_dynamic,
                             double arm, double transition_velocity);
   // Grip slip (an unmodelled effect, docs/effects.md): the joint's three
@@ -216,6 +222,9 @@ class MultibodyWorld {
   int AddPrismaticJoint(int body, const Eigen::Vector3d& axis_W);
   Eigen::Vector3d PrismaticForceOnBody(int joint) const;
 
+  // @throws std::invalid_argument for a law out of range (exponent > 1;
+  // stiffness, damping and the coefficients >= 0; dmax > 0;
+  // 0 < stiction_velocity < friction_velocity).
   void SetContactLaw(const PenaltyContactLaw& law);
   const PenaltyContactLaw& contact_law() const;
   // Contacts for the next step only.
@@ -247,8 +256,9 @@ class MultibodyWorld {
   // tangent.cc lists what is linearised). They start at zero: call after
   // setting the initial state, which must not depend on the parameters.
   // Each column's parameter enters through field-element parameter rates
-  // and kinematic-velocity rates. Needs StepMethod::kBandedImplicit (throws
-  // std::invalid_argument otherwise); 0 switches them off.
+  // and kinematic-velocity rates. Needs StepMethod::kBandedImplicit and no
+  // Maxwell branch or grip slip (throws std::invalid_argument otherwise, or
+  // for columns < 0); 0 switches them off.
   void EnableTangents(int columns);
   int num_tangent_columns() const;
   // d(parameters)/d(column's parameter) of an element, each field in its SI
@@ -262,8 +272,9 @@ class MultibodyWorld {
   // exp([d theta]x) R_WB.
   Eigen::MatrixXd BodyPoseTangent(int body) const;
 
-  // One linearly implicit step of h seconds. A non-finite state or an ODE
-  // error is reported in the status (the world is then unusable).
+  // One linearly implicit step of h seconds (h > 0, else
+  // std::invalid_argument). A non-finite state, an ODE error or a failed
+  // banded solve is reported in the status (the world is then unusable).
   StepStatus Step(double h);
   double time() const;
 

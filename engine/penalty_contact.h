@@ -12,6 +12,12 @@
 //     mu(s) = mu_s + (mu_d - mu_s) * step(s; v_s -> 0, v_d -> 1)  for v_s < s <= v_d
 //     mu(s) = mu_d                                             for s > v_d
 // and the friction force opposes the slip, |F_t| = mu(s) F_n.
+// FrictionCoefficient is this law. MultibodyWorld does not apply the ramp
+// below v_s: each contact's friction row is a viscous law
+//     F_t = -(mu_s F_n0 / v_s) v_t,   bounded by |F_t| <= mu F_n0,
+// with mu = mu_s for s <= v_s and FrictionCoefficient(s) beyond, and
+// F_n0 = k d^e the elastic force at the start of the step
+// (docs/integration.md).
 namespace tessera {
 
 struct PenaltyContactLaw {
