@@ -1,5 +1,6 @@
 #include "calibrate/design_of_experiments.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <stdexcept>
@@ -7,6 +8,7 @@
 #include <set>
 #include <vector>
 
+#include <Eigen/Dense>
 #include <gtest/gtest.h>
 
 namespace tessera {
@@ -472,15 +474,32 @@ TEST(DesignOfExperimentsLoop, ThesisFirstRoundRunsTheCcdOnTheNamedFactors) {
   EXPECT_EQ(calls.load(), r.evaluations);
   EXPECT_TRUE(round.surface_ok);
   ASSERT_EQ(round.surface_optimum.size(), 12u);
-  // The surface is the response itself in the CCD factors (the other two at
-  // the centre): its minimum is m restricted to them, up to the
-  // cross-terms' coupling with the two factors held at 0 (0.05 x 0.3 / 2 =
-  // 0.0075 at most), all within the cube |x| <= 1, i.e. |u| <= 0.5.
-  constexpr double kTolerance = 0.02;
-  for (int j = 0; j < 10; ++j) {
-    const int i = round.ccd_factors[j];
-    EXPECT_NEAR(round.surface_optimum[i], f.m[i], kTolerance) << names[i];
+  // The surface is the response itself in the CCD factors (a quadratic is
+  // fitted exactly by a resolution-V CCD), the other two held at the
+  // centre u_o = 0. f = floor + (u - m)^T H (u - m) / 2 with H = 2 on the
+  // diagonal and 0.05 beside it, so the restricted minimum solves
+  //     H_cc (u_c - m_c) + H_co (0 - m_o) = 0,  u_c = m_c + H_cc^-1 H_co m_o,
+  // which differs from m_c by up to 0.0087, inside the cube |u| <= 0.5.
+  // Exact but for the least-squares fit's rounding (measured 8e-16).
+  constexpr double kTolerance = 1e-10;
+  const std::vector<int>& c = round.ccd_factors;
+  std::vector<int> held;
+  for (int i = 0; i < 12; ++i)
+    if (std::find(c.begin(), c.end(), i) == c.end()) held.push_back(i);
+  ASSERT_EQ(held.size(), 2u);
+  auto hessian = [](int i, int j) { return i == j ? 2.0 : (std::abs(i - j) == 1 ? 0.05 : 0.0); };
+  Eigen::MatrixXd H_cc(10, 10), H_co(10, 2);
+  Eigen::VectorXd m_c(10), m_o(2);
+  for (int a = 0; a < 10; ++a) {
+    m_c(a) = f.m[c[a]];
+    for (int b = 0; b < 10; ++b) H_cc(a, b) = hessian(c[a], c[b]);
+    for (int b = 0; b < 2; ++b) H_co(a, b) = hessian(c[a], held[b]);
   }
+  for (int b = 0; b < 2; ++b) m_o(b) = f.m[held[b]];
+  const Eigen::VectorXd u_c = m_c + H_cc.ldlt().solve(H_co * m_o);
+  EXPECT_GT((u_c - m_c).cwiseAbs().maxCoeff(), 1e-3);  // the coupling is seen
+  for (int j = 0; j < 10; ++j)
+    EXPECT_NEAR(round.surface_optimum[c[j]], u_c(j), kTolerance) << names[c[j]];
   EXPECT_NE(round.ccd_design.find("2^(10-3) V"), std::string::npos) << round.ccd_design;
 
   // Later rounds: 4 screened factors plus the damping ratio.

@@ -33,6 +33,22 @@ CliRun Tessera(const std::string& args) {
 std::filesystem::path ScratchFolder() {
   return std::filesystem::temp_directory_path() / ("tessera_cli_test." + std::to_string(::getpid()));
 }
+// An --out for runs that must be refused before they write anything: in
+// the scratch folder, never created (a refusal that did not happen would
+// create it, ExpectNothingWritten).
+std::string NoOut() { return (ScratchFolder() / "never-created").string(); }
+void ExpectNothingWritten(const std::string& command) {
+  EXPECT_FALSE(std::filesystem::exists(NoOut())) << command << " wrote " << NoOut();
+  std::filesystem::remove_all(NoOut());
+}
+// The last option a command names ("--rest" in "... --rest -1"), which its
+// refusal must name too.
+std::string LastOption(const std::string& command) {
+  const size_t at = command.rfind(" --");
+  if (at == std::string::npos) return "";
+  const size_t end = command.find(' ', at + 1);
+  return command.substr(at + 1, end == std::string::npos ? std::string::npos : end - at - 1);
+}
 class ScratchFolderCleanup : public ::testing::Environment {
  public:
   void TearDown() override { std::filesystem::remove_all(ScratchFolder()); }
@@ -59,7 +75,7 @@ TEST(CliTest, NoArgumentsIsBadInput) { EXPECT_EQ(Tessera("").status, 2); }
 TEST(CliTest, UnknownCommandAndOptionAreBadInput) {
   EXPECT_EQ(Tessera("frobnicate").status, 2);
   const std::string good = TempYaml("good.yaml", kGood);
-  const CliRun r = Tessera("simulate " + good + " --out /tmp/x --bogus");
+  const CliRun r = Tessera("simulate " + good + " --out " + NoOut() + " --bogus");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.output.find("--bogus"), std::string::npos);
 }
@@ -82,7 +98,7 @@ TEST(CliTest, UnknownKeyNamesFileLineAndKey) {
   const std::string bad = TempYaml(
       "bad_key.yaml", "schema_version: 1\nspecimen: bad\nkneee: T\nside: lateral\n"
                       "geometry:\n  parametric: {}\n");
-  const CliRun r = Tessera("simulate " + bad + " --out /tmp/x");
+  const CliRun r = Tessera("simulate " + bad + " --out " + NoOut());
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.output.find("bad_key.yaml:3:"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("kneee"), std::string::npos) << r.output;
@@ -92,14 +108,14 @@ TEST(CliTest, OutOfRangeValueNamesTheKey) {
   const std::string bad = TempYaml(
       "bad_range.yaml", std::string(kGood) + "parameter_sets:\n  optimized:\n"
                                              "    k_theta_N_per_mm: -5\n");
-  const CliRun r = Tessera("simulate " + bad + " --out /tmp/x");
+  const CliRun r = Tessera("simulate " + bad + " --out " + NoOut());
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.output.find("k_theta_N_per_mm"), std::string::npos) << r.output;
 }
 
 TEST(CliTest, UnknownParameterSetIsBadInput) {
   const std::string good = TempYaml("good.yaml", kGood);
-  const CliRun r = Tessera("simulate " + good + " --params nosuchset --out /tmp/x");
+  const CliRun r = Tessera("simulate " + good + " --params nosuchset --out " + NoOut());
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.output.find("nosuchset"), std::string::npos);
 }
@@ -165,23 +181,26 @@ TEST(CliTest, SimulateReadsAParameterSetFile) {
 TEST(CliTest, BadRestAndNewFitOptionsAreBadInput) {
   const std::string good = TempYaml("good.yaml", kGood);
   for (const std::string& bad :
-       {"simulate " + good + " --out /tmp/x --rest -1", "simulate " + good + " --out /tmp/x --rest abc",
-        "calibrate " + good + " --out /tmp/x --rest -1",
-        "calibrate " + good + " --out /tmp/x --covariance-step 2",
-        "calibrate " + good + " --out /tmp/x --extra-starts -1",
-        "calibrate " + good + " --out /tmp/x --extra-start-ratio 0.5",
-        "calibrate " + good + " --out /tmp/x --validation-ratio 0.9",
-        "calibrate " + good + " --out /tmp/x --linearity-factor 0.5",
-        "calibrate " + good + " --out /tmp/x --linearity-factor -1",
-        "calibrate " + good + " --out /tmp/x --tolerance-window -1",
-        "calibrate " + good + " --out /tmp/x --tangent-handover -1",
-        "calibrate " + good + " --out /tmp/x --tangent-handover x",
-        "calibrate " + good + " --out /tmp/x --multistart-spread -0.1",
-        "calibrate " + good + " --out /tmp/x --multistart-spread 11",
-        "calibrate " + good + " --out /tmp/x --multistart-spread wide",
-        "doe " + good + " --out /tmp/x --rest -1"}) {
+       {"simulate " + good + " --out " + NoOut() + " --rest -1", "simulate " + good + " --out " + NoOut() + " --rest abc",
+        "calibrate " + good + " --out " + NoOut() + " --rest -1",
+        "calibrate " + good + " --out " + NoOut() + " --covariance-step 2",
+        "calibrate " + good + " --out " + NoOut() + " --extra-starts -1",
+        "calibrate " + good + " --out " + NoOut() + " --extra-start-ratio 0.5",
+        "calibrate " + good + " --out " + NoOut() + " --validation-ratio 0.9",
+        "calibrate " + good + " --out " + NoOut() + " --linearity-factor 0.5",
+        "calibrate " + good + " --out " + NoOut() + " --linearity-factor -1",
+        "calibrate " + good + " --out " + NoOut() + " --tolerance-window -1",
+        "calibrate " + good + " --out " + NoOut() + " --tangent-handover -1",
+        "calibrate " + good + " --out " + NoOut() + " --tangent-handover x",
+        "calibrate " + good + " --out " + NoOut() + " --multistart-spread -0.1",
+        "calibrate " + good + " --out " + NoOut() + " --multistart-spread 11",
+        "calibrate " + good + " --out " + NoOut() + " --multistart-spread wide",
+        "doe " + good + " --out " + NoOut() + " --rest -1"}) {
     const CliRun r = Tessera(bad);
     EXPECT_EQ(r.status, 2) << bad << ": " << r.output;
+    // Refused for that option (not, say, for the --out), before writing.
+    EXPECT_NE(r.output.find(LastOption(bad)), std::string::npos) << bad << ": " << r.output;
+    ExpectNothingWritten(bad);
   }
 }
 
@@ -192,10 +211,15 @@ namespace {
 TEST(CliTest, CalibrateAndDoeRejectBadInput) {
   const std::string good = TempYaml("good.yaml", kGood);
   EXPECT_EQ(Tessera("calibrate " + good).status, 2);                      // no --out
-  EXPECT_EQ(Tessera("calibrate " + good + " --out /tmp/x --jobs 0").status, 2);
-  EXPECT_EQ(Tessera("calibrate " + good + " --out /tmp/x --start nosuchset").status, 2);
-  EXPECT_EQ(Tessera("doe --out /tmp/x").status, 2);                        // no specimen
-  const CliRun r = Tessera("calibrate " + good + " --out /tmp/x --freeze nosuchparameter");
+  const CliRun jobs = Tessera("calibrate " + good + " --out " + NoOut() + " --jobs 0");
+  EXPECT_EQ(jobs.status, 2);
+  EXPECT_NE(jobs.output.find("--jobs"), std::string::npos) << jobs.output;
+  const CliRun start = Tessera("calibrate " + good + " --out " + NoOut() + " --start nosuchset");
+  EXPECT_EQ(start.status, 2);
+  EXPECT_NE(start.output.find("nosuchset"), std::string::npos) << start.output;
+  ExpectNothingWritten("calibrate --jobs 0 / --start nosuchset");
+  EXPECT_EQ(Tessera("doe --out " + NoOut()).status, 2);                        // no specimen
+  const CliRun r = Tessera("calibrate " + good + " --out " + NoOut() + " --freeze nosuchparameter");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.output.find("nosuchparameter"), std::string::npos);
 }
@@ -248,14 +272,14 @@ TEST(CliTest, EffectsSwitchedOnInTheModelAreRecordedAndBadOnesAreBadInput) {
   EXPECT_NE(text.find("\"viscoelastic_relaxation\""), std::string::npos) << text;
   EXPECT_NE(text.find("\"relaxation_time_s\": 2"), std::string::npos) << text;
   for (const std::string& bad :
-       {"simulate " + good + " --out /tmp/x --effect grip_slipp",
-        "simulate " + good + " --out /tmp/x --effect viscoelastic_relaxation:relaxation_time=2",
-        "simulate " + good + " --out /tmp/x --effect viscoelastic_relaxation:relaxation_time_s=0",
-        "simulate " + good + " --out /tmp/x --effect viscoelastic_relaxation:stiffness_ratio=x",
-        "simulate " + good + " --out /tmp/x --effect viscoelastic_relaxation --effect viscoelastic_relaxation",
-        "calibrate " + good + " --out /tmp/x --effect nosuch",
-        "calibrate " + good + " --out /tmp/x --jacobian tangent --effect viscoelastic_relaxation:stiffness_ratio=0.3",
-        "doe " + good + " --out /tmp/x --effect tester_control_error:tau_s=1"}) {
+       {"simulate " + good + " --out " + NoOut() + " --effect grip_slipp",
+        "simulate " + good + " --out " + NoOut() + " --effect viscoelastic_relaxation:relaxation_time=2",
+        "simulate " + good + " --out " + NoOut() + " --effect viscoelastic_relaxation:relaxation_time_s=0",
+        "simulate " + good + " --out " + NoOut() + " --effect viscoelastic_relaxation:stiffness_ratio=x",
+        "simulate " + good + " --out " + NoOut() + " --effect viscoelastic_relaxation --effect viscoelastic_relaxation",
+        "calibrate " + good + " --out " + NoOut() + " --effect nosuch",
+        "calibrate " + good + " --out " + NoOut() + " --jacobian tangent --effect viscoelastic_relaxation:stiffness_ratio=0.3",
+        "doe " + good + " --out " + NoOut() + " --effect tester_control_error:tau_s=1"}) {
     const CliRun b = Tessera(bad);
     EXPECT_EQ(b.status, 2) << bad << ": " << b.output;
     EXPECT_NE(b.output.find("effect"), std::string::npos) << bad << ": " << b.output;
@@ -281,9 +305,9 @@ TEST(CliTest, FoldFrictionIsRecordedAndOnlyOnOrOff) {
     EXPECT_NE(text.find(expected), std::string::npos) << text;
   }
   for (const std::string& bad :
-       {"simulate " + good + " --out /tmp/x --fold-friction yes",
-        "calibrate " + good + " --out /tmp/x --fold-friction 1",
-        "doe " + good + " --out /tmp/x --fold-friction"}) {
+       {"simulate " + good + " --out " + NoOut() + " --fold-friction yes",
+        "calibrate " + good + " --out " + NoOut() + " --fold-friction 1",
+        "doe " + good + " --out " + NoOut() + " --fold-friction"}) {
     const CliRun b = Tessera(bad);
     EXPECT_EQ(b.status, 2) << bad << ": " << b.output;
     EXPECT_NE(b.output.find("fold-friction"), std::string::npos) << bad << ": " << b.output;
@@ -294,8 +318,8 @@ TEST(CliTest, FreezeBoundsIsOnlyOnOrOff) {
   // --freeze-bounds (calibrate): on or off; anything else is bad input,
   // named in the message, before any fit runs.
   const std::string good = TempYaml("good.yaml", kGood);
-  for (const std::string& bad : {"calibrate " + good + " --out /tmp/x --freeze-bounds yes",
-                                 "calibrate " + good + " --out /tmp/x --freeze-bounds"}) {
+  for (const std::string& bad : {"calibrate " + good + " --out " + NoOut() + " --freeze-bounds yes",
+                                 "calibrate " + good + " --out " + NoOut() + " --freeze-bounds"}) {
     const CliRun b = Tessera(bad);
     EXPECT_EQ(b.status, 2) << bad << ": " << b.output;
     EXPECT_NE(b.output.find("freeze-bounds"), std::string::npos) << bad << ": " << b.output;
@@ -313,9 +337,9 @@ TEST(CliTest, TimeStepsAndRestOutsideTheRigsRangeAreBadInput) {
   // RigOptions::IsValid: steps in [1e-5, 0.1] s (1e-12 had crashed simulate).
   const std::string good = TempYaml("good.yaml", kGood);
   for (const std::string& bad :
-       {"simulate " + good + " --out /tmp/x --time-step 1e-12", "simulate " + good + " --out /tmp/x --time-step 1e-300",
-        "simulate " + good + " --out /tmp/x --time-step 0.2", "calibrate " + good + " --out /tmp/x --time-step 1e-6",
-        "doe " + good + " --out /tmp/x --time-step 1", "simulate " + good + " --out /tmp/x --rest 601"}) {
+       {"simulate " + good + " --out " + NoOut() + " --time-step 1e-12", "simulate " + good + " --out " + NoOut() + " --time-step 1e-300",
+        "simulate " + good + " --out " + NoOut() + " --time-step 0.2", "calibrate " + good + " --out " + NoOut() + " --time-step 1e-6",
+        "doe " + good + " --out " + NoOut() + " --time-step 1", "simulate " + good + " --out " + NoOut() + " --rest 601"}) {
     const CliRun r = Tessera(bad);
     EXPECT_EQ(r.status, 2) << bad << ": " << r.output;
     EXPECT_NE(r.output.find("must be a number in"), std::string::npos) << bad << ": " << r.output;
@@ -325,16 +349,19 @@ TEST(CliTest, TimeStepsAndRestOutsideTheRigsRangeAreBadInput) {
 TEST(CliTest, WholeNumberOptionsRejectFractionsAndNoOptionTakesAnEmptyValue) {
   const std::string good = TempYaml("good.yaml", kGood);
   for (const std::string& bad :
-       {"calibrate " + good + " --out /tmp/x --jobs 1.5", "calibrate " + good + " --out /tmp/x --max-iterations 2.5",
-        "calibrate " + good + " --out /tmp/x --multistart 1.9", "calibrate " + good + " --out /tmp/x --seed 2.7",
-        "calibrate " + good + " --out /tmp/x --seed -1", "calibrate " + good + " --out /tmp/x --seed ' -5'",
-        "calibrate " + good + " --out /tmp/x --jobs ' 2'", "doe " + good + " --out /tmp/x --max-rounds 1e3",
+       {"calibrate " + good + " --out " + NoOut() + " --jobs 1.5", "calibrate " + good + " --out " + NoOut() + " --max-iterations 2.5",
+        "calibrate " + good + " --out " + NoOut() + " --multistart 1.9", "calibrate " + good + " --out " + NoOut() + " --seed 2.7",
+        "calibrate " + good + " --out " + NoOut() + " --seed -1", "calibrate " + good + " --out " + NoOut() + " --seed ' -5'",
+        "calibrate " + good + " --out " + NoOut() + " --jobs ' 2'", "doe " + good + " --out " + NoOut() + " --max-rounds 1e3",
         // A coarse pass's step (factor x 20 ms) above the rig's 0.1 s.
-        "calibrate " + good + " --out /tmp/x --coarse-factor 6",
-        "simulate " + good + " --out /tmp/x --trial ''", "simulate " + good + " --out ''",
-        "calibrate " + good + " --out /tmp/x --freeze ''"}) {
+        "calibrate " + good + " --out " + NoOut() + " --coarse-factor 6",
+        "simulate " + good + " --out " + NoOut() + " --trial ''", "simulate " + good + " --out ''",
+        "calibrate " + good + " --out " + NoOut() + " --freeze ''"}) {
     const CliRun r = Tessera(bad);
     EXPECT_EQ(r.status, 2) << bad << ": " << r.output;
+    // Refused for that option (not, say, for the --out), before writing.
+    EXPECT_NE(r.output.find(LastOption(bad)), std::string::npos) << bad << ": " << r.output;
+    ExpectNothingWritten(bad);
   }
   // A seed is any 64-bit integer (the manifests' noise seeds included): the
   // largest is taken as it is, with every digit. kGood has no fit trial, so
@@ -342,7 +369,7 @@ TEST(CliTest, WholeNumberOptionsRejectFractionsAndNoOptionTakesAnEmptyValue) {
   const CliRun big = Tessera("calibrate " + good + " --out " + (ScratchFolder() / "seed").string() +
                              " --seed 18446744073709551615");
   EXPECT_EQ(big.status, 0) << big.output;
-  EXPECT_EQ(Tessera("calibrate " + good + " --out /tmp/x --seed 18446744073709551616").status, 2);
+  EXPECT_EQ(Tessera("calibrate " + good + " --out " + NoOut() + " --seed 18446744073709551616").status, 2);
 }
 
 TEST(CliTest, OutMustBeAFolderAndInputsMustBeFiles) {
@@ -357,7 +384,7 @@ TEST(CliTest, OutMustBeAFolderAndInputsMustBeFiles) {
   const CliRun truth = Tessera("synthesize " + ScratchFolder().string() + " --out " + (ScratchFolder() / "s").string());
   EXPECT_EQ(truth.status, 2) << truth.output;
   EXPECT_NE(truth.output.find("is a directory"), std::string::npos) << truth.output;
-  const CliRun options = Tessera("calibrate " + good + " --out /tmp/x --options-from " + ScratchFolder().string());
+  const CliRun options = Tessera("calibrate " + good + " --out " + NoOut() + " --options-from " + ScratchFolder().string());
   EXPECT_EQ(options.status, 2) << options.output;
   EXPECT_NE(options.output.find("is a directory"), std::string::npos) << options.output;
 }

@@ -291,6 +291,26 @@ TEST(ImplicitForceSolver, EqualAndOppositeRowsGiveActionEqualsReaction) {
   const std::vector<SolverVector6> w = ImplicitForceSolver::SoftWrenches(bodies, {c}, s);
   EXPECT_LT((w[0] + w[1]).norm(), 1e-14 * w[0].norm());
   EXPECT_GT(w[0].norm(), 0.0);
+  // The above holds for any lambda (w_b = J_b^T lambda = -w_a); the solve
+  // itself: the coupling's forces cancel in the total linear momentum, so
+  //     m_0 (v_0 - v0_0) + m_1 (v_1 - v0_1) = h (f_0 + f_1)
+  // (f the external forces), whatever the coupling did; and the velocities
+  // are the dense system's.
+  Eigen::Vector3d dp = Eigen::Vector3d::Zero(), impulse = Eigen::Vector3d::Zero();
+  for (int i = 0; i < 2; ++i) {
+    dp += bodies[i].mass * (s.u[i].head<3>() - bodies[i].u0.head<3>());
+    impulse += 0.01 * bodies[i].wrench.head<3>();
+  }
+  // Rounding of the solve: the step matrix's entries span M ~ 1e-5 kg to
+  // h (h K + C) ~ 1 (condition ~ 1e5), so ~1e-11 relative; measured below
+  // 1e-13 of the impulse.
+  constexpr double kMomentumTolerance = 1e-9;
+  EXPECT_LT((dp - impulse).norm(), kMomentumTolerance * impulse.norm()) << dp.transpose() << " / " << impulse.transpose();
+  EXPECT_GT((s.u[0] - bodies[0].u0).head<3>().norm(), 0.0);
+  const Dense d = DenseSolve(0.01, bodies, {c}, {});
+  for (int i = 0; i < 2; ++i)
+    EXPECT_LT((s.u[i] - d.u.segment<6>(6 * i)).norm(), kDenseTolerance * std::max(1e-3, d.u.segment<6>(6 * i).norm()))
+        << "body " << i;
 }
 
 TEST(ImplicitForceSolver, IndefiniteCouplingIsAStatusNotAnException) {

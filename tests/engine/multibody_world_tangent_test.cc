@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -154,7 +155,7 @@ TEST(MultibodyWorldTangentTest, PoseTangentsMatchCentralDifferencesOfWholeRuns) 
   // 4 % of the column's scale (x_l, whose elements cross the toe), 1-3 % on
   // the others.
   constexpr double kTangentTolerance = 5e-2;  // relative to the column's largest entry
-  int compared = 0;
+  std::vector<int> felt;  // columns whose response is above the floor
   for (int c = 0; c < FieldElementParameters::kCount + 1; ++c) {
     const double value = ParameterValue(p, c);
     const double delta = kRelativeStep * value;
@@ -165,8 +166,10 @@ TEST(MultibodyWorldTangentTest, PoseTangentsMatchCentralDifferencesOfWholeRuns) 
     const Eigen::Vector3d fd_contact = (plus.p_contact_body - minus.p_contact_body) / (2 * delta);
     // Scale: the response to a 1 % change of the parameter, against a
     // floor of 1 nm per 1 % (columns the chain hardly feels).
-    const double scale = std::max({fd_tip.cwiseAbs().maxCoeff(), fd_contact.cwiseAbs().maxCoeff(),
-                                   1e-9 / (0.01 * value)});
+    const double response = std::max(fd_tip.cwiseAbs().maxCoeff(), fd_contact.cwiseAbs().maxCoeff());
+    const double floor = 1e-9 / (0.01 * value);
+    const double scale = std::max(response, floor);
+    if (response > floor) felt.push_back(c);
     const Eigen::Vector3d t_tip = base.tangent_tip.col(c).head<3>();
     const Eigen::Vector3d t_contact = base.tangent_contact_body.col(c).head<3>();
     EXPECT_LT((t_tip - fd_tip).cwiseAbs().maxCoeff(), kTangentTolerance * scale)
@@ -175,9 +178,17 @@ TEST(MultibodyWorldTangentTest, PoseTangentsMatchCentralDifferencesOfWholeRuns) 
     EXPECT_LT((t_contact - fd_contact).cwiseAbs().maxCoeff(), kTangentTolerance * scale)
         << "column " << c << ": tangent " << t_contact.transpose() << " vs differences "
         << fd_contact.transpose();
-    ++compared;
   }
-  EXPECT_EQ(compared, 12);
+  // The columns compared as slopes, not within the floor's allowance: all
+  // but T_theta and T_z (ToArray indices 6 and 8; measured 0.01 and 0.06 x
+  // the floor, the others 2-640 x). The chain is pressed along z, so its
+  // elements bend about y (T_r, felt) and are not twisted about x (T_theta)
+  // or bent in the x-y plane (T_z); a sideways load or twist would make
+  // the vises and the contact switch between sticking and sliding (above).
+  // The three rotational stiffnesses take one path per ToArray index
+  // through the world's tangents; T_z is compared as a slope on a shipped
+  // specimen's rig (VBlockRigTangentTest).
+  EXPECT_EQ(felt, (std::vector<int>{0, 1, 2, 3, 4, 5, 7, 9, 10, 11}));
 }
 
 TEST(MultibodyWorldTangentTest, TangentsNeedTheBandedStepAndStartAtZero) {

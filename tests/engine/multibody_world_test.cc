@@ -81,8 +81,8 @@ struct PullCase {
 // the origin (J), a free body (I) 1 mm away along theta, the element frame
 // at marker_fraction of the way to it; I is pulled along theta by F. Steps
 // to steady state (failing if a step fails) and checks the static solution.
-void CheckPullAlongTheta(const PullCase& c, StepMethod method = StepMethod::kBandedImplicit) {
-  MultibodyWorld world;
+// Builds that world; returns I's index.
+int SetUpPullAlongTheta(MultibodyWorld& world, const PullCase& c, StepMethod method) {
   world.SetStepMethod(method);
   const Eigen::Vector3d theta = Eigen::Vector3d(1, 1, 0).normalized();
   Eigen::Matrix3d R_WE;
@@ -98,8 +98,17 @@ void CheckPullAlongTheta(const PullCase& c, StepMethod method = StepMethod::kBan
   params.t_theta = params.t_r = params.t_z = c.rotational_stiffness;
   // I = the free body, J = the fixed one: q(0) is I's displacement along theta.
   world.AddFieldElement(body, fixed, c.marker_fraction * p0, R_WE, params);
+  world.SetAppliedForce(body, c.force * theta);
+  return body;
+}
+
+void CheckPullAlongTheta(const PullCase& c, StepMethod method = StepMethod::kBandedImplicit) {
+  MultibodyWorld world;
+  const int body = SetUpPullAlongTheta(world, c, method);
+  const Eigen::Vector3d theta = Eigen::Vector3d(1, 1, 0).normalized();
+  const Eigen::Vector3d p0 = MmToM(1.0) * theta;
+  FieldElementParameters params = OnlyKTheta(408e3);  // N/m, as SetUpPullAlongTheta's
   const double F = c.force;
-  world.SetAppliedForce(body, F * theta);
   // Closed form: K_theta x = F  ->  x = F / K_theta (1e-6 m for 0.408 N).
   const double expected = F / params.k_theta;
   // Massless limit of the linearly implicit step: (hK + C) v = F - K x_n,
@@ -128,7 +137,7 @@ TEST_P(MultibodyWorldPullTest, ElementPulledAlongThetaReachesFOverK) {
   CheckPullAlongTheta(GetParam());
 }
 
-// Configurations that are stable (see the DISABLED_ test below for why the
+// Configurations that are stable (see KnownLimitation... below for why the
 // marker position and the rotational stiffness matter):
 //  - the element frame at I's COM: the row through the markers' midpoint has
 //    no lever about I's COM, whatever T;
@@ -167,10 +176,30 @@ INSTANTIATE_TEST_SUITE_P(
 // through the same midpoint with the same start-of-step geometry, passes
 // this case at h = 1 ms but diverges the same way at h = 10 ms: the body
 // leaves at 450 m/s, which a rig's max_speed check reports as unstable.)
-TEST(MultibodyWorldTest, DISABLED_ElementPulledAlongThetaWithTinyRotationalStiffness) {
-  CheckPullAlongTheta(PullCase{"MarkerMidwayTinyT_h1ms", 0.5, 1e-6, 0.408, 1e-3},
-                      StepMethod::kOdeRows);
-  CheckPullAlongTheta(PullCase{"MarkerMidwayTinyT_h10ms", 0.5, 1e-6, 0.408, 1e-2});
+// The limitation, kept live: this test fails (and the case then joins the
+// stable configurations above) when either method stops diverging here.
+TEST(MultibodyWorldTest, KnownLimitationTinyRotationalStiffnessWithMidwayMarkersDiverges) {
+  {
+    // kOdeRows at h = 1 ms: fails at step 25 (within 30).
+    MultibodyWorld world;
+    SetUpPullAlongTheta(world, PullCase{"MarkerMidwayTinyT_h1ms", 0.5, 1e-6, 0.408, 1e-3}, StepMethod::kOdeRows);
+    EXPECT_FALSE(StepN(world, 1e-3, 30));
+  }
+  {
+    // The banded step at h = 10 ms: the body leaves at hundreds of m/s (a
+    // rig's max_speed check, 10 m/s by default, calls it unstable), or a
+    // step fails.
+    MultibodyWorld world;
+    const int body = SetUpPullAlongTheta(world, PullCase{"MarkerMidwayTinyT_h10ms", 0.5, 1e-6, 0.408, 1e-2},
+                                         StepMethod::kBandedImplicit);
+    bool failed = false;
+    for (int i = 0; i < 200 && !failed; ++i) failed = !world.Step(1e-2).ok;
+    EXPECT_TRUE(failed || world.GetBodyState(body).v_WBo_W.norm() > 10.0);
+  }
+  {
+    // The same pull at h = 1 ms with the banded step passes (above).
+    CheckPullAlongTheta(PullCase{"MarkerMidwayTinyT_h1ms", 0.5, 1e-6, 0.408, 1e-3});
+  }
 }
 
 // ---------------------------------------------------------------------------
@@ -674,7 +703,14 @@ TEST(MultibodyWorldStepMethodTest, WithFrictionTheDiskHoldsMoreThanThePyramid) {
   const double slide_free = (frictionless[2] - p0).head<2>().norm();
   EXPECT_LT(slide_banded, slide_free);
   EXPECT_LT(slide_ode, slide_free);
-  EXPECT_NEAR(slide_banded, slide_ode, 0.25 * slide_free);
+  // The friction's effect is slide_free - slide (measured 1.25e-5 m of
+  // 8.67e-5); the two methods' friction agrees to 1.1 % of it (banded
+  // 7.4245e-5 m, ODE 7.4383e-5 m), the disk holding the more. 5 % of the
+  // effect fails a friction off by a twentieth in either method (the old
+  // 25 % of slide_free exceeded the whole effect).
+  constexpr double kFrictionAgreement = 0.05;
+  EXPECT_LT(slide_banded, slide_ode);
+  EXPECT_NEAR(slide_banded, slide_ode, kFrictionAgreement * (slide_free - slide_banded));
 }
 
 // ---------------------------------------------------------------------------
