@@ -111,7 +111,7 @@ bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen:
       const Eigen::VectorXd xf = factor.solve(rf);
       for (int a = 0; a < m; ++a) x(free[a]) = xf(a);
     } else {
-      factor = Eigen::LDLT<Eigen::MatrixXd>();
+      factor.compute(Eigen::MatrixXd(0, 0));  // no free row: an empty, initialised factor
     }
     const Eigen::VectorXd g = S * x - r;
     std::vector<int> violating;

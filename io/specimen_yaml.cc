@@ -703,9 +703,19 @@ TrialDataDescription ReadTrialData(const Context& c, const MapReader& trial) {
     return d;
   }
   const MapReader r(c, node, trial.KeyMark("data"), trial.PathOf("data"),
-                    {"file", "columns", "preprocessing", "drive"});
+                    {"file", "format", "columns", "preprocessing", "drive"});
   if (!r.Has("file")) r.Missing("file");
   d.file = ResolveExistingFile(c, r, "file");
+  if (r.Has("format")) {
+    const MapReader f(c, r.Value("format"), r.KeyMark("format"), r.PathOf("format"),
+                      {"delimiter", "decimal", "preamble_lines"});
+    if (f.Has("delimiter")) d.delimiter = ",;\t"[f.Enum("delimiter", {",", ";", "tab"})];
+    if (f.Has("decimal")) d.decimal = ".,"[f.Enum("decimal", {".", ","})];
+    if (d.decimal == d.delimiter)
+      f.OutOfRange(f.Has("decimal") ? "decimal" : "delimiter",
+                   "a decimal comma needs a delimiter other than ',' (';' or tab)");
+    d.preamble_lines = f.Integer("preamble_lines", 0, 0, 10000);
+  }
   if (r.Has("columns")) {
     const MapReader col(c, r.Value("columns"), r.KeyMark("columns"), r.PathOf("columns"),
                         {"time", "time_unit", "displacement", "displacement_unit", "load", "load_unit",

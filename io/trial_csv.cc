@@ -125,11 +125,22 @@ double TrialUnitToSi(const std::string& quantity, const std::string& unit) {
 }
 
 TrialCsv ParseTrialCsv(std::istream& in, const std::string& name, const TrialColumns& columns) {
+  if (columns.delimiter != ',' && columns.delimiter != ';' && columns.delimiter != '\t')
+    throw std::invalid_argument("ParseTrialCsv: the delimiter must be ',', ';' or tab");
+  if (columns.decimal != '.' && columns.decimal != ',')
+    throw std::invalid_argument("ParseTrialCsv: the decimal mark must be '.' or ','");
+  if (columns.decimal == columns.delimiter)
+    throw std::invalid_argument("ParseTrialCsv: a decimal comma needs a delimiter other than ','");
   TrialCsv result;
   std::string line;
   std::size_t line_no = 0;
   std::size_t header_line = 0;
 
+  // The tester's preamble, kept as it is.
+  while (line_no < columns.preamble_lines && std::getline(in, line)) {
+    ++line_no;
+    result.metadata_lines.push_back(Trim(line));
+  }
   // Comment lines and the header.
   while (std::getline(in, line)) {
     ++line_no;
@@ -204,8 +215,14 @@ TrialCsv ParseTrialCsv(std::istream& in, const std::string& name, const TrialCol
         throw TrialFileError(name, row, line_no, s.name, "empty cell");
       }
       const std::string& cell = cells[s.index];
-      const char* first = cell.data();
-      const char* last = cell.data() + cell.size();
+      std::string dotted;  // the cell with its decimal comma as a point
+      if (columns.decimal == ',') {
+        dotted = cell;
+        std::replace(dotted.begin(), dotted.end(), ',', '.');
+      }
+      const std::string& number = columns.decimal == ',' ? dotted : cell;
+      const char* first = number.data();
+      const char* last = number.data() + number.size();
       if (*first == '+') ++first;
       double v = 0.0;
       const auto res = std::from_chars(first, last, v);
@@ -213,7 +230,18 @@ TrialCsv ParseTrialCsv(std::istream& in, const std::string& name, const TrialCol
         throw TrialFileError(name, row, line_no, s.name, "value '" + cell + "' out of range");
       }
       if (res.ec != std::errc() || res.ptr != last) {
-        throw TrialFileError(name, row, line_no, s.name, "non-numeric cell '" + cell + "'");
+        // A number written with a decimal comma, read with the point.
+        std::string hint;
+        if (columns.decimal == '.' && cell.find(',') != std::string::npos) {
+          std::string d = cell;
+          std::replace(d.begin(), d.end(), ',', '.');
+          double x = 0.0;
+          const char* b = d.data() + (d[0] == '+' ? 1 : 0);
+          const auto dr = std::from_chars(b, d.data() + d.size(), x);
+          if (dr.ec == std::errc() && dr.ptr == d.data() + d.size())
+            hint = " (a decimal comma? set the data's format.decimal to ',')";
+        }
+        throw TrialFileError(name, row, line_no, s.name, "non-numeric cell '" + cell + "'" + hint);
       }
       if (!std::isfinite(v)) {
         throw TrialFileError(name, row, line_no, s.name, "NaN or infinite value '" + cell + "'");

@@ -3,11 +3,17 @@
 // RawTrial in SI, and a deterministic writer.
 //
 // Reader format:
+//   - optionally, a tester's preamble: the first preamble_lines physical
+//     lines, whatever they hold, returned as metadata lines (trimmed);
 //   - optional comment lines starting with '#' before the header (synthetic
 //     files carry '# synthetic: true' there); returned as metadata lines with
 //     the '#' and one following space removed;
-//   - a header row naming the columns (row 1), delimiter ',' by default; cells
-//     may be wrapped in double quotes and are trimmed of blanks; CRLF is fine;
+//   - a header row naming the columns (row 1), delimiter ',' by default (';'
+//     and tab too); cells may be wrapped in double quotes and are trimmed of
+//     blanks; CRLF is fine;
+//   - numbers with the decimal point '.' by default, or a decimal comma
+//     (decimal ',', with a delimiter other than ','), as European exports
+//     write them;
 //   - one row per sample (rows 2, 3, ...); blank lines are skipped but still
 //     counted, so "row k" is the k-th line from the header on;
 //   - '#' lines after the header are errors (no silent data skipping).
@@ -59,7 +65,9 @@ struct TrialColumns {
   std::string load_unit = "N";
   std::string command;  // empty: no command column
   std::string command_unit;
-  char delimiter = ',';
+  char delimiter = ',';           // ',', ';' or '\t'
+  char decimal = '.';             // '.' or ',' (then delimiter != ',')
+  std::size_t preamble_lines = 0; // physical lines before the comments and header
 };
 
 struct TrialCsv {
@@ -72,7 +80,8 @@ struct TrialCsv {
 inline constexpr double kTrialCsvMaxStepOverMedian = 1.5;
 
 // Reads `path`. Throws TrialFileError (also if the file cannot be opened or
-// has no header or no data rows).
+// has no header or no data rows), std::invalid_argument for a delimiter or
+// decimal mark outside those above or both ','.
 TrialCsv ReadTrialCsv(const std::string& path, const TrialColumns& columns = {});
 
 // Same, from a stream; `name` is used as the file in error messages.
@@ -90,8 +99,10 @@ double TrialUnitToSi(const std::string& quantity, const std::string& unit);
 // the column's unit and printed with "%.9g" (C locale), "\n" line ends; so the
 // same input always gives byte-identical files. The command column is written
 // iff trial.command is non-empty (named columns.command, or "command" if that
-// is empty). Throws std::invalid_argument for size mismatches, non-finite
-// values, comment lines containing a newline, or unknown units, and
+// is empty); columns' delimiter is used, its decimal mark and preamble are
+// not (the writer always writes '.', no preamble). Throws
+// std::invalid_argument for size mismatches, non-finite values, comment
+// lines containing a newline, or unknown units, and
 // std::runtime_error if the file cannot be written or renamed.
 void WriteTrialCsv(const std::string& path, const RawTrial& trial,
                    const std::vector<std::string>& comment_lines = {},

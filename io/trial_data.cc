@@ -18,6 +18,9 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
   columns.load_unit = d.load_unit;
   columns.command = d.command_column;
   columns.command_unit = d.command_unit;
+  columns.delimiter = d.delimiter;
+  columns.decimal = d.decimal;
+  columns.preamble_lines = static_cast<std::size_t>(d.preamble_lines);
   const TrialCsv csv = ReadTrialCsv(d.file, columns);
   PreprocessingOptions o;
   o.filter_enabled = d.filter;

@@ -145,7 +145,9 @@ TEST(DesignOfExperimentsDesign, CcdCubesAreResolutionVOrthogonalFractions) {
     // model is estimable.
     for (const std::vector<int>& w : DefiningRelation(d))
       EXPECT_TRUE(ProductColumn(d.matrix, w).isApprox(Eigen::VectorXd::Ones(d.runs)));
-    if (k > 5) EXPECT_GE(d.resolution, 5);
+    if (k > 5) {
+      EXPECT_GE(d.resolution, 5);
+    }
     // Directly: the columns of the two-factor interactions are orthogonal to
     // each other and to the main effects.
     Eigen::MatrixXd x(d.runs, k + k * (k - 1) / 2);

@@ -753,8 +753,12 @@ TEST_F(FitBoundActiveSetTest, AParameterOnABoundIsUndetermined) {
     if (specs[i].frozen) continue;
     const bool has = reason(specs[i].name).find("at bound") != std::string::npos;
     EXPECT_EQ(has, static_cast<bool>(s.at_bound[i])) << specs[i].name << ": " << reason(specs[i].name);
-    if (specs[i].name == "k_theta") EXPECT_TRUE(has);
-    if (specs[i].name == "t_z") EXPECT_FALSE(has);
+    if (specs[i].name == "k_theta") {
+      EXPECT_TRUE(has);
+    }
+    if (specs[i].name == "t_z") {
+      EXPECT_FALSE(has);
+    }
   }
 }
 

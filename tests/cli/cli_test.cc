@@ -1,5 +1,6 @@
 // The tessera program's exit status and messages: 0 success, 2 bad input
 // (with file, line and key), 1 a failed run.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -389,21 +390,27 @@ TEST(CliTest, OutMustBeAFolderAndInputsMustBeFiles) {
   EXPECT_NE(options.output.find("is a directory"), std::string::npos) << options.output;
 }
 
+// A ramp recording (100 Hz, 0.5 s, times written in decimal) at
+// dir/data/t.csv, and a specimen whose validation trial "t" reads it with
+// the given preprocessing mapping.
+void WriteRampRecording(const std::filesystem::path& dir) {
+  std::filesystem::create_directories(dir / "data");
+  std::ofstream csv(dir / "data" / "t.csv");
+  csv << "# synthetic: true\ntime_s,displacement_mm,load_N\n";
+  for (int i = 0; i <= 50; ++i) csv << 0.01 * i << ",0," << 0.1 + 10.0 * 0.01 * i << "\n";
+}
+std::string RampSpecimenYaml(const std::string& preprocessing) {
+  return "schema_version: 1\nspecimen: cli\nknee: T\nside: lateral\ngeometry:\n  parametric: {}\n"
+         "segmentation:\n  cell_angle_deg: 30\ntrials:\n  - name: t\n    role: validate\n"
+         "    load: {shape: ramp, rate_N_per_s: 10, preload_N: 0.1, force_max_N: 0, duration_s: 0.5}\n"
+         "    data: {file: data/t.csv, preprocessing: " + preprocessing + "}\n";
+}
+
 TEST(CliTest, SimulateNeverOverwritesItsInputsOrItsOwnOutputs) {
   const auto dir = ScratchFolder() / "clobber";
-  std::filesystem::create_directories(dir / "data");
-  // A ramp recording (100 Hz, 0.5 s) the trial reads.
-  {
-    std::ofstream csv(dir / "data" / "t.csv");
-    csv << "# synthetic: true\ntime_s,displacement_mm,load_N\n";
-    for (int i = 0; i <= 50; ++i) csv << 0.01 * i << ",0," << 0.1 + 10.0 * 0.01 * i << "\n";
-  }
+  WriteRampRecording(dir);
   const std::string recording = ReadText(dir / "data" / "t.csv");
-  const std::string yaml_text =
-      "schema_version: 1\nspecimen: cli\nknee: T\nside: lateral\ngeometry:\n  parametric: {}\n"
-      "segmentation:\n  cell_angle_deg: 30\ntrials:\n  - name: t\n    role: validate\n"
-      "    load: {shape: ramp, rate_N_per_s: 10, preload_N: 0.1, force_max_N: 0, duration_s: 0.5}\n"
-      "    data: {file: data/t.csv, preprocessing: {trim: false}}\n";
+  const std::string yaml_text = RampSpecimenYaml("{trim: false}");
   std::ofstream(dir / "s.yaml") << yaml_text;
   // The trial itself runs (so the refusals below are for their outputs alone).
   const CliRun fine = Tessera("simulate " + (dir / "s.yaml").string() + " --out " + (dir / "ok").string());
@@ -427,18 +434,9 @@ TEST(CliTest, ACutoffAtTheDatasNyquistFrequencyIsBadInput) {
   // under 0.01 s, so fs/2 a little over 50 Hz, and a cutoff of 50 Hz had
   // passed the filter's check (0 < fc < fs/2).
   const auto dir = ScratchFolder() / "nyquist";
-  std::filesystem::create_directories(dir / "data");
-  {
-    std::ofstream csv(dir / "data" / "t.csv");
-    csv << "# synthetic: true\ntime_s,displacement_mm,load_N\n";
-    for (int i = 0; i <= 50; ++i) csv << 0.01 * i << ",0," << 0.1 + 10.0 * 0.01 * i << "\n";
-  }
+  WriteRampRecording(dir);
   auto run = [&](const std::string& cutoff) {
-    std::ofstream(dir / "s.yaml")
-        << "schema_version: 1\nspecimen: cli\nknee: T\nside: lateral\ngeometry:\n  parametric: {}\n"
-           "segmentation:\n  cell_angle_deg: 30\ntrials:\n  - name: t\n    role: validate\n"
-           "    load: {shape: ramp, rate_N_per_s: 10, preload_N: 0.1, force_max_N: 0, duration_s: 0.5}\n"
-           "    data: {file: data/t.csv, preprocessing: {trim: false, cutoff_Hz: " + cutoff + "}}\n";
+    std::ofstream(dir / "s.yaml") << RampSpecimenYaml("{trim: false, cutoff_Hz: " + cutoff + "}");
     return Tessera("simulate " + (dir / "s.yaml").string() + " --out " + (dir / ("o" + cutoff)).string());
   };
   const CliRun at = run("50");
@@ -446,6 +444,48 @@ TEST(CliTest, ACutoffAtTheDatasNyquistFrequencyIsBadInput) {
   EXPECT_NE(at.output.find("t.csv: preprocessing (preprocessing.cutoff_Hz"), std::string::npos) << at.output;
   EXPECT_NE(at.output.find("cutoff must satisfy 0 < fc < fs/2"), std::string::npos) << at.output;
   EXPECT_EQ(run("40").status, 0);
+}
+
+TEST(CliTest, ATestersExportWithAPreambleSemicolonsAndDecimalCommasReadsAsTheSameData) {
+  // The ramp recording of WriteRampRecording, written as a European
+  // tester would (two preamble lines, ';', decimal commas): simulate reads
+  // the same data, so its output (measured column included) is the same.
+  const auto dir = ScratchFolder() / "format";
+  WriteRampRecording(dir);
+  {
+    std::ifstream in(dir / "data" / "t.csv");
+    std::ofstream eu(dir / "data" / "eu.csv");
+    eu << "ElectroForce WinTest export\nSpecimen: cli\n";
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line[0] != '#') {
+        std::replace(line.begin(), line.end(), ',', ';');
+        std::replace(line.begin(), line.end(), '.', ',');
+      }
+      eu << line << "\n";
+    }
+  }
+  const std::string dot = RampSpecimenYaml("{trim: false}");
+  std::string comma = dot;
+  const std::string file = "data: {file: data/t.csv,";
+  comma.replace(comma.find(file), file.size(),
+                "data: {file: data/eu.csv, format: {delimiter: \";\", decimal: \",\", preamble_lines: 2},");
+  std::ofstream(dir / "dot.yaml") << dot;
+  std::ofstream(dir / "comma.yaml") << comma;
+  const CliRun a = Tessera("simulate " + (dir / "dot.yaml").string() + " --out " + (dir / "a").string());
+  const CliRun b = Tessera("simulate " + (dir / "comma.yaml").string() + " --out " + (dir / "b").string());
+  ASSERT_EQ(a.status, 0) << a.output;
+  ASSERT_EQ(b.status, 0) << b.output;
+  EXPECT_EQ(ReadText(dir / "a" / "t.csv"), ReadText(dir / "b" / "t.csv"));
+  EXPECT_NE(ReadText(dir / "a" / "t.csv").find("measured_displacement_mm"), std::string::npos);
+  // A decimal comma with the ',' delimiter cannot be read: bad input at the key.
+  std::string both = dot;
+  both.replace(both.find(file), file.size(), "data: {file: data/t.csv, format: {decimal: \",\"},");
+  std::ofstream(dir / "both.yaml") << both;
+  const CliRun c = Tessera("simulate " + (dir / "both.yaml").string() + " --out " + NoOut());
+  EXPECT_EQ(c.status, 2) << c.output;
+  EXPECT_NE(c.output.find("key 'trials[0].data.format.decimal': out of range"), std::string::npos) << c.output;
+  ExpectNothingWritten("format: {decimal: ','}");
 }
 
 TEST(CliTest, SynthesizeNeverOverwritesItsInputsOrAnotherTruthsOutputs) {

@@ -632,8 +632,9 @@ TEST(ImplicitForceSolver, FoldedRowsTangentIsTheHardRowsTangent) {
               kDenseTolerance * std::max(1.0, dla.row(k).cwiseAbs().maxCoeff()))
         << "row " << k;
     const HardRow& r = folded.rows[k];
-    if (r.fold && (sb.lambda_hard[k] == r.lo || sb.lambda_hard[k] == r.hi))
+    if (r.fold && (sb.lambda_hard[k] == r.lo || sb.lambda_hard[k] == r.hi)) {
       EXPECT_EQ(dlb.row(k), dbound.row(k)) << "row " << k;
+    }
   }
 }
 

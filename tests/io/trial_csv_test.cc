@@ -107,6 +107,60 @@ TEST_F(TrialCsvFile, ReadsTesterExportWithMetadataAndConvertsUnits) {
   EXPECT_DOUBLE_EQ(t.trial.command[2], 3e-3);
 }
 
+// A European tester's export: a preamble of unmarked lines, ';' between
+// cells and decimal commas; and a tab-separated one.
+TEST_F(TrialCsvFile, ReadsAPreambleSemicolonsDecimalCommasAndTabs) {
+  const std::string path = Write("eu.csv",
+                                 "ElectroForce export\r\n"
+                                 "Specimen; 11L; medial\r\n"
+                                 "\r\n"
+                                 "# synthetic: true\r\n"
+                                 "Time;Disp;Load\r\n"
+                                 "0;0,5;10\r\n"
+                                 "0,01;  0,75 ;+12,5\r\n"
+                                 "0,02;1e0;-3,25\r\n");
+  TrialColumns c = Elf();
+  c.delimiter = ';';
+  c.decimal = ',';
+  c.preamble_lines = 3;
+  const TrialCsv t = ReadTrialCsv(path, c);
+  // The preamble's lines as they are (trimmed), then the comment's.
+  ASSERT_EQ(t.metadata_lines.size(), 4u);
+  EXPECT_EQ(t.metadata_lines[0], "ElectroForce export");
+  EXPECT_EQ(t.metadata_lines[1], "Specimen; 11L; medial");
+  EXPECT_EQ(t.metadata_lines[2], "");
+  EXPECT_EQ(t.metadata_lines[3], "synthetic: true");
+  ASSERT_EQ(t.trial.time_s.size(), 3u);
+  EXPECT_DOUBLE_EQ(t.trial.time_s[1], 0.01);
+  EXPECT_DOUBLE_EQ(t.trial.displacement_m[1], 0.75e-3);
+  EXPECT_DOUBLE_EQ(t.trial.displacement_m[2], 1e-3);
+  EXPECT_DOUBLE_EQ(t.trial.load_N[1], 12.5);
+  EXPECT_DOUBLE_EQ(t.trial.load_N[2], -3.25);
+  // Rows still count from the header: the preamble does not shift them.
+  c.preamble_lines = 1;
+  ExpectError("ElectroForce export\nTime;Disp;Load\n0;1;2\n0,01;x;2\n", 3, "Disp", "non-numeric", c);
+
+  TrialColumns tab = Elf();
+  tab.delimiter = '\t';
+  const TrialCsv u = ReadTrialCsv(Write("tab.csv", "Time\tDisp\tLoad\n0\t0.5\t10\n0.01\t0.75\t12.5\n"), tab);
+  ASSERT_EQ(u.trial.load_N.size(), 2u);
+  EXPECT_DOUBLE_EQ(u.trial.load_N[1], 12.5);
+
+  // Decimal commas read with the point: the message says what to set.
+  TrialColumns semi = Elf();
+  semi.delimiter = ';';
+  ExpectError("Time;Disp;Load\n0;1;2\n0.01;0,75;2\n", 3, "Disp", "(a decimal comma? set the data's format.decimal to ',')",
+              semi);
+  ExpectError("Time;Disp;Load\n0;1;2\n0.01;a,b;2\n", 3, "Disp", "non-numeric cell 'a,b'", semi);
+  // A decimal comma needs another delimiter; marks other than these are refused.
+  TrialColumns both = Elf();
+  both.decimal = ',';
+  EXPECT_THROW(ReadTrialCsv(path, both), std::invalid_argument);
+  TrialColumns pipe = Elf();
+  pipe.delimiter = '|';
+  EXPECT_THROW(ReadTrialCsv(path, pipe), std::invalid_argument);
+}
+
 TEST_F(TrialCsvFile, OtherUnits) {
   // 250 ms = 0.25 s; 2000 um = 2 mm = 2e-3 m; 1.5 kN = 1500 N;
   // 1 lbf = 0.45359237 kg * 9.80665 m/s^2 = 4.4482216152605 N.
