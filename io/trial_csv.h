@@ -2,7 +2,7 @@
 // CSV exports of tester trials (e.g. Bose ElectroForce WinTest), read into a
 // RawTrial in SI, and a deterministic writer.
 //
-// Reader format:
+// Reader format (a UTF-8 byte-order mark at the start is skipped):
 //   - optionally, a tester's preamble: the first preamble_lines physical
 //     lines, whatever they hold, returned as metadata lines (trimmed);
 //   - optional comment lines starting with '#' before the header (synthetic

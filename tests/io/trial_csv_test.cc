@@ -161,6 +161,23 @@ TEST_F(TrialCsvFile, ReadsAPreambleSemicolonsDecimalCommasAndTabs) {
   EXPECT_THROW(ReadTrialCsv(path, pipe), std::invalid_argument);
 }
 
+// Excel and other Windows tools start a UTF-8 file with a byte-order mark:
+// it is not part of the first column's name.
+TEST_F(TrialCsvFile, AByteOrderMarkIsNotPartOfTheHeader) {
+  const TrialCsv t = ReadTrialCsv(Write("bom.csv", "\xEF\xBB\xBFTime,Disp,Load\n0,0.5,10\n0.01,0.75,12.5\n"), Elf());
+  EXPECT_EQ(t.header[0], "Time");
+  ASSERT_EQ(t.trial.load_N.size(), 2u);
+  // Before a comment line, and before a preamble, too.
+  TrialColumns c = Elf();
+  c.preamble_lines = 1;
+  const TrialCsv u =
+      ReadTrialCsv(Write("bom2.csv", "\xEF\xBB\xBF" "Export\n# c\nTime,Disp,Load\n0,0.5,10\n0.01,0.75,12.5\n"), c);
+  EXPECT_EQ(u.metadata_lines[0], "Export");
+  EXPECT_EQ(u.metadata_lines[1], "c");
+  // A first byte 0xEF that does not start a mark is read as it is.
+  ExpectError("\xEFx,Disp,Load\n0,1,2\n", 1, "Time", "missing time column", Elf());
+}
+
 TEST_F(TrialCsvFile, OtherUnits) {
   // 250 ms = 0.25 s; 2000 um = 2 mm = 2e-3 m; 1.5 kN = 1500 N;
   // 1 lbf = 0.45359237 kg * 9.80665 m/s^2 = 4.4482216152605 N.
