@@ -1,9 +1,10 @@
 #pragma once
 // Triangle surface meshes and their mass properties.
 //
-// Frames and units: vertices are points in metres, in whatever frame F the
-// producer states (written p_WoV_W below for that frame) (the STL reader: the file's frame after unit and scale; the
-// parametric meniscus: the specimen frame M, see docs/notation.md).
+// Frames and units: vertices are points in metres, in whatever frame the
+// producer states: the STL reader, the file's frame after unit and scale;
+// the parametric meniscus, the specimen frame M (docs/notation.md). The
+// names below write that frame as W (p_WoV_W).
 #include <array>
 #include <string>
 #include <vector>

@@ -136,25 +136,17 @@ TrialCsv ParseTrialCsv(std::istream& in, const std::string& name, const TrialCol
   std::size_t line_no = 0;
   std::size_t header_line = 0;
 
-  // A UTF-8 byte-order mark (Windows tools write one) is not part of the
-  // first line's text.
-  if (in.peek() == 0xEF) {
-    char bom[3] = {0, 0, 0};
-    in.read(bom, 3);
-    if (!(in.gcount() == 3 && static_cast<unsigned char>(bom[1]) == 0xBB &&
-          static_cast<unsigned char>(bom[2]) == 0xBF)) {
-      in.clear();
-      in.seekg(0);
-    }
-  }
+  // The next physical line; a UTF-8 byte-order mark (Windows tools write
+  // one) is not part of the first line's text.
+  auto next_line = [&]() {
+    if (!std::getline(in, line)) return false;
+    if (++line_no == 1 && line.compare(0, 3, "\xEF\xBB\xBF") == 0) line.erase(0, 3);
+    return true;
+  };
   // The tester's preamble, kept as it is.
-  while (line_no < columns.preamble_lines && std::getline(in, line)) {
-    ++line_no;
-    result.metadata_lines.push_back(Trim(line));
-  }
+  while (line_no < columns.preamble_lines && next_line()) result.metadata_lines.push_back(Trim(line));
   // Comment lines and the header.
-  while (std::getline(in, line)) {
-    ++line_no;
+  while (next_line()) {
     const std::string t = Trim(line);
     if (t.empty()) continue;
     if (t[0] == '#') {
