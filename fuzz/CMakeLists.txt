@@ -6,7 +6,8 @@
 # The targets compile the reader sources directly with the sanitizer flags
 # (instead of linking the tessera_* libraries, which are built without them),
 # so only these translation units are instrumented:
-#   io/trial_csv.cc, io/specimen_yaml.cc, engine/field_element_parameters.cc
+#   io/trial_csv.cc, io/specimen_yaml.cc, io/yaml_file.cc, io/atomic_file.cc,
+#   engine/field_element_parameters.cc
 # yaml-cpp comes from the system (not instrumented) unless
 # TESSERA_FUZZ_YAML_CPP_SOURCE_DIR names a yaml-cpp source tree, which is then
 # built here with the same flags (more coverage feedback inside the parser).
@@ -51,6 +52,8 @@ endif()
 add_library(tessera_fuzz_readers OBJECT
   ${PROJECT_SOURCE_DIR}/io/trial_csv.cc
   ${PROJECT_SOURCE_DIR}/io/specimen_yaml.cc
+  ${PROJECT_SOURCE_DIR}/io/yaml_file.cc
+  ${PROJECT_SOURCE_DIR}/io/atomic_file.cc
   ${PROJECT_SOURCE_DIR}/engine/field_element_parameters.cc)
 target_include_directories(tessera_fuzz_readers PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(tessera_fuzz_readers PUBLIC dDOUBLE)

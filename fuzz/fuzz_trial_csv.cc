@@ -5,10 +5,12 @@
 // another std::exception subclass. It must never crash, hang, leak, or trip
 // AddressSanitizer / UndefinedBehaviorSanitizer.
 //
-// Each input is parsed with two column layouts: the defaults (the files
+// Each input is parsed with three column layouts: the defaults (the files
 // WriteTrialCsv writes: time_s,displacement_m,load_N, ',') and an "export"
 // layout (';'-separated, ms / mm / kN, plus a command column in N), so unit
-// conversion and the command column are exercised too.
+// conversion and the command column are exercised too, and the export
+// layout as a European tester writes it (decimal commas, two preamble
+// lines).
 //
 // Strict mode (TESSERA_FUZZ_STRICT=1 in the environment) additionally aborts
 //   - on any exception other than TrialFileError or std::bad_alloc, and
@@ -104,5 +106,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     return c;
   }();
   ParseOne(text, exported, true);
+
+  static const tessera::TrialColumns european = [] {
+    tessera::TrialColumns c = exported;
+    c.decimal = ',';
+    c.preamble_lines = 2;
+    return c;
+  }();
+  ParseOne(text, european, true);
   return 0;
 }

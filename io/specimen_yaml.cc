@@ -836,7 +836,7 @@ std::string ReadWholeFile(const std::string& path) {
 YAML::Node LoadRoot(const Context& c, const std::string& text) {
   YAML::Node root;
   try {
-    const std::vector<YAML::Node> documents = YAML::LoadAll(text);
+    const std::vector<YAML::Node> documents = LoadAllDocuments(text);
     for (size_t k = 1; k < documents.size(); ++k)
       if (!documents[k].IsNull())
         Fail(c, documents[k].Mark(), "(root)", "a second YAML document: one document per file");

@@ -4,13 +4,36 @@
 #include <fstream>
 #include <ios>
 #include <map>
+#include <sstream>
 #include <vector>
+
+#include <yaml-cpp/eventhandler.h>
 
 #include "io/specimen_yaml.h"
 
 namespace tessera {
 
 namespace {
+
+// Counts a stream's documents through the parser's events, without
+// building them.
+class DocumentCounter : public YAML::EventHandler {
+ public:
+  void OnDocumentStart(const YAML::Mark& mark) override { last_start = mark; }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnMapEnd() override {}
+  YAML::Mark last_start = YAML::Mark::null_mark();
+};
+
+// More documents than any file of ours can hold (one, and maybe an empty
+// trailing one): the parser is not advancing.
+constexpr int kMaxDocuments = 1000;
 
 // Throws at the second of two equal keys in any mapping below `node`.
 void CheckNoDuplicateKeys(const std::string& path, const YAML::Node& node, const std::string& where) {
@@ -35,6 +58,22 @@ void CheckNoDuplicateKeys(const std::string& path, const YAML::Node& node, const
 
 }  // namespace
 
+std::vector<YAML::Node> LoadAllDocuments(const std::string& text) {
+  {
+    std::istringstream in(text);
+    YAML::Parser parser(in);
+    DocumentCounter counter;
+    int documents = 0;
+    while (parser.HandleNextDocument(counter)) {
+      if (++documents > kMaxDocuments)
+        throw YAML::ParserException(counter.last_start,
+                                    "not a YAML document (the parser does not advance; a stray ',' or flow "
+                                    "indicator?)");
+    }
+  }
+  return YAML::LoadAll(text);
+}
+
 YAML::Node LoadYamlFile(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
@@ -42,7 +81,10 @@ YAML::Node LoadYamlFile(const std::string& path) {
   try {
     std::ifstream in(path, std::ios::binary);
     if (!in) throw YAML::BadFile(path);
-    const std::vector<YAML::Node> documents = YAML::LoadAll(in);
+    std::ostringstream text;
+    text << in.rdbuf();
+    if (in.bad()) throw YAML::BadFile(path);
+    const std::vector<YAML::Node> documents = LoadAllDocuments(text.str());
     for (size_t k = 1; k < documents.size(); ++k) {
       if (documents[k].IsNull()) continue;  // a trailing "---" with nothing after it
       const YAML::Mark m = documents[k].Mark();

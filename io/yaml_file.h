@@ -1,6 +1,7 @@
 #pragma once
 // A YAML (or JSON) file read whole, its failures as the loaders' errors.
 #include <string>
+#include <vector>
 
 #include <yaml-cpp/yaml.h>
 
@@ -12,6 +13,13 @@ namespace tessera {
 // twice in one mapping (YAML and JSON leave it to the reader, which would
 // take the first and drop the other silently) or a second document.
 YAML::Node LoadYamlFile(const std::string& path);
+
+// YAML::LoadAll(text), but never endless: yaml-cpp 0.7's parser does not
+// advance past a stray flow indicator at the top (the text ","), returning
+// empty documents without end and growing without bound. Such a text
+// throws YAML::ParserException at the indicator instead ("not a YAML
+// document"); every other text gives LoadAll's documents, or its exception.
+std::vector<YAML::Node> LoadAllDocuments(const std::string& text);
 
 // Whether the file marks scalar `n` as a string: quoted ('12', "12"; tag
 // "!") or tagged !!str (`!!str 12`). Such a value is never read as a

@@ -8,6 +8,7 @@
 
 #include "io/specimen_yaml.h"
 #include "io/trial_csv.h"
+#include "io/yaml_file.h"
 
 namespace tessera {
 namespace {
@@ -34,6 +35,27 @@ TEST(FuzzRegressionTest, LongParameterSetNameIsCheckedWithoutRegex) {
   } catch (const SpecimenYamlError&) {
     // Rejected with a message: fine. A crash would end the test binary.
   }
+}
+
+TEST(FuzzRegressionTest, AStrayCommaIsASyntaxErrorNotAnEndlessLoop) {
+  // The text ",": yaml-cpp 0.7's LoadAll returned empty documents without
+  // end (the parser does not advance past it), growing by gigabytes; the
+  // specimen, truth and options loaders hung (fuzz_specimen_yaml: timeout).
+  const std::string text = Read("specimen_yaml/endless-loop-stray-comma.yaml");
+  ASSERT_EQ(text, ",");
+  try {
+    ParseSpecimenYaml(text, "comma.yaml", "/tmp");
+    ADD_FAILURE() << "no error";
+  } catch (const SpecimenYamlError& e) {
+    EXPECT_EQ(e.line(), 1);
+    EXPECT_NE(std::string(e.what()).find("not a YAML document"), std::string::npos) << e.what();
+  }
+  // More of them, and after a valid start, too.
+  EXPECT_THROW(LoadAllDocuments(",,\n,"), YAML::ParserException);
+  EXPECT_THROW(ParseSpecimenYaml("schema_version: 1\n,\n", "comma.yaml", "/tmp"), SpecimenYamlError);
+  // Ordinary streams: their documents, as LoadAll gives them.
+  EXPECT_EQ(LoadAllDocuments("a: 1\n---\nb: 2\n").size(), 2u);
+  EXPECT_EQ(LoadAllDocuments("").size(), 0u);
 }
 
 TEST(FuzzRegressionTest, ValueThatOverflowsAfterUnitConversionIsAnError) {

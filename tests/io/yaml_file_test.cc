@@ -59,6 +59,10 @@ TEST(YamlFileTest, DuplicateKeysSecondDocumentsAndFoldersAreErrors) {
   EXPECT_NE(std::string(e.what()).find("duplicate key (first given at line 1)"), std::string::npos) << e.what();
   e = error_of("dup_in_list.yaml", "effects:\n  - a: {x: 1, x: 2}\n");
   EXPECT_EQ(e.key(), "effects[0].a.x");
+  // A stray ',' had made the loader loop without end (yaml-cpp 0.7).
+  e = error_of("comma.json", ",");
+  EXPECT_EQ(e.key(), "(root)");
+  EXPECT_NE(std::string(e.what()).find("not a YAML document"), std::string::npos) << e.what();
   e = error_of("two.yaml", "a: 1\n---\nb: 2\n");
   EXPECT_EQ(e.key(), "(root)");
   EXPECT_EQ(e.line(), 3);
