@@ -97,6 +97,24 @@ std::string Message(const std::string& file, std::size_t row, std::size_t line,
   return m.str();
 }
 
+// Reads a whole cell as a number (a leading '+' allowed), its decimal mark
+// `decimal` ('.' or ','): std::errc() on success, from_chars's error, or
+// invalid_argument when characters are left over.
+std::errc ParseCell(const std::string& cell, char decimal, double* v) {
+  std::string dotted;  // the cell with its decimal comma as a point
+  if (decimal == ',') {
+    dotted = cell;
+    std::replace(dotted.begin(), dotted.end(), ',', '.');
+  }
+  const std::string& number = decimal == ',' ? dotted : cell;
+  const char* first = number.data();
+  const char* last = number.data() + number.size();
+  if (first != last && *first == '+') ++first;
+  const auto res = std::from_chars(first, last, *v);
+  if (res.ec != std::errc()) return res.ec;
+  return res.ptr == last ? std::errc() : std::errc::invalid_argument;
+}
+
 struct Selected {
   std::string quantity;  // "time", ...
   std::string name;
@@ -218,32 +236,17 @@ TrialCsv ParseTrialCsv(std::istream& in, const std::string& name, const TrialCol
         throw TrialFileError(name, row, line_no, s.name, "empty cell");
       }
       const std::string& cell = cells[s.index];
-      std::string dotted;  // the cell with its decimal comma as a point
-      if (columns.decimal == ',') {
-        dotted = cell;
-        std::replace(dotted.begin(), dotted.end(), ',', '.');
-      }
-      const std::string& number = columns.decimal == ',' ? dotted : cell;
-      const char* first = number.data();
-      const char* last = number.data() + number.size();
-      if (*first == '+') ++first;
       double v = 0.0;
-      const auto res = std::from_chars(first, last, v);
-      if (res.ec == std::errc::result_out_of_range) {
+      const std::errc ec = ParseCell(cell, columns.decimal, &v);
+      if (ec == std::errc::result_out_of_range) {
         throw TrialFileError(name, row, line_no, s.name, "value '" + cell + "' out of range");
       }
-      if (res.ec != std::errc() || res.ptr != last) {
+      if (ec != std::errc()) {
         // A number written with a decimal comma, read with the point.
-        std::string hint;
-        if (columns.decimal == '.' && cell.find(',') != std::string::npos) {
-          std::string d = cell;
-          std::replace(d.begin(), d.end(), ',', '.');
-          double x = 0.0;
-          const char* b = d.data() + (d[0] == '+' ? 1 : 0);
-          const auto dr = std::from_chars(b, d.data() + d.size(), x);
-          if (dr.ec == std::errc() && dr.ptr == d.data() + d.size())
-            hint = " (a decimal comma? set the data's format.decimal to ',')";
-        }
+        double x = 0.0;
+        const bool comma = columns.decimal == '.' && cell.find(',') != std::string::npos &&
+                           ParseCell(cell, ',', &x) == std::errc();
+        const std::string hint = comma ? " (a decimal comma? set the data's format.decimal to ',')" : "";
         throw TrialFileError(name, row, line_no, s.name, "non-numeric cell '" + cell + "'" + hint);
       }
       if (!std::isfinite(v)) {
