@@ -51,6 +51,7 @@
 #include <Eigen/Dense>
 
 #include "calibrate/parameter_vector.h"
+#include "calibrate/residual_signature.h"
 #include "calibrate/specimen_objective.h"
 
 namespace tessera {
@@ -407,6 +408,9 @@ struct TrialFit {
   // calibrate/noise_floor.h), m; NAN when the simulation failed.
   double noise_floor = NAN;
   int samples = 0;                // compared samples
+  // Where the misfit lies (calibrate/residual_signature.h); not ok when
+  // the simulation failed.
+  ResidualSignature signature;
 };
 
 struct StartResult {

@@ -42,6 +42,8 @@ JsonValue Trials(const std::vector<TrialFit>& trials) {
     // it: about 1 where only noise is left.
     j.Set("noise_floor_mm", units::MToMm(t.noise_floor));
     j.Set("rmse_over_noise_floor", t.noise_floor > 0 ? t.rmse / t.noise_floor : NAN);
+    // Where the misfit lies (calibrate/residual_signature.h).
+    if (t.ok) j.Set("residual_signature", ResidualSignatureToJson(t.signature));
     a.Append(j);
   }
   return a;

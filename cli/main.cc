@@ -21,6 +21,8 @@
 #include "calibrate/ceres_logging.h"
 #include "calibrate/doe_batch.h"
 #include "calibrate/fit_options_json.h"
+#include "calibrate/noise_floor.h"
+#include "calibrate/residual_signature.h"
 #include "engine/units.h"
 #include "fixtures/vblock_rig.h"
 #include "io/simulation_export.h"
@@ -355,7 +357,17 @@ int RunSimulate(const SimulateArgs& args) {
       }
       e.result = RunVBlockTrial(prepared.rig, aligned, e.parameters.tissue,
                                 e.parameters.initial_displacement, drive, options);
-      if (measured) e.errors = CompareWithMeasured(e.result.series, *measured);
+      if (measured) {
+        e.errors = CompareWithMeasured(e.result.series, *measured);
+        if (e.result.summary.ok()) {
+          const ErrorMeasures& c = *e.errors;
+          e.noise_floor = EstimateNoiseFloor(c.simulated.data(), c.measured.data(),
+                                             static_cast<int>(c.simulated.size()),
+                                             measured->trial.summary.filter);
+          e.residual_signature =
+              ResidualSignatureToJson(ComputeResidualSignature(c.time, c.simulated, c.measured));
+        }
+      }
       WriteTrialExport(args.out, e, args.poses);
       ++runs;
       const TrialSummary& s = e.result.summary;

@@ -116,8 +116,14 @@ std::vector<std::string> WriteTrialExport(const std::string& dir, const TrialExp
     err.Set("max_simulated_displacement_mm", completed ? units::MToMm(e.errors->max_simulated) : NAN);
     err.Set("nrms", completed ? e.errors->nrms : NAN);
     err.Set("samples", e.errors->samples);
+    if (std::isfinite(e.noise_floor)) {
+      err.Set("noise_floor_mm", units::MToMm(e.noise_floor));
+      err.Set("rmse_over_noise_floor",
+              completed && e.noise_floor > 0 ? e.errors->rmse / e.noise_floor : NAN);
+    }
     j.Set("errors", err);
     j.Set("preprocessing", e.preprocessing);
+    if (e.residual_signature) j.Set("residual_signature", *e.residual_signature);
   }
   j.Set("effects", e.effects);
   j.Set("steps", sum.steps);

@@ -4,6 +4,7 @@
 // error measures where measured data exist, run statistics, horn reactions,
 // equilibrium error, warnings). Both are written atomically; numbers use a
 // fixed format, so identical runs give identical files (but for wall time).
+#include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
@@ -31,6 +32,13 @@ struct TrialExport {
   // with measured_displacement_mm and residual_mm) and what preprocessing did.
   std::optional<ErrorMeasures> errors;
   JsonValue preprocessing;
+  // With measured data, what the caller's diagnosis found (NaN, empty: not
+  // written): the residuals' noise floor (m; calibrate/noise_floor.h),
+  // written as errors.noise_floor_mm and errors.rmse_over_noise_floor, and
+  // the residual signature (calibrate/residual_signature.h), written as
+  // residual_signature.
+  double noise_floor = NAN;
+  std::optional<JsonValue> residual_signature;
   JsonValue effects = JsonValue::Array();  // effects switched on in the model (EffectSetToJson)
 };
 

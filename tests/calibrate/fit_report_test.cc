@@ -120,6 +120,29 @@ TEST(FitReport, JsonAndTableCarryTheValidationCheckAndTheReasons) {
   EXPECT_EQ(FitTableColumnToText(MakeFitTableColumn("x", s)).find("validation check"), std::string::npos);
 }
 
+// Each completed trial carries where its misfit lies; a failed one does not.
+TEST(FitReport, JsonCarriesEachCompletedTrialsResidualSignature) {
+  FitSummary s = TwoStartSummary();
+  std::vector<double> t(100), sim(100), meas(100);
+  for (int i = 0; i < 100; ++i)
+    t[i] = 0.0628 * i, sim[i] = 1e-3 * std::sin(t[i]), meas[i] = sim[i] - 2e-6;  // a cycle
+  TrialFit ok, failed;
+  ok.trial = "sine";
+  ok.ok = true;
+  ok.signature = ComputeResidualSignature(t, sim, meas);
+  failed.trial = "ramp";
+  s.trials = {ok, failed};
+  const std::string json = FitSummaryToJson("x", s).Dump();
+  const size_t sine = json.find("\"trial\": \"sine\"");
+  const size_t ramp = json.find("\"trial\": \"ramp\"");
+  ASSERT_NE(sine, std::string::npos) << json;
+  ASSERT_NE(ramp, std::string::npos) << json;
+  const size_t signature = json.find("\"residual_signature\"", sine);
+  ASSERT_LT(signature, ramp) << json;
+  EXPECT_NE(json.find("\"offset_mm\": 0.002", signature), std::string::npos) << json;
+  EXPECT_EQ(json.find("\"residual_signature\"", ramp), std::string::npos) << json;
+}
+
 TEST(FitReport, JsonRecordsTheEffectsInTheModel) {
   FitSummary s = TwoStartSummary();
   EXPECT_NE(FitSummaryToJson("x", s).Dump().find("\"model_effects\": []"), std::string::npos);

@@ -73,6 +73,22 @@ TEST_F(SimulationExportTest, ACompletedTrialHasItsMaximumAndErrorMeasures) {
   EXPECT_NE(csv.find("measured_displacement_mm"), std::string::npos) << csv;
 }
 
+// The diagnosis a caller adds (the simulate command: calibrate's noise
+// floor and residual signature) goes beside the error measures; without
+// it nothing is written for it.
+TEST_F(SimulationExportTest, TheCallersNoiseFloorAndResidualSignatureAreWrittenWithTheErrors) {
+  TrialExport e = ThreeSampleTrial(TrialTermination::kCompleted);
+  EXPECT_EQ(ReadFileText(WriteTrialExport(dir_.string(), e, false)[1]).find("noise_floor"), std::string::npos);
+  e.noise_floor = 0.5e-3;  // m; the RMSE is 0.57735 mm
+  JsonValue signature = JsonValue::Object();
+  signature.Set("lag_s", 0.25);
+  e.residual_signature = signature;
+  const std::string json = ReadFileText(WriteTrialExport(dir_.string(), e, false)[1]);
+  EXPECT_NE(json.find("\"noise_floor_mm\": 0.5"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"rmse_over_noise_floor\": 1.1547"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"residual_signature\": {\n    \"lag_s\": 0.25"), std::string::npos) << json;
+}
+
 TEST_F(SimulationExportTest, ATrialThatDidNotCompleteHasNoMaximumOrErrorMeasures) {
   for (TrialTermination t : {TrialTermination::kUnstable, TrialTermination::kFailed}) {
     const std::vector<std::string> paths = WriteTrialExport(dir_.string(), ThreeSampleTrial(t), false);
