@@ -588,7 +588,7 @@ std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev,
       t.noise_floor = EstimateNoiseFloor(e.errors.simulated.data(), e.errors.measured.data(), m,
                                          objective.trials()[i].measured.trial.summary.filter);
       t.samples = m;
-      t.signature = ComputeResidualSignature(e.errors.time, e.errors.simulated, e.errors.measured);
+      t.signature = ComputeResidualSignature(e.errors);
     }
     out.push_back(t);
   }

@@ -13,9 +13,8 @@ namespace tessera {
 namespace {
 
 constexpr const char* kTermNames[4] = {"offset", "drift", "gain", "lag"};
-// A regressor whose RMS about its mean is below this fraction of its scale
-// (the largest |value|) is constant to rounding and left out: a curve that
-// never moves has no gain or lag to fit.
+// A simulated curve whose range is below this fraction of its largest |value|
+// is still to rounding.
 constexpr double kConstantRegressor = 1e-12;
 
 double Rms(const Eigen::VectorXd& v) {
@@ -95,34 +94,51 @@ ResidualSignature ComputeResidualSignature(const std::vector<double>& time,
   x.col(1) = t.array() - t.mean();
   x.col(2) = s.array() - s.mean();
   x.col(3) = ds;
-  // Regressors kept (a constant one is left out), each scaled to unit RMS.
-  std::vector<int> kept;
+  // A model curve still to rounding (its range within kConstantRegressor of
+  // its size) has no gain or lag to fit: both are left out. The offset and
+  // the drift (the times increase) are always kept.
+  const bool still = !(range > kConstantRegressor * s.cwiseAbs().maxCoeff());
+  std::vector<int> kept = {0, 1};
+  if (!still) kept.insert(kept.end(), {2, 3});
   Eigen::VectorXd scale = Eigen::VectorXd::Zero(4);
-  for (int k = 0; k < 4; ++k) {
-    const double size = x.col(k).cwiseAbs().maxCoeff();
-    const double spread = k == 0 ? 1.0 : Rms(x.col(k).array() - x.col(k).mean());
-    if (k > 0 && !(size > 0.0 && spread > kConstantRegressor * size)) continue;
-    scale[k] = Rms(x.col(k));
-    kept.push_back(k);
-  }
   const int n = static_cast<int>(kept.size());
   Eigen::MatrixXd a(m, n);
-  for (int j = 0; j < n; ++j) a.col(j) = x.col(kept[j]) / scale[kept[j]];
-  // Separable only where no kept regressor is nearly a combination of the
-  // others: variance inflation N_kk (N^-1)_kk <= kMaxVarianceInflation.
-  const Eigen::MatrixXd normal = a.transpose() * a;
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(normal);
-  const Eigen::MatrixXd inverse = ldlt.solve(Eigen::MatrixXd::Identity(n, n));
   for (int j = 0; j < n; ++j) {
-    const double vif = normal(j, j) * inverse(j, j);
-    sig.max_variance_inflation = std::max(sig.max_variance_inflation, std::isfinite(vif) ? vif : INFINITY);
+    scale[kept[j]] = Rms(x.col(kept[j]));
+    a.col(j) = x.col(kept[j]) / scale[kept[j]];
   }
-  if (ldlt.info() != Eigen::Success || !(sig.max_variance_inflation <= kMaxVarianceInflation)) {
-    char buf[96];
-    std::snprintf(buf, sizeof(buf), "variance inflation %.3g > %.3g", sig.max_variance_inflation,
-                  kMaxVarianceInflation);
+  // Separable only where no kept regressor is nearly a combination of the
+  // others. From A P = Q R: N = A^T A = P R^T R P^T, so (N^-1)_kk is the
+  // squared norm of R^-1's row for column k, and the inflation N_kk (N^-1)_kk
+  // (>= 1 exactly; N_kk = m for unit-RMS columns).
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a);
+  int worst = -1;
+  if (qr.rank() < n) {
+    sig.max_variance_inflation = INFINITY;
+  } else {
+    const Eigen::MatrixXd r_inverse = qr.matrixR()
+                                          .topLeftCorner(n, n)
+                                          .triangularView<Eigen::Upper>()
+                                          .solve(Eigen::MatrixXd::Identity(n, n));
+    for (int i = 0; i < n; ++i) {
+      const int j = qr.colsPermutation().indices()[i];  // A's column at R's position i
+      double vif = static_cast<double>(m) * r_inverse.row(i).squaredNorm();
+      if (!(vif >= 1.0 - 1e-9)) vif = INFINITY;  // rounding made it meaningless
+      if (worst < 0 || vif > sig.max_variance_inflation) {
+        sig.max_variance_inflation = vif;
+        worst = kept[j];
+      }
+    }
+  }
+  if (!(sig.max_variance_inflation <= kMaxVarianceInflation)) {
+    char buf[160];
+    if (worst >= 0)
+      std::snprintf(buf, sizeof(buf), "the %s regressor is nearly a combination of the others, variance inflation %.3g > %.3g",
+                    kTermNames[worst], sig.max_variance_inflation, kMaxVarianceInflation);
+    else
+      std::snprintf(buf, sizeof(buf), "the regressors are linearly dependent on these samples");
     sig.terms_message = std::string("the terms are not separable on this curve (") + buf +
-                        "): on a ramp ds/dt is nearly constant, so a lag reads as an offset";
+                        "); on a ramp ds/dt is nearly constant, so a lag reads as an offset";
     return sig;
   }
   const Eigen::VectorXd c = a.colPivHouseholderQr().solve(r);
@@ -141,8 +157,12 @@ ResidualSignature ComputeResidualSignature(const std::vector<double>& time,
   int largest = 0;
   for (int k = 1; k < 4; ++k)
     if (sig.terms[k].rms > sig.terms[largest].rms) largest = k;
-  sig.largest_term = sig.terms[largest].name;
+  if (sig.terms[largest].rms > 0.0) sig.largest_term = sig.terms[largest].name;
   return sig;
+}
+
+ResidualSignature ComputeResidualSignature(const ErrorMeasures& errors) {
+  return ComputeResidualSignature(errors.time, errors.simulated, errors.measured);
 }
 
 JsonValue ResidualSignatureToJson(const ResidualSignature& s) {

@@ -18,17 +18,20 @@
 //   drift (m/s)   a shift growing over the trial; negative: the data climb
 //                 away from the model cycle after cycle (grip slip, creep of
 //                 a viscoelastic branch);
-//   gain (1)      the data's excursion about the mean is (1 - gain) times
-//                 the model's; positive: the model too compliant (a
-//                 stiffness too low), negative: too stiff;
+//   gain (1)      the in-phase part of the data's excursion about the mean
+//                 is (1 - gain) times the model's; positive: the model too
+//                 compliant (a stiffness too low), negative: too stiff. A
+//                 pure delay tau of a sine leaves a gain of 1 - cos(w tau)
+//                 ~ (w tau)^2 / 2 > 0 beside its lag (below);
 //   lag (s)       the data follow the model `lag` seconds later (to first
 //                 order in the lag: s(t) - s(t - lag) ~ lag ds/dt); positive
 //                 for a tester whose force lags the command the model is
 //                 driven by, for a viscoelastic branch's hysteresis, and for
 //                 too little damping in the model, negative for too much.
-// For a sine s = A sin(w t) and data s(t - tau) exactly, over whole cycles
-// (where s - s_mean and ds/dt are orthogonal): lag = sin(w tau) / w and
-// gain = 1 - cos(w tau) (tests/calibrate/residual_signature_test.cc).
+// For a sine s = A sin(w t) sampled every h and data s(t - tau) exactly:
+// lag = sin(w tau) / w times (w h) / sin(w h) (the central difference's
+// gain, 1 + 2.6e-5 at 0.2 Hz and 100 Hz) and gain = 1 - cos(w tau)
+// (tests/calibrate/residual_signature_test.cc).
 //
 // Each term's size is the RMS of its fitted part over the samples
 // (|c_k| RMS(x_k)); the remainder is r less the four fitted parts, which for
@@ -45,6 +48,7 @@
 #include <vector>
 
 #include "io/json_writer.h"
+#include "io/trial_data.h"
 
 namespace tessera {
 
@@ -68,30 +72,34 @@ struct ResidualSignature {
 
   // The terms, when the curve tells them apart: no kept regressor's
   // variance inflation N_kk (N^-1)_kk (N = A^T A of the unit-RMS
-  // regressors) above kMaxVarianceInflation. A ramp does not: its ds/dt is
-  // nearly constant, so a lag and an offset are the same shape there
-  // (terms_separable false, terms_message says so, coefficients NaN).
+  // regressors, the offset's column of ones among them: 1 / (1 - R^2) with
+  // R^2 uncentered) above kMaxVarianceInflation. A ramp does not: its ds/dt
+  // is nearly constant, so a lag and an offset are the same shape there
+  // (terms_separable false, terms_message names the regressor,
+  // coefficients NaN). A simulated curve that is still (its range within
+  // 1e-12 of its size) has no gain or lag: those two are left out.
   bool terms_separable = false;
   std::string terms_message;
   double max_variance_inflation = 0.0;
   std::vector<ResidualSignatureTerm> terms;  // offset, drift, gain, lag, in that order
   double remainder_rms = 0.0;   // m, RMS of r less the fitted terms (r's RMS when not separable)
   double explained_fraction = 0.0;  // 1 - remainder SS / r SS (0 when r is 0 or not separable)
-  std::string largest_term;     // the term of largest rms ("" when not separable)
+  std::string largest_term;     // the term of largest rms ("" when not separable or r is 0)
 
   // The named term (nullptr if none).
   const ResidualSignatureTerm* Term(const std::string& name) const;
 };
 
-// A regressor that is 90 % (R^2) a combination of the others has a
+// A regressor that is 90 % (R^2, uncentered) a combination of the others has a
 // variance inflation of 10, the usual limit of regression practice: beyond
 // it the split between them is decided by the noise, not the curve (the
 // shipped ramps: 80-800, their lag and offset terms of opposite sign and
 // each as large as the noise). A sine over whole cycles has about 1.
 constexpr double kMaxVarianceInflation = 10.0;
 
-// Fewer compared samples than this, or times that do not increase, give a
-// signature that is not ok (with its message); never throws for data.
+// Fewer compared samples than this, times that do not increase, or a
+// sample that is not finite give a signature that is not ok (with its
+// message); never throws for data.
 constexpr int kMinResidualSignatureSamples = 8;
 
 // `time` (s), `simulated` and `measured` (m) at the same samples, as
@@ -100,6 +108,10 @@ constexpr int kMinResidualSignatureSamples = 8;
 ResidualSignature ComputeResidualSignature(const std::vector<double>& time,
                                            const std::vector<double>& simulated,
                                            const std::vector<double>& measured);
+
+// The same for a comparison's compared samples (r = errors.simulated -
+// errors.measured): what the fit and the simulate command report.
+ResidualSignature ComputeResidualSignature(const ErrorMeasures& errors);
 
 // {"ok", "samples", "rms_mm", "loading_rms_mm", "unloading_rms_mm",
 //  "peak_rms_mm", "trough_rms_mm", "thirds_rms_mm": [3], "terms_separable",

@@ -365,7 +365,7 @@ int RunSimulate(const SimulateArgs& args) {
                                              static_cast<int>(c.simulated.size()),
                                              measured->trial.summary.filter);
           e.residual_signature =
-              ResidualSignatureToJson(ComputeResidualSignature(c.time, c.simulated, c.measured));
+              ResidualSignatureToJson(ComputeResidualSignature(c));
         }
       }
       WriteTrialExport(args.out, e, args.poses);

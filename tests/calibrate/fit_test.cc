@@ -317,6 +317,18 @@ TEST_F(FitTest, SyntheticTwin) {
     SCOPED_TRACE("run statistics");
     CheckRunStatistics(summary_);
   }
+  {
+    // Each trial's residual signature is of its own residuals: the same
+    // samples and RMS as its error measures (rounding apart).
+    SCOPED_TRACE("residual signatures");
+    for (const std::vector<TrialFit>* trials : {&summary_->trials, &summary_->initial_trials})
+      for (const TrialFit& t : *trials) {
+        ASSERT_TRUE(t.ok) << t.trial;
+        ASSERT_TRUE(t.signature.ok) << t.trial << ": " << t.signature.message;
+        EXPECT_EQ(t.signature.samples, t.samples) << t.trial;
+        EXPECT_NEAR(t.signature.rms, t.rmse, 1e-12 * t.rmse) << t.trial;
+      }
+  }
 }
 
 // The same twin with tangent Jacobians handed over to finite differences

@@ -151,9 +151,19 @@ TEST(ResidualSignatureTest, SplitsTheResidualByLoadingAndByLevel) {
   EXPECT_NEAR(sig.loading_rms, e, 1e-12);
   EXPECT_EQ(sig.unloading_rms, 0.0);
   // Peaks (top quarter of the range) lie about the maxima, half rising
-  // and half falling: RMS e / sqrt(2).
-  EXPECT_NEAR(sig.peak_rms, e / std::sqrt(2.0), 0.05 * e);
-  EXPECT_NEAR(sig.trough_rms, e / std::sqrt(2.0), 0.05 * e);
+  // and half falling: RMS e / sqrt(2), to the sampling (the peaks' samples
+  // split 50:50 within one sample per cycle side: 4 of about 460, so
+  // kHalves = 0.01 e).
+  constexpr double kHalves = 0.01;
+  EXPECT_NEAR(sig.peak_rms, e / std::sqrt(2.0), kHalves * e);
+  EXPECT_NEAR(sig.trough_rms, e / std::sqrt(2.0), kHalves * e);
+  // A residual at the top quarter only: all peak, no trough.
+  std::vector<double> top = s;
+  for (int i = 0; i < kSamples; ++i)
+    if (s[i] >= kMean + 0.5 * kAmplitude) top[i] -= e;  // the top quarter of [mean - A, mean + A]
+  const ResidualSignature at_peaks = ComputeResidualSignature(t, s, top);
+  EXPECT_NEAR(at_peaks.peak_rms, e, 1e-12);
+  EXPECT_EQ(at_peaks.trough_rms, 0.0);
 }
 
 // Noise alone: four regressors explain about 4 / m of white noise's sum of
@@ -169,12 +179,15 @@ TEST(ResidualSignatureTest, NoiseAloneIsLeftInTheRemainder) {
   const ResidualSignature sig = ComputeResidualSignature(t, s, y);
   ASSERT_TRUE(sig.ok && sig.terms_separable);
   EXPECT_LT(sig.explained_fraction, 0.02);
+  EXPECT_GT(sig.explained_fraction, 0.0);  // the terms fitted something, if only noise
   EXPECT_GT(sig.remainder_rms, 0.99 * sig.rms);
+  EXPECT_LT(sig.remainder_rms, sig.rms);
 }
 
 // A ramp that is a straight line: ds/dt is a constant (the offset's shape)
 // and s - s_mean is t - t_mean scaled (the drift's): the terms cannot be
-// told apart, the parts of the trial still can.
+// told apart (exactly: the regressors are dependent), the parts of the trial
+// still can.
 TEST(ResidualSignatureTest, AStraightRampDoesNotSeparateTheTerms) {
   const std::vector<double> t = Times();
   std::vector<double> s(kSamples), y(kSamples);
@@ -193,6 +206,23 @@ TEST(ResidualSignatureTest, AStraightRampDoesNotSeparateTheTerms) {
   EXPECT_EQ(json.find("\"lag_s\""), std::string::npos);
 }
 
+// A ramp that stiffens (s ~ sqrt(t), as the v-block's toe and contacts
+// make it): every regressor is kept and independent, but ds/dt is close to
+// a constant and s close to a line, so the variance inflation exceeds 10
+// (measured on the shipped ramps: 80-800) and the message names the worst.
+TEST(ResidualSignatureTest, AStiffeningRampIsNearlyCollinear) {
+  const std::vector<double> t = Times();
+  std::vector<double> s(kSamples), y(kSamples);
+  for (int i = 0; i < kSamples; ++i) s[i] = 1e-4 * std::sqrt(1.0 + t[i]), y[i] = s[i] - 1e-6;
+  const ResidualSignature sig = ComputeResidualSignature(t, s, y);
+  ASSERT_TRUE(sig.ok);
+  EXPECT_FALSE(sig.terms_separable);
+  EXPECT_TRUE(std::isfinite(sig.max_variance_inflation));
+  EXPECT_GT(sig.max_variance_inflation, kMaxVarianceInflation);
+  EXPECT_NE(sig.terms_message.find("regressor is nearly a combination of the others"), std::string::npos)
+      << sig.terms_message;
+}
+
 // A model curve that never moves has no gain or lag: those regressors are
 // left out (NaN coefficient, no part), offset and drift are still fitted.
 TEST(ResidualSignatureTest, AStillCurveLeavesOutGainAndLag) {
@@ -207,6 +237,28 @@ TEST(ResidualSignatureTest, AStillCurveLeavesOutGainAndLag) {
   EXPECT_EQ(sig.Term("lag")->rms, 0.0);
   EXPECT_NEAR(sig.Term("drift")->coefficient, 1e-6, 1e-15);
   EXPECT_LT(sig.remainder_rms, 1e-9 * sig.rms);
+  // Still to rounding: one-ulp jitter is no curve to fit a gain or lag on.
+  std::vector<double> jitter = s;
+  for (int i = 1; i < kSamples; i += 2) jitter[i] = std::nextafter(kMean, 1.0);
+  const ResidualSignature jittered = ComputeResidualSignature(t, jitter, y);
+  ASSERT_TRUE(jittered.ok && jittered.terms_separable);
+  EXPECT_TRUE(std::isnan(jittered.Term("gain")->coefficient));
+  EXPECT_TRUE(std::isnan(jittered.Term("lag")->coefficient));
+  // No residual: no term is the largest.
+  EXPECT_EQ(ComputeResidualSignature(t, Sine(t, 0.0), Sine(t, 0.0)).largest_term, "");
+}
+
+// From a comparison: r = simulated - measured, so a model above its data
+// has a positive offset.
+TEST(ResidualSignatureTest, FromErrorMeasuresTheResidualIsSimulatedLessMeasured) {
+  ErrorMeasures e;
+  e.time = Times();
+  e.simulated = Sine(e.time, 0.0);
+  e.measured = e.simulated;
+  for (double& v : e.measured) v -= 3e-6;
+  const ResidualSignature sig = ComputeResidualSignature(e);
+  ASSERT_TRUE(sig.ok && sig.terms_separable);
+  EXPECT_NEAR(sig.Term("offset")->coefficient, 3e-6, 1e-15);
 }
 
 TEST(ResidualSignatureTest, BadSamplesAreAStatusAndMismatchedSizesThrow) {
@@ -239,6 +291,17 @@ TEST(ResidualSignatureTest, TheJsonIsInMillimetresAndSeconds) {
   EXPECT_NE(json.find(lag), std::string::npos) << json;
   EXPECT_NE(json.find(rms), std::string::npos) << json;
   EXPECT_NE(json.find("\"largest_term\": \"lag\""), std::string::npos);
+  // A drift of 2e-5 m/s is 0.02 mm/s; its part's RMS in mm too.
+  std::vector<double> climbing = Sine(t, 0.0);
+  for (int i = 0; i < kSamples; ++i) climbing[i] += 2e-5 * t[i];
+  const ResidualSignature drift = ComputeResidualSignature(t, Sine(t, 0.0), climbing);
+  const std::string drift_json = ResidualSignatureToJson(drift).Dump();
+  char rate[64], part[64];
+  std::snprintf(rate, sizeof(rate), "\"drift_mm_per_s\": %.10g", -0.02);
+  std::snprintf(part, sizeof(part), "\"drift_rms_mm\": %.10g", units::MToMm(drift.Term("drift")->rms));
+  EXPECT_NE(drift_json.find(rate), std::string::npos) << drift_json;
+  EXPECT_NE(drift_json.find(part), std::string::npos) << drift_json;
+  EXPECT_GT(drift.Term("drift")->rms, 1e-5);  // m: 2e-5 m/s over +-10 s
 }
 
 // The diagnosis on data whose effect the model leaves out: the CI twin
@@ -273,15 +336,23 @@ class ResidualSignatureOfAnEffectTest : public ::testing::Test {
                                         nullptr, &ev))
         << ev.message;
     fs::remove_all(root);
-    return ComputeResidualSignature(ev.errors.time, ev.errors.simulated, ev.errors.measured);
+    return ComputeResidualSignature(ev.errors);
   }
 };
 
+// Thresholds: noise alone puts sigma / sqrt(m) (0.03 sigma for the twin's
+// 1085 samples) into each term and 4 / m of its sum of squares into them
+// all; with the effect in the model the data are the model plus noise, which
+// the shipped trials have at 0.93-1.37 x the surviving noise
+// (FitOptions::validation_noise_ratio): hence 1.5 x.
+//
 // Horns that slip in their vises beyond 6 N per axis (the twin's sine pulls
 // 4-40 N): each cycle starts higher, so the data climb away from the rigid
-// vises' model. Measured: drift -0.057 mm/s (0.18 mm RMS against 0.002 mm of
-// noise), the thirds' RMS 0.14, 0.31, 0.56 mm; with the grips in the model
-// 0.0018 mm, the noise.
+// vises' model: a drift, and the offset of a climb that starts with the
+// trial. Measured: drift -0.057 mm/s (0.18 mm RMS against 0.002 mm of
+// noise), offset -0.32 mm (the largest term), the thirds' RMS 0.14, 0.31,
+// 0.56 mm, 99.9 % of r in the terms; with the grips in the model 0.0018 mm,
+// the noise.
 TEST_F(ResidualSignatureOfAnEffectTest, GripSlipIsADriftThatTheGripsInTheModelRemove) {
   const std::string effect = "grip_slip: {slip_force_N: 6}";
   double noise = 0.0;
@@ -291,7 +362,9 @@ TEST_F(ResidualSignatureOfAnEffectTest, GripSlipIsADriftThatTheGripsInTheModelRe
   EXPECT_GT(without.Term("drift")->rms, 10.0 * noise);
   EXPECT_LT(without.thirds_rms[0], without.thirds_rms[1]);
   EXPECT_LT(without.thirds_rms[1], without.thirds_rms[2]);
-  EXPECT_GT(without.explained_fraction, 0.9);
+  EXPECT_LT(without.Term("offset")->coefficient, 0.0);
+  EXPECT_EQ(without.largest_term, "offset");
+  EXPECT_GT(without.explained_fraction, 0.99);
   const ResidualSignature with = SineAtTruth(effect, true, &noise);
   ASSERT_TRUE(with.ok);
   EXPECT_LT(with.rms, 1.5 * noise);
@@ -300,8 +373,8 @@ TEST_F(ResidualSignatureOfAnEffectTest, GripSlipIsADriftThatTheGripsInTheModelRe
 // A Maxwell branch (k = 0.3 K_theta, tau = 2 s) stiffens the response to the
 // 0.2 Hz sine (w tau = 2.5: the branch mostly elastic), so the model without
 // it is too compliant: a positive gain, the largest term. Measured: gain
-// 0.041 (0.0060 mm RMS against 0.0021 mm of noise); with the branch in the
-// model 0.0018 mm.
+// 0.041 (0.0060 mm RMS against 0.0021 mm of noise, where noise alone would
+// give 0.03 x that); with the branch in the model 0.0018 mm.
 TEST_F(ResidualSignatureOfAnEffectTest, ViscoelasticRelaxationIsAGainThatTheBranchInTheModelRemoves) {
   const std::string effect = "viscoelastic_relaxation: {stiffness_ratio: 0.3, relaxation_time_s: 2}";
   double noise = 0.0;

@@ -406,6 +406,28 @@ std::string RampSpecimenYaml(const std::string& preprocessing) {
          "    data: {file: data/t.csv, preprocessing: " + preprocessing + "}\n";
 }
 
+// A trial with data gets its noise floor and its residual signature
+// (calibrate/residual_signature.h) of the same residuals as its RMSE.
+TEST(CliTest, SimulateWritesTheNoiseFloorAndResidualSignatureOfATrialWithData) {
+  const auto dir = ScratchFolder() / "signature";
+  WriteRampRecording(dir);
+  std::ofstream(dir / "s.yaml") << RampSpecimenYaml("{trim: false}");
+  const CliRun r = Tessera("simulate " + (dir / "s.yaml").string() + " --out " + (dir / "o").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string json = ReadText(dir / "o" / "t.json");
+  EXPECT_NE(json.find("\"noise_floor_mm\": "), std::string::npos) << json;
+  const size_t sig = json.find("\"residual_signature\": {");
+  ASSERT_NE(sig, std::string::npos) << json;
+  EXPECT_NE(json.find("\"ok\": true", sig), std::string::npos) << json;
+  auto value_after = [&](const std::string& key, size_t from) {
+    const size_t k = json.find("\"" + key + "\": ", from);
+    if (k == std::string::npos) return std::string("missing ") + key;
+    const size_t v = k + key.size() + 4;
+    return json.substr(v, json.find_first_of(",\n", v) - v);
+  };
+  EXPECT_EQ(value_after("rms_mm", sig), value_after("rmse_mm", 0)) << json;
+}
+
 TEST(CliTest, SimulateNeverOverwritesItsInputsOrItsOwnOutputs) {
   const auto dir = ScratchFolder() / "clobber";
   WriteRampRecording(dir);
