@@ -373,7 +373,13 @@ struct FitOptions {
   // it (2R wide K_theta_r, 0.063 at its high end: its curves change by
   // less than the simulation's own jitter); the other six read 0.85-1.18.
   double linearity_factor = 2.0;
-  double multistart_spread = 0.7;         // half-width, scaled unknowns (x/ 2 for log)
+  // Half-width of the later starts' draw, in the scaled unknowns (a
+  // stiffness's logarithm: 2 is a factor of e^2 = 7.4 either way). 2 since
+  // session 26 (0.7 before, a factor of 2): the thesis's optimized sets lie
+  // up to e^3.4 from its initial ones, and the noise-only twins' extra
+  // starts reached the noise on four of four with 2 against two of four
+  // with 0.7 (docs/benchmarks.md, sessions 23 and 26).
+  double multistart_spread = 2.0;
   // Where the later starts are drawn around: "initial" (the start set, to
   // escape local minima) or "best" (the best optimum found so far: hops
   // along the near-optimal valley, which map its spread; each such start

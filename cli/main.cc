@@ -129,7 +129,7 @@ const char kUsage[] =
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
     "           [--restarts N] [--restart-at-noise] [--multistart-from initial|best]\n"
     "           [--multistart-spread U] (later starts drawn uniformly within +-U of the\n"
-    "           start in the scaled unknowns: x/ e^U for a stiffness; default 0.7)\n"
+    "           start in the scaled unknowns: x/ e^U for a stiffness; default 2)\n"
     "           [--options-from FIT.json] (the options a fit ran with, from its fit.json's\n"
     "           \"options\"; the other options given change them)\n"
     "           [--jacobian finite_differences|secant|tangent] [--secant-columns N]\n"

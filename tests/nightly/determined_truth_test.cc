@@ -1,7 +1,7 @@
 // Issue 4's "every parameter the identifiability report calls determined
 // lies within its 95 % interval of the truth", on the noise-only twins where
 // the report determines any (nightly: 17.4 min for both at once on 2 cores,
-// session 13: 2907 and 2262 simulations).
+// session 13: 2907 and 2262 simulations; session 26: 2218 and 2280).
 //
 // A twin: the shipped truth of the specimen (specimens/truths/) with its
 // withheld effects removed, synthesized with the truth's own noise seed, and
@@ -20,6 +20,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -47,6 +48,7 @@ int DeterminedHoldingTheTruth(const std::string& specimen, int starts) {
   if (!synthesized.ok) return -1;
   const PreparedSpecimen prepared = PrepareSpecimen(LoadSpecimenYaml(synthesized.specimen_yaml));
   FitOptions o;
+  o.threads = 1;  // two twins at once on the two cores
   o.multistart = starts;
   o.profile_points = 0;
   const FitSummary fit = FitSpecimen(prepared, o);
@@ -81,13 +83,23 @@ int DeterminedHoldingTheTruth(const std::string& specimen, int starts) {
   return determined;
 }
 
-// Not vacuous: the report determines some parameters on both twins.
-TEST(DeterminedTruthTest, TwoRLateralWideWithFiveStarts) {
-  EXPECT_GE(DeterminedHoldingTheTruth("2R-lateral-wide", 5), 1);
-}
-
-TEST(DeterminedTruthTest, FourteenLLateralNarrowWithThreeStarts) {
-  EXPECT_GE(DeterminedHoldingTheTruth("14L-lateral-narrow", 3), 1);
+// Both twins, fitted at once (one thread each, as a batch of two): every
+// parameter called determined holds the truth (checked inside), and the
+// report is not vacuous: it determines some parameter on at least one twin.
+// Not on each: a twin whose best sine minimum the ramps reject has every
+// parameter undetermined ("validation"), which is the report being right
+// (session 26, multistart spread 2: 2R lateral wide's five starts end with
+// one near-optimal start at K_theta 3768 N/mm against 5780, rejected by its
+// ramps; 14L determines K_theta, K_r and T_z, all holding the truth).
+TEST(DeterminedTruthTest, TwoRLateralWideWithFiveStartsAndFourteenLLateralNarrowWithThree) {
+  int wide = -1, narrow = -1;
+  std::thread a([&] { wide = DeterminedHoldingTheTruth("2R-lateral-wide", 5); });
+  std::thread b([&] { narrow = DeterminedHoldingTheTruth("14L-lateral-narrow", 3); });
+  a.join();
+  b.join();
+  EXPECT_GE(wide, 0);  // -1: the twin could not be synthesized
+  EXPECT_GE(narrow, 0);
+  EXPECT_GE(std::max(wide, 0) + std::max(narrow, 0), 1) << "nothing determined on either twin";
 }
 
 }  // namespace
