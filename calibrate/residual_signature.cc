@@ -141,7 +141,7 @@ ResidualSignature ComputeResidualSignature(const std::vector<double>& time,
                         "); on a ramp ds/dt is nearly constant, so a lag reads as an offset";
     return sig;
   }
-  const Eigen::VectorXd c = a.colPivHouseholderQr().solve(r);
+  const Eigen::VectorXd c = qr.solve(r);
   Eigen::VectorXd fitted = Eigen::VectorXd::Zero(m);
   for (int j = 0; j < n; ++j) {
     const int k = kept[j];
