@@ -151,9 +151,10 @@ ResidualSignature ComputeResidualSignature(const std::vector<double>& time,
     sig.terms[k].rms = Rms(part);
   }
   sig.terms_separable = true;
-  sig.remainder_rms = Rms(r - fitted);
+  const Eigen::VectorXd remainder = r - fitted;
+  sig.remainder_rms = Rms(remainder);
   const double ss = r.squaredNorm();
-  sig.explained_fraction = ss > 0.0 ? 1.0 - (r - fitted).squaredNorm() / ss : 0.0;
+  sig.explained_fraction = ss > 0.0 ? 1.0 - remainder.squaredNorm() / ss : 0.0;
   int largest = 0;
   for (int k = 1; k < 4; ++k)
     if (sig.terms[k].rms > sig.terms[largest].rms) largest = k;

@@ -310,10 +310,15 @@ TEST(ResidualSignatureTest, TheJsonIsInMillimetresAndSeconds) {
 // and with the effect switched on in the model only the noise is left.
 class ResidualSignatureOfAnEffectTest : public ::testing::Test {
  protected:
-  // Synthesizes the twin with `effect` (a truth file's entry) and returns
-  // the signature of its sine at the truth, the model with or without the
-  // effect, and the surviving noise (m).
-  ResidualSignature SineAtTruth(const std::string& effect, bool effect_in_model, double* noise) {
+  struct SineAtTruth {
+    ResidualSignature without;  // the base model
+    ResidualSignature with;     // the effect switched on in the model
+    double noise = 0.0;         // m, the surviving noise
+  };
+  // Synthesizes the twin once with `effect` (a truth file's entry) and
+  // returns the signatures of its sine at the truth, the model without and
+  // with the effect.
+  static SineAtTruth Simulate(const std::string& effect) {
     const fs::path root = fs::temp_directory_path() /
                           ("tessera_residual_signature." + std::to_string(::getpid()));
     fs::remove_all(root);
@@ -324,19 +329,23 @@ class ResidualSignatureOfAnEffectTest : public ::testing::Test {
     const TruthDescription truth = LoadTruthYaml((root / "twin.truth.yaml").string());
     const SynthesisSummary synthesized = Synthesize(truth, (root / "out").string());
     EXPECT_TRUE(synthesized.ok) << synthesized.message;
-    *noise = synthesized.surviving_displacement_noise;
+    SineAtTruth out;
+    out.noise = synthesized.surviving_displacement_noise;
     const PreparedSpecimen prepared = PrepareSpecimen(LoadSpecimenYaml((root / "out" / "twin.yaml").string()));
-    RigOptions options;
-    if (effect_in_model) options.effects = EffectSet::FromEntries(truth.effects);
-    const SpecimenObjective objective(prepared, "fit", options);
     const ParameterSet set = SelectParameterSet(prepared.description, "optimized");
-    std::vector<double> r(objective.trials()[0].residual_count);
-    TrialEvaluation ev;
-    EXPECT_TRUE(objective.EvaluateTrial(0, set.tissue, set.initial_displacement, nullptr, r.data(),
-                                        nullptr, &ev))
-        << ev.message;
+    for (const bool effect_in_model : {false, true}) {
+      RigOptions options;
+      if (effect_in_model) options.effects = EffectSet::FromEntries(truth.effects);
+      const SpecimenObjective objective(prepared, "fit", options);
+      std::vector<double> r(objective.trials()[0].residual_count);
+      TrialEvaluation ev;
+      EXPECT_TRUE(objective.EvaluateTrial(0, set.tissue, set.initial_displacement, nullptr, r.data(),
+                                          nullptr, &ev))
+          << ev.message;
+      (effect_in_model ? out.with : out.without) = ComputeResidualSignature(ev.errors);
+    }
     fs::remove_all(root);
-    return ComputeResidualSignature(ev.errors);
+    return out;
   }
 };
 
@@ -354,9 +363,9 @@ class ResidualSignatureOfAnEffectTest : public ::testing::Test {
 // 0.56 mm, 99.9 % of r in the terms; with the grips in the model 0.0018 mm,
 // the noise.
 TEST_F(ResidualSignatureOfAnEffectTest, GripSlipIsADriftThatTheGripsInTheModelRemove) {
-  const std::string effect = "grip_slip: {slip_force_N: 6}";
-  double noise = 0.0;
-  const ResidualSignature without = SineAtTruth(effect, false, &noise);
+  const SineAtTruth sine = Simulate("grip_slip: {slip_force_N: 6}");
+  const ResidualSignature& without = sine.without;
+  const double noise = sine.noise;
   ASSERT_TRUE(without.ok && without.terms_separable) << without.message << without.terms_message;
   EXPECT_LT(without.Term("drift")->coefficient, 0.0);
   EXPECT_GT(without.Term("drift")->rms, 10.0 * noise);
@@ -365,9 +374,8 @@ TEST_F(ResidualSignatureOfAnEffectTest, GripSlipIsADriftThatTheGripsInTheModelRe
   EXPECT_LT(without.Term("offset")->coefficient, 0.0);
   EXPECT_EQ(without.largest_term, "offset");
   EXPECT_GT(without.explained_fraction, 0.99);
-  const ResidualSignature with = SineAtTruth(effect, true, &noise);
-  ASSERT_TRUE(with.ok);
-  EXPECT_LT(with.rms, 1.5 * noise);
+  ASSERT_TRUE(sine.with.ok);
+  EXPECT_LT(sine.with.rms, 1.5 * noise);
 }
 
 // A Maxwell branch (k = 0.3 K_theta, tau = 2 s) stiffens the response to the
@@ -376,16 +384,15 @@ TEST_F(ResidualSignatureOfAnEffectTest, GripSlipIsADriftThatTheGripsInTheModelRe
 // 0.041 (0.0060 mm RMS against 0.0021 mm of noise, where noise alone would
 // give 0.03 x that); with the branch in the model 0.0018 mm.
 TEST_F(ResidualSignatureOfAnEffectTest, ViscoelasticRelaxationIsAGainThatTheBranchInTheModelRemoves) {
-  const std::string effect = "viscoelastic_relaxation: {stiffness_ratio: 0.3, relaxation_time_s: 2}";
-  double noise = 0.0;
-  const ResidualSignature without = SineAtTruth(effect, false, &noise);
+  const SineAtTruth sine = Simulate("viscoelastic_relaxation: {stiffness_ratio: 0.3, relaxation_time_s: 2}");
+  const ResidualSignature& without = sine.without;
+  const double noise = sine.noise;
   ASSERT_TRUE(without.ok && without.terms_separable) << without.message << without.terms_message;
   EXPECT_GT(without.Term("gain")->coefficient, 0.0);
   EXPECT_EQ(without.largest_term, "gain");
   EXPECT_GT(without.Term("gain")->rms, 2.0 * noise);
-  const ResidualSignature with = SineAtTruth(effect, true, &noise);
-  ASSERT_TRUE(with.ok);
-  EXPECT_LT(with.rms, 1.5 * noise);
+  ASSERT_TRUE(sine.with.ok);
+  EXPECT_LT(sine.with.rms, 1.5 * noise);
 }
 
 }  // namespace
