@@ -555,16 +555,6 @@ bool CentralJacobian(const SpecimenObjective& objective, const ParameterVector& 
   return true;
 }
 
-// The iDisp of each of `validate`'s trials for the fitted unknowns in p: the
-// trial's own, else the first fit trial's (the thesis ran its ramps with the
-// sine's optimum).
-std::vector<double> ValidationIdisp(const SpecimenObjective& validate, const ParameterVector& p) {
-  std::vector<double> idisp;
-  for (const ObjectiveTrial& t : validate.trials())
-    idisp.push_back(t.description->initial_displacement.value_or(p.Idisp().front()));
-  return idisp;
-}
-
 std::vector<TrialFit> TrialFits(const std::vector<TrialEvaluation>& ev,
                                 const SpecimenObjective& objective, const std::string& role) {
   std::vector<TrialFit> out;
@@ -711,6 +701,13 @@ double HalfSumOfSquares(const std::vector<double>& r) {
 
 }  // namespace
 
+std::vector<double> ValidationIdisp(const SpecimenObjective& validate, const ParameterVector& p) {
+  std::vector<double> idisp;
+  for (const ObjectiveTrial& t : validate.trials())
+    idisp.push_back(t.description->initial_displacement.value_or(p.Idisp().front()));
+  return idisp;
+}
+
 bool FitOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& e) {
     if (error) *error = e;
@@ -784,6 +781,14 @@ bool FitOptions::IsValid(std::string* error) const {
 }
 
 FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& options) {
+  ParameterSetFile start;
+  start.source_file = options.start_set;
+  start.set = SelectParameterSet(specimen.description, options.start_set);
+  return FitSpecimen(specimen, options, start);
+}
+
+FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& options,
+                       const ParameterSetFile& start_file) {
   const auto t0 = std::chrono::steady_clock::now();
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument("FitOptions: " + error);
@@ -812,8 +817,13 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
 
   std::vector<std::string> fit_names;
   for (const ObjectiveTrial& t : fit.trials()) fit_names.push_back(t.description->name);
-  ParameterSet start = SelectParameterSet(d, options.start_set);
-  const ParameterVector initial(start, fit_names, options.frozen, options.bounds);
+  const ParameterSet& start = start_file.set;
+  ParameterVector initial(start, fit_names, options.frozen, options.bounds);
+  for (const std::string& name : fit_names) {
+    const auto it = start_file.trial_initial_displacement.find(name);
+    if (it != start_file.trial_initial_displacement.end())
+      initial.SetValue("initial_displacement:" + name, units::MToMm(it->second));
+  }
   FitSummary summary(initial);
   summary.options = options;
   summary.options.progress = nullptr;

@@ -53,6 +53,7 @@
 #include "calibrate/parameter_vector.h"
 #include "calibrate/residual_signature.h"
 #include "calibrate/specimen_objective.h"
+#include "io/specimen_yaml.h"
 
 namespace tessera {
 
@@ -559,8 +560,19 @@ struct FitSummary {
   FitSummary(const ParameterVector& p) : initial(p), final_parameters(p) {}
 };
 
+// The iDisp (m) of each of `validate`'s trials for the fitted parameters p:
+// the trial's own, else the first fit trial's (the thesis ran its ramps with
+// the sine's optimum).
+std::vector<double> ValidationIdisp(const SpecimenObjective& validate, const ParameterVector& p);
+
 // @throws std::invalid_argument for bad options or a specimen without fit
 // trials with data; everything else is a status in the summary.
 FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& options);
+// The same from `start` (options.start_set then only names it in reports):
+// its set, and a fit trial's iDisp from start.trial_initial_displacement
+// where the file gives one (else the set's). @throws std::invalid_argument
+// also for a start outside the bounds.
+FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& options,
+                       const ParameterSetFile& start);
 
 }  // namespace tessera

@@ -169,6 +169,19 @@ ParameterVector ParameterVector::TissueOnly() const {
   return v;
 }
 
+void ParameterVector::SetValue(const std::string& name, double value) {
+  for (ParameterSpec& s : specs_) {
+    if (s.name != name) continue;
+    if (!(value >= s.lower && value <= s.upper))
+      throw std::invalid_argument("value of '" + name + "' (" + std::to_string(value) + " " + s.unit +
+                                  ") outside its bounds [" + std::to_string(s.lower) + ", " +
+                                  std::to_string(s.upper) + "]");
+    s.value = value;
+    return;
+  }
+  throw std::invalid_argument("unknown parameter '" + name + "'");
+}
+
 bool ParameterVector::HasFreeIdisp() const {
   for (int i : free_)
     if (i >= FieldElementParameters::kCount) return true;

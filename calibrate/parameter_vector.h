@@ -73,6 +73,11 @@ class ParameterVector {
   ParameterVector TissueOnly() const;
   // True when some iDisp is free here.
   bool HasFreeIdisp() const;
+  // Sets the parameter named `name` (specs()[i].name, e.g. "k_theta" or
+  // "initial_displacement:<trial>") to `value`, in its unit (specs()[i].
+  // unit), frozen or not; its bounds stay. @throws std::invalid_argument for
+  // an unknown name or a value outside the bounds.
+  void SetValue(const std::string& name, double value);
 
  private:
   double ToUnknown(const ParameterSpec& s, double v) const;

@@ -87,5 +87,25 @@ TEST(ParameterVectorTest, RejectsUnknownNamesAndStartsOutsideTheBounds) {
   EXPECT_THROW(ParameterVector(far, {"sine"}, {}, ParameterBounds{}), std::invalid_argument);
 }
 
+// SetValue sets one parameter in its unit, frozen or free: a trial's own
+// iDisp (a parameter-set file's per-trial value) moves that trial's iDisp
+// and unknown only (u = iDisp / 1 mm), a stiffness its logarithm.
+TEST(ParameterVectorTest, SetValueMovesOneParameterInItsUnit) {
+  ParameterVector p(StartSet(), {"sine", "sine2"}, {}, ParameterBounds{});
+  p.SetValue("initial_displacement:sine2", 0.25);  // mm
+  EXPECT_DOUBLE_EQ(p.Idisp()[0], -0.1e-3);
+  EXPECT_DOUBLE_EQ(p.Idisp()[1], 0.25e-3);
+  EXPECT_DOUBLE_EQ(p.FreeUnknowns().back(), 0.25);
+  p.SetValue("k_theta", 800.0);  // N/mm
+  EXPECT_DOUBLE_EQ(p.Tissue().k_theta, 800e3);
+  EXPECT_DOUBLE_EQ(p.FreeUnknowns().front(), std::log(800.0));
+  ParameterVector frozen(StartSet(), {"sine"}, {"initial_displacement"}, ParameterBounds{});
+  frozen.SetValue("initial_displacement:sine", 0.5);
+  EXPECT_DOUBLE_EQ(frozen.Idisp()[0], 0.5e-3);
+  EXPECT_THROW(p.SetValue("k_foo", 1.0), std::invalid_argument);
+  EXPECT_THROW(p.SetValue("initial_displacement:sine", 3.0), std::invalid_argument);  // > 2 mm
+  EXPECT_THROW(p.SetValue("k_theta", 400.0 * 31), std::invalid_argument);  // > 30 x the start
+}
+
 }  // namespace
 }  // namespace tessera
