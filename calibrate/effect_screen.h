@@ -1,0 +1,179 @@
+#pragma once
+// The sim-to-real gap diagnosis's second question: which effect of the
+// catalogue (fixtures/effects.h, docs/effects.md) would remove the misfit
+// that a fitted model leaves, and by how much, checked on the trials the
+// fit did not see. The residual signature (calibrate/residual_signature.h)
+// says what shape the misfit has; this screen puts each candidate effect
+// into the model and measures, in two stages.
+//
+// 1. The score (every candidate, cheap). At a parameter set u0 (scaled
+//    unknowns of ParameterVector: the tissue's logarithms, the scored
+//    trials' iDisps in mm), with the scored trials' residuals r0 = s(u0) - measured
+//    (mm), their forward-difference Jacobian J (step h in u) and the change
+//    a candidate e (an effect with given parameters) makes to the simulated
+//    curves, d = s_e(u0) - s(u0), the model with a multiple a of that
+//    change, linearized in the tissue and iDisps, fits best at
+//        (du, a) = argmin | r0 + J du + a d |^2
+//    (least squares on unit-norm columns, minimum norm in flat directions:
+//    Eigen's CompleteOrthogonalDecomposition with rank_threshold). Its RMSE
+//    is the candidate's free-amplitude prediction, and a says how much of
+//    the change the data want (1: the magnitude as given; about 0: none).
+//    With a = 1 fixed, the same least squares gives the candidate's score:
+//    the predicted fit RMSE of the model with the effect as given, the
+//    tissue and iDisps re-linearized. The score is a Gauss-Newton step: it
+//    is exact near a minimum of the model with the effect and only a ranking
+//    far from one (the step is not taken, only its residual is).
+// 2. The refit (at most `refits` candidates, best scores first, whose
+//    score is at most (1 - min_shrink) x the base's own linearized RMSE,
+//    min | r0 + J du |; and the control). The model with the candidate is
+//    fitted from u0 (FitSpecimen, one start, at most refit_iterations
+//    iterations, no covariance) on the fit trials and validated on the
+//    validation trials it never saw. The control is the same refit without
+//    any candidate: at a converged fit it gains nothing, so what a
+//    candidate's refit gains over it is the effect's, not more iterations'.
+//    Shrink = 1 - RMSE_candidate / RMSE_control, on the fit trials and on
+//    the validation trials (pooled over their samples).
+//
+// A base fit that absorbed an effect into its tissue parameters down to
+// the noise of its fit trials leaves nothing to score there while its
+// validation trials miss (fit.json's validation check): score_trials "all"
+// scores on every trial with data, r0, J and d over all of them.
+//
+// Verdict per candidate:
+//   "explains"   refitted: the fit trials' RMSE shrinks by at least
+//                min_shrink and the validation trials' (when there are any)
+//                does not grow;
+//   "fit only"   refitted: the fit trials' shrinks by min_shrink, the
+//                validation trials' grows: the effect (or the tissue change
+//                that came with it) fits what the held-out data contradict;
+//   "no gain"    refitted, the fit trials' shrinks by less than min_shrink;
+//                or scored, the score is above the refit's threshold;
+//   "not refitted" a score below the threshold, beyond the best `refits`;
+//   "no change"  the candidate does not change these trials' curves (the
+//                RMS of d below a thousandth of their noise floor: a
+//                tester's control error on trials driven by their measured
+//                load, grips far above the load);
+//   "failed"     a simulation or the refit with the candidate failed (the
+//                message says which).
+// The ranking: refitted candidates by their refit's fit RMSE, then the
+// others by score, then "no change"; failed ones last.
+//
+// Cost: 1 + (free unknowns) simulations of each fit trial for J (in
+// parallel, calibrate/point_evaluation.h), 1 of each per candidate for d,
+// then the refits (each a short fit: tens to a few hundred simulations).
+// Units: SI in the summary (m), mm in the JSON.
+#include <string>
+#include <vector>
+
+#include "calibrate/parameter_vector.h"
+#include "fixtures/effects.h"
+#include "fixtures/vblock_rig.h"
+#include "io/json_writer.h"
+#include "io/specimen_pipeline.h"
+#include "io/specimen_yaml.h"
+
+namespace tessera {
+
+// The default candidates, each entry an effect with SI parameters (their
+// YAML keys in docs/effects.md):
+//   tester_control_error, time constant 0.02 s (the ELF-3300 of the shipped
+//     truths), 0.1 s and 0.45 s (the ELF-3200; 0.2 Hz sines peak near 47 N
+//     of 50), no dead time;
+//   viscoelastic_relaxation, stiffness ratio 0.3 with relaxation times
+//     0.5 s, 2 s (w tau = 2.5 at 0.2 Hz: mostly elastic) and 10 s;
+//   grip_slip at 5, 10 and 20 N per axis and horn (the sines pull 4-50 N),
+//     the catalogue's damping.
+std::vector<EffectEntry> DefaultEffectCandidates();
+
+struct EffectScreenOptions {
+  // Each is added to `rig.effects` (the base model's own effects, which stay
+  // in every run); a candidate naming an effect already in the base model
+  // is rejected (std::invalid_argument).
+  std::vector<EffectEntry> candidates = DefaultEffectCandidates();
+  RigOptions rig;
+  ParameterBounds bounds;                // the scaling, and the refits' bounds
+  std::vector<std::string> frozen;       // held: not in J, not refitted
+  double finite_difference_step = 1e-2;  // h, in scaled unknowns (> 0; FitOptions's)
+  // The trials scored (stage 1): "fit" (the fit trials) or "all" (every
+  // trial with data, each with its own iDisp unknown: for a base fit that
+  // absorbed an effect on its fit trials, whose validation trials still
+  // miss). The refits always fit the fit trials and validate on the others.
+  std::string score_trials = "fit";
+  double rank_threshold = 1e-8;          // relative, of the unit-norm columns (> 0, < 1)
+  int refits = 2;                        // candidates refitted, best scores first (>= 0)
+  // Per refit, Ceres iterations (rejected steps included; >= 1). 10: on
+  // the CI twin a refit with the effect its data carry reaches their noise
+  // within it (tests/calibrate/effect_screen_test.cc).
+  int refit_iterations = 10;
+  double min_shrink = 0.1;               // dimensionless, [0, 1)
+  int threads = 2;                       // >= 1
+  bool IsValid(std::string* error) const;
+};
+
+// RMSEs of one model at one parameter set.
+struct ScreenedPoint {
+  bool ok = false;
+  std::string message;
+  double fit_rmse = NAN;                 // m, pooled over the fit trials
+  double validation_rmse = NAN;          // m, pooled over the validation trials (NAN: none)
+  std::vector<std::string> trials;       // fit trials, then validation trials
+  std::vector<double> trial_rmse;        // m, in that order
+};
+
+// One refit (stage 2).
+struct ScreenRefit {
+  bool done = false;                     // run (false: not refitted)
+  std::string termination;               // "converged", "no_convergence", "failed"
+  std::string message;
+  ScreenedPoint end;                     // at the refit's end point
+  ParameterSet set;                      // the end point's tissue and first fit trial's iDisp
+  long simulations = 0;
+  int iterations = 0;
+};
+
+struct EffectCandidateResult {
+  EffectEntry candidate;
+  std::string verdict;                   // see above
+  std::string message;
+  // RMS of d over the fit trials (m): how much the candidate changes them.
+  double change_rms = 0.0;
+  // The linearized fit with a free: its a and predicted fit RMSE (m); the
+  // score, with a = 1: the predicted fit RMSE (m).
+  double amplitude = NAN;
+  double predicted_free_rmse = NAN;
+  double predicted_rmse = NAN;
+  ScreenRefit refit;
+  double fit_shrink = NAN;               // 1 - refit fit RMSE / the control's
+  double validation_shrink = NAN;        // NAN without validation trials or refit
+};
+
+struct EffectScreenSummary {
+  bool ok = false;                       // the base model's simulations and J succeeded
+  std::string message;
+  std::string specimen;
+  std::string parameter_source;          // the set's file or name
+  std::string score_trials;              // EffectScreenOptions::score_trials used
+  double noise_floor = NAN;              // m, pooled over the scored trials (calibrate/noise_floor.h)
+  ScreenedPoint base;                    // the base model at u0
+  double predicted_base_rmse = NAN;      // m, min | r0 + J du | / sqrt(m) on the scored trials
+  ScreenRefit control;                   // the base model refitted (when a candidate is)
+  std::vector<EffectCandidateResult> candidates;  // ranked
+  int free_unknowns = 0;
+  long simulations = 0;                  // all: J, scores, refits
+  double wall_time = 0.0;                // s
+};
+
+// Screens `options.candidates` at `set` (its iDisp per trial:
+// ParameterSetFile::InitialDisplacement). @throws std::invalid_argument for
+// bad options, a specimen without fit trials with data, or a candidate the
+// catalogue rejects; a failed simulation is a status (ok false, or the
+// candidate's verdict "failed").
+EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const ParameterSetFile& set,
+                                  const EffectScreenOptions& options);
+
+// diagnosis.json's content (mm, s; effect parameters under their YAML keys).
+JsonValue EffectScreenToJson(const EffectScreenSummary& s);
+// A Markdown table of the ranked candidates, with the reference's row first.
+std::string EffectScreenToMarkdown(const EffectScreenSummary& s);
+
+}  // namespace tessera
