@@ -20,10 +20,12 @@
 #include "calibrate/calibration_batch.h"
 #include "calibrate/ceres_logging.h"
 #include "calibrate/doe_batch.h"
+#include "calibrate/effect_screen.h"
 #include "calibrate/fit_options_json.h"
 #include "calibrate/noise_floor.h"
 #include "calibrate/residual_signature.h"
 #include "engine/units.h"
+#include "io/atomic_file.h"
 #include "fixtures/vblock_rig.h"
 #include "io/simulation_export.h"
 #include "io/specimen_pipeline.h"
@@ -154,16 +156,29 @@ const char kUsage[] =
     "      (--variant lean: skipped), central composite designs on the significant\n"
     "      factors, until the RMS improves by < 5 %; DIR/<specimen>/doe.json and\n"
     "      DIR/doe_vs_ceres.md beside a calibrate run in the same DIR.\n"
-    "  --time-step S (simulate, calibrate, doe): the engine's step (default\n"
+    "  diagnose SPECIMEN.yaml [...] --out DIR [--params SET|FILE] [--candidate SPEC ...]\n"
+    "           [--refits N] [--refit-iterations N] [--min-shrink F] [--score-trials fit|all]\n"
+    "           [--threads N]\n"
+    "           [--time-step S] [--rest S] [--fold-friction on|off] [--effect SPEC]\n"
+    "      Which unmodelled effect would remove the misfit (calibrate/effect_screen.h,\n"
+    "      docs/effects.md): each candidate effect (--candidate SPEC as for --effect;\n"
+    "      default: the catalogue at three magnitudes each) scored by a linearized\n"
+    "      fit at the set on the fit trials (--score-trials all: on every trial\n"
+    "      with data) (--params as for simulate, e.g. calibrate's\n"
+    "      DIR/<specimen>/optimized_set.yaml), the best --refits (default 2) refitted\n"
+    "      with it (--refit-iterations, default 10) beside the base model refitted\n"
+    "      the same way, and validated on the trials the refit did not see.\n"
+    "      DIR/<specimen>/diagnosis.{json,md}.\n"
+    "  --time-step S (simulate, calibrate, doe, diagnose): the engine's step (default\n"
     "      0.02; docs/benchmarks.md: 0.0015-0.0032 mm RMS from h / 8).\n"
-    "  --fold-friction on|off (simulate, calibrate, doe): the contact friction\n"
+    "  --fold-friction on|off (simulate, calibrate, doe, diagnose): the contact friction\n"
     "      rows folded into the banded step while they stick (default off; on:\n"
     "      the same curves to 4e-8 mm, about 14 % faster, but fits take other\n"
     "      paths than the golden results': docs/benchmarks.md, Session 21).\n"
-    "  --rest S (simulate, calibrate, doe): seconds the block rests at the\n"
+    "  --rest S (simulate, calibrate, doe, diagnose): seconds the block rests at the\n"
     "      profile's initial force after iDisp, before the profile (default 8;\n"
     "      0: the thesis's sequence, the profile right after iDisp).\n"
-    "  --effect SPEC (simulate, calibrate, doe; repeatable): an unmodelled effect\n"
+    "  --effect SPEC (simulate, calibrate, doe, diagnose; repeatable): an unmodelled effect\n"
     "      switched on in the model (docs/effects.md), SPEC = NAME or\n"
     "      NAME:KEY=VALUE,... with the keys of a truth file, units in the key:\n"
     "      viscoelastic_relaxation:stiffness_ratio=0.3,relaxation_time_s=2,\n"
@@ -537,6 +552,91 @@ int RunDoe(int argc, char** argv) {
   return s.failed ? kExitFailedRun : kExitOk;
 }
 
+int RunDiagnose(int argc, char** argv) {
+  using namespace tessera;
+  std::vector<std::string> files;
+  std::string out, params;
+  EffectScreenOptions o;
+  o.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<EffectEntry> effect_entries, candidates;
+  for (int i = 2; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&] { return OptionValue(argc, argv, &i); };
+    if (arg == "--out") out = value();
+    else if (arg == "--params") params = value();
+    else if (arg == "--threads") o.threads = static_cast<int>(ParseInteger(arg, value(), 1, 64));
+    else if (arg == "--refits") o.refits = static_cast<int>(ParseInteger(arg, value(), 0, 1000));
+    else if (arg == "--refit-iterations") o.refit_iterations = static_cast<int>(ParseInteger(arg, value(), 1, 10000));
+    else if (arg == "--min-shrink") o.min_shrink = ParseNumber(arg, value(), 0, 0.999);
+    else if (arg == "--score-trials") {
+      o.score_trials = value();
+      if (o.score_trials != "fit" && o.score_trials != "all")
+        throw UsageError("--score-trials must be fit or all, got '" + o.score_trials + "'");
+    }
+    else if (arg == "--time-step") o.rig.time_step = ParseNumber(arg, value(), tessera::RigOptions::kMinTimeStep, tessera::RigOptions::kMaxTimeStep);
+    else if (arg == "--rest") o.rig.rest_duration = ParseNumber(arg, value(), 0, tessera::RigOptions::kMaxRestDuration);
+    else if (arg == "--fold-friction") o.rig.fold_contact_friction = ParseOnOff(arg, value());
+    else if (arg == "--effect") AddEffect(value(), &effect_entries, &o.rig.effects);
+    else if (arg == "--candidate") {
+      try {
+        candidates.push_back(ParseEffectSpec(value()));
+        EffectSet::FromEntries({candidates.back()});  // its ranges
+      } catch (const std::invalid_argument& e) {
+        throw UsageError(std::string("--candidate: ") + e.what());
+      }
+    } else if (!arg.empty() && arg[0] == '-') throw UsageError("unknown option '" + arg + "'");
+    else files.push_back(arg);
+  }
+  if (files.empty()) throw UsageError("diagnose: no specimen file given");
+  if (out.empty()) throw UsageError("diagnose: --out DIR is required");
+  CheckOutputFolder("diagnose", out);
+  if (!candidates.empty()) o.candidates = candidates;
+  // Every input checked before anything runs: the YAML, the set, the data.
+  std::vector<SpecimenDescription> descriptions;
+  std::vector<ParameterSetFile> sets;
+  {
+    OutputPlan plan(out);
+    std::error_code ec;
+    if (!params.empty() && std::filesystem::is_regular_file(params, ec)) plan.Input(params);
+    for (const std::string& f : files) {
+      descriptions.push_back(LoadSpecimenYaml(f));
+      const SpecimenDescription& d = descriptions.back();
+      sets.push_back(ChooseParameterSet(d, params));
+      plan.Input(d.source_file);
+      for (const TrialDescription& t : d.trials) {
+        if (!t.data) continue;
+        plan.Input(t.data->file);
+        const MeasuredTrial m = LoadMeasuredTrial(*t.data);
+        if (!m.trial.summary.ok()) throw std::invalid_argument(t.data->file + ": " + m.trial.summary.message);
+      }
+      for (const char* name : {"/diagnosis.json", "/diagnosis.md"}) plan.Output(d.name + name, d.source_file);
+    }
+  }
+  int failures = 0;
+  for (size_t k = 0; k < descriptions.size(); ++k) {
+    const SpecimenDescription& d = descriptions[k];
+    const PreparedSpecimen prepared = PrepareSpecimen(d);
+    const EffectScreenSummary s = ScreenEffects(prepared, sets[k], o);
+    const std::string dir = out + "/" + d.name;
+    MakeDirectories(dir);
+    JsonValue j = EffectScreenToJson(s);
+    j.Set("synthetic", d.synthetic);
+    j.Set("model_effects", EffectSetToJson(o.rig.effects));
+    j.Set("time_step_s", o.rig.time_step);
+    WriteFileAtomically(dir + "/diagnosis.json", j.Dump() + "\n");
+    const std::string md = EffectScreenToMarkdown(s);
+    WriteFileAtomically(dir + "/diagnosis.md", md);
+    std::printf("%s\n", md.c_str());
+    if (!s.ok) {
+      std::fprintf(stderr, "tessera: %s: %s\n", d.name.c_str(), s.message.c_str());
+      ++failures;
+    }
+  }
+  std::printf("diagnose: %zu specimen(s) screened, %d failed; %s/<specimen>/diagnosis.{json,md}\n",
+              descriptions.size(), failures, out.c_str());
+  return failures ? kExitFailedRun : kExitOk;
+}
+
 int RunSynthesize(int argc, char** argv) {
   std::vector<std::string> truths;
   std::string out;
@@ -606,6 +706,7 @@ int main(int argc, char** argv) {
     if (command == "synthesize") return RunSynthesize(argc, argv);
     if (command == "calibrate") return RunCalibrate(argc, argv);
     if (command == "doe") return RunDoe(argc, argv);
+    if (command == "diagnose") return RunDiagnose(argc, argv);
     throw UsageError("unknown command '" + command + "'");
   } catch (const UsageError& e) {
     std::fprintf(stderr, "tessera: %s\n\n%s", e.what(), kUsage);

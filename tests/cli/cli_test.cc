@@ -11,24 +11,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "tests/testing/tessera_cli.h"
+
 namespace {
 
-struct CliRun {
-  int status = -1;
-  std::string output;
-};
-
-CliRun Tessera(const std::string& args) {
-  const std::string cmd = std::string(TESSERA_CLI) + " " + args + " 2>&1";
-  CliRun r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof(buf), pipe)) > 0) r.output.append(buf, n);
-  const int raw = pclose(pipe);
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  return r;
-}
+using tessera::testing::CliRun;
+using tessera::testing::Tessera;
 
 // This test process's scratch folder; removed when its tests end.
 std::filesystem::path ScratchFolder() {
