@@ -34,10 +34,13 @@
 //    Shrink = 1 - RMSE_candidate / RMSE_control, on the fit trials and on
 //    the validation trials (pooled over their samples).
 //
-// A base fit that absorbed an effect into its tissue parameters down to
-// the noise of its fit trials leaves nothing to score there while its
-// validation trials miss (fit.json's validation check): score_trials "all"
-// scores on every trial with data, r0, J and d over all of them.
+// score_trials "all" scores on every trial with data (r0, J and d over all
+// of them, each trial with its own iDisp unknown), so a misfit that only
+// the validation trials show is scored too. Neither reaches a base fit that
+// absorbed an effect far into its tissue parameters (measured: a Maxwell
+// branch twin fitted to K_theta 12 x its truth, every candidate "no gain";
+// docs/effects.md): the tissue that pairs with the effect is outside one
+// Gauss-Newton step. Such a fit shows in fit.json's validation check.
 //
 // Verdict per candidate:
 //   "explains"   refitted: the fit trials' RMSE shrinks by at least
@@ -95,9 +98,8 @@ struct EffectScreenOptions {
   std::vector<std::string> frozen;       // held: not in J, not refitted
   double finite_difference_step = 1e-2;  // h, in scaled unknowns (> 0; FitOptions's)
   // The trials scored (stage 1): "fit" (the fit trials) or "all" (every
-  // trial with data, each with its own iDisp unknown: for a base fit that
-  // absorbed an effect on its fit trials, whose validation trials still
-  // miss). The refits always fit the fit trials and validate on the others.
+  // trial with data, each with its own iDisp unknown). The refits always
+  // fit the fit trials and validate on the others.
   std::string score_trials = "fit";
   double rank_threshold = 1e-8;          // relative, of the unit-norm columns (> 0, < 1)
   int refits = 2;                        // candidates refitted, best scores first (>= 0)
