@@ -21,13 +21,13 @@
 namespace tessera {
 namespace {
 
-// A candidate whose change d has an RMS below this fraction of the fit
-// trials' noise floor (or below 1e-12 m without a floor) changes nothing
+// A candidate whose change d has an RMS below this fraction of the scored
+// trials' noise floor (or below 1e-10 m without a floor) changes nothing
 // that data could show: grips far above the load change a curve by about
-// 1e-9 m (the grips' bounded rows against the vises' joints), a tenth of a
-// thousandth of the shipped data's noise.
+// 1e-12 m (1 kN on the CI twin: the grips' bounded rows against the vises'
+// joints), a two-thousandth of this threshold on data with 0.002 mm noise.
 constexpr double kNoChangeNoiseFraction = 1e-3;
-constexpr double kNoChangeRms = 1e-12;  // m
+constexpr double kNoChangeRms = 1e-10;  // m
 
 // One model's objectives: its fit trials and, when the specimen has any with
 // data, its validation trials.
@@ -55,9 +55,10 @@ double RootMeanSquare(const std::vector<double>& r) {
 }
 
 // Simulates model m at p: the fit trials (their residuals in mm into
-// *fit_residuals, their evaluations into *fit_evaluations) and, with
-// `validation`, the validation trials.
-ScreenedPoint SimulatePoint(const Model& m, const ParameterVector& p, bool validation,
+// *fit_residuals, their evaluations into *fit_evaluations) and the
+// validation trials, each at its iDisp in validation_idisp (m).
+ScreenedPoint SimulatePoint(const Model& m, const ParameterVector& p,
+                            const std::vector<double>& validation_idisp,
                             std::vector<double>* fit_residuals,
                             std::vector<TrialEvaluation>* fit_evaluations) {
   ScreenedPoint pt;
@@ -78,8 +79,7 @@ ScreenedPoint SimulatePoint(const Model& m, const ParameterVector& p, bool valid
     if (evaluations) *evaluations = std::move(ev);
   };
   add(*m.fit, p.Idisp(), &pt.fit_rmse, fit_residuals, fit_evaluations);
-  if (validation && m.validate)
-    add(*m.validate, ValidationIdisp(*m.validate, p), &pt.validation_rmse, nullptr, nullptr);
+  if (m.validate) add(*m.validate, validation_idisp, &pt.validation_rmse, nullptr, nullptr);
   return pt;
 }
 
@@ -228,6 +228,17 @@ std::vector<EffectEntry> DefaultEffectCandidates() {
   return c;
 }
 
+std::vector<EffectEntry> DefaultEffectCandidates(const EffectSet& base) {
+  std::vector<EffectEntry> out;
+  const std::vector<EffectEntry> have = base.ToEntries();
+  for (const EffectEntry& c : DefaultEffectCandidates()) {
+    bool clash = false;
+    for (const EffectEntry& e : have) clash = clash || e.name == c.name;
+    if (!clash) out.push_back(c);
+  }
+  return out;
+}
+
 bool EffectScreenOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& e) {
     if (error) *error = e;
@@ -248,16 +259,12 @@ bool EffectScreenOptions::IsValid(std::string* error) const {
   return true;
 }
 
-EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const ParameterSetFile& set,
-                                  const EffectScreenOptions& o) {
-  const auto started = std::chrono::steady_clock::now();
-  std::string error;
-  if (!o.IsValid(&error)) throw std::invalid_argument("ScreenEffects: " + error);
-  EffectScreenSummary out;
-  out.specimen = specimen.description.name;
-  out.parameter_source = set.source_file;
-  out.score_trials = o.score_trials;
-  // Every candidate's model, checked before anything is simulated.
+namespace {
+
+// Each candidate's model: the base's effects and the candidate.
+// @throws std::invalid_argument for a candidate the base model has, or one
+// the catalogue rejects.
+std::vector<RigOptions> CandidateRigs(const EffectScreenOptions& o) {
   std::vector<RigOptions> rigs;
   for (const EffectEntry& c : o.candidates) {
     std::vector<EffectEntry> entries = o.rig.effects.ToEntries();
@@ -270,29 +277,91 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
     r.effects = EffectSet::FromEntries(entries);
     rigs.push_back(r);
   }
+  return rigs;
+}
 
-  const Model base = MakeModel(specimen, o.rig);
-  // The start: the set, each fit trial with its own iDisp.
-  ParameterSetFile start = set;
-  std::vector<std::string> fit_names;
-  for (const ObjectiveTrial& t : base.fit->trials()) {
-    fit_names.push_back(t.description->name);
-    start.trial_initial_displacement[t.description->name] = set.InitialDisplacement(*t.description);
+// The trials of `description` with data and role `role` ("": all).
+std::vector<const TrialDescription*> TrialsWithData(const SpecimenDescription& description,
+                                                    const std::string& role) {
+  std::vector<const TrialDescription*> out;
+  for (const TrialDescription& t : description.trials)
+    if (t.data && (role.empty() || t.role == role)) out.push_back(&t);
+  return out;
+}
+
+// The unknowns over `trials` at `set`, each trial at its iDisp there
+// (ParameterSetFile::InitialDisplacement). @throws std::invalid_argument
+// for a value outside the bounds.
+ParameterVector StartVector(const ParameterSetFile& set, const std::vector<const TrialDescription*>& trials,
+                            const EffectScreenOptions& o) {
+  std::vector<std::string> names;
+  for (const TrialDescription* t : trials) names.push_back(t->name);
+  ParameterVector p(set.set, names, o.frozen, o.bounds);
+  for (const TrialDescription* t : trials)
+    p.SetValue("initial_displacement:" + t->name, units::MToMm(set.InitialDisplacement(*t)));
+  return p;
+}
+
+}  // namespace
+
+void CheckEffectScreenInputs(const SpecimenDescription& description, const ParameterSetFile& set,
+                             const EffectScreenOptions& o) {
+  std::string error;
+  if (!o.IsValid(&error)) throw std::invalid_argument("ScreenEffects: " + error);
+  CandidateRigs(o);
+  const auto fit = TrialsWithData(description, "fit");
+  if (fit.empty())
+    throw std::invalid_argument(description.source_file +
+                                ": no trial with role 'fit' has measured data to diagnose");
+  try {
+    StartVector(set, TrialsWithData(description, o.score_trials == "all" ? "" : "fit"), o);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(set.source_file + ": " + e.what());
   }
-  ParameterVector p_fit(set.set, fit_names, o.frozen, o.bounds);
-  for (const std::string& t : fit_names)
-    p_fit.SetValue("initial_displacement:" + t, units::MToMm(start.trial_initial_displacement.at(t)));
+}
+
+EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const ParameterSetFile& set,
+                                  const EffectScreenOptions& o) {
+  const auto started = std::chrono::steady_clock::now();
+  CheckEffectScreenInputs(specimen.description, set, o);
+  EffectScreenSummary out;
+  out.specimen = specimen.description.name;
+  out.parameter_source = set.source_file;
+  out.score_trials = o.score_trials;
+  const std::vector<RigOptions> rigs = CandidateRigs(o);
   std::atomic<long> simulations{0};
+  std::unique_ptr<Model> base_model;
   std::unique_ptr<SpecimenObjective> all_trials;
   auto finish = [&]() {
-    out.simulations += simulations.load() + base.simulations() + (all_trials ? all_trials->simulations() : 0);
+    out.simulations += simulations.load() + (base_model ? base_model->simulations() : 0) +
+                       (all_trials ? all_trials->simulations() : 0);
     out.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   };
+  // The inputs are checked: what can still throw here is the alignment, a
+  // failed run.
+  try {
+    base_model = std::make_unique<Model>(MakeModel(specimen, o.rig));
+    if (o.score_trials == "all") all_trials = std::make_unique<SpecimenObjective>(specimen, "", o.rig);
+  } catch (const std::invalid_argument& e) {
+    out.message = std::string("the base model: ") + e.what();
+    finish();
+    return out;
+  }
+  const Model& base = *base_model;
+  // The start: the set, each fit trial with its own iDisp.
+  ParameterSetFile start = set;
+  for (const ObjectiveTrial& t : base.fit->trials())
+    start.trial_initial_displacement[t.description->name] = set.InitialDisplacement(*t.description);
+  const ParameterVector p_fit = StartVector(set, TrialsWithData(specimen.description, "fit"), o);
+  std::vector<double> validation_idisp;
+  if (base.validate)
+    for (const ObjectiveTrial& t : base.validate->trials())
+      validation_idisp.push_back(set.InitialDisplacement(*t.description));
 
-  // The base model at the set, as the fit reports it.
+  // The base model at the set, each trial at the set's iDisp for it.
   std::vector<double> r_fit;
   std::vector<TrialEvaluation> fit_evaluations;
-  out.base = SimulatePoint(base, p_fit, true, &r_fit, &fit_evaluations);
+  out.base = SimulatePoint(base, p_fit, validation_idisp, &r_fit, &fit_evaluations);
   if (!out.base.ok) {
     out.message = "the base model failed at the given set: " + out.base.message;
     finish();
@@ -301,19 +370,8 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
   // The scored trials: the fit trials, or every trial with data (each with
   // its own iDisp unknown; a validation trial's start as the fit runs it).
   const bool score_all = o.score_trials == "all";
-  if (score_all) all_trials = std::make_unique<SpecimenObjective>(specimen, "", o.rig);
   const SpecimenObjective& scored = score_all ? *all_trials : *base.fit;
-  std::vector<std::string> names;
-  for (const ObjectiveTrial& t : scored.trials()) names.push_back(t.description->name);
-  ParameterVector p0(set.set, names, o.frozen, o.bounds);
-  for (const ObjectiveTrial& t : scored.trials()) {
-    const std::string& name = t.description->name;
-    const auto it = start.trial_initial_displacement.find(name);
-    const double idisp = it != start.trial_initial_displacement.end()
-                             ? it->second
-                             : t.description->initial_displacement.value_or(p_fit.Idisp().front());
-    p0.SetValue("initial_displacement:" + name, units::MToMm(idisp));
-  }
+  const ParameterVector p0 = StartVector(set, TrialsWithData(specimen.description, score_all ? "" : "fit"), o);
   const std::vector<double> u0 = p0.FreeUnknowns();
   const std::vector<double> lower = p0.LowerUnknowns(), upper = p0.UpperUnknowns();
   const int n = static_cast<int>(u0.size());
@@ -353,9 +411,12 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
   {
     std::vector<double> step(n);
     std::vector<std::vector<double>> points(1 + n, u0);
+    // Forward where the step stays within the bounds, else backward, else
+    // towards the side with more room (bounds are a factor 100 and 30
+    // about the start: never met at the default step).
     for (int k = 0; k < n; ++k) {
-      step[k] = u0[k] + o.finite_difference_step <= upper[k] ? o.finite_difference_step
-                                                              : -o.finite_difference_step;
+      const double h = o.finite_difference_step;
+      step[k] = u0[k] + h <= upper[k] ? h : u0[k] - h >= lower[k] ? -h : upper[k] - u0[k] >= u0[k] - lower[k] ? h : -h;
       points[1 + k][k] += step[k];
     }
     std::vector<std::vector<double>> residuals(1 + n);
@@ -381,8 +442,9 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
     }
     for (int k = 0; k < n; ++k) {
       if (!ok[1 + k]) {
-        out.message = "the Jacobian's probe of " + p0.specs()[p0.free_indices()[k]].name +
-                      " failed on both sides";
+        const bool retried = std::find(retry.begin(), retry.end(), k) != retry.end();
+        out.message = "the Jacobian's probe of " + p0.specs()[p0.free_indices()[k]].name + " failed" +
+                      (retried ? " on both sides" : "");
         finish();
         return out;
       }
@@ -415,6 +477,11 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
       Eigen::VectorXd d(m);
       for (int i = 0; i < m; ++i) d(i) = rc[i] - r0[i];
       res.change_rms = units::MmToM(d.norm() / std::sqrt(m));
+      if (!std::isfinite(res.change_rms)) {
+        res.verdict = "failed";
+        res.message = "non-finite residuals with the candidate";
+        return;
+      }
       const double no_change = std::isfinite(out.noise_floor)
                                    ? std::max(kNoChangeRms, kNoChangeNoiseFraction * out.noise_floor)
                                    : kNoChangeRms;
@@ -430,10 +497,14 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
       res.predicted_free_rmse = units::MmToM(std::sqrt(rss_free / m));
       LeastSquaresStep(J, b + d, o.rank_threshold, &rss_one);
       res.predicted_rmse = units::MmToM(std::sqrt(rss_one / m));
-      res.verdict = "not refitted";
+      res.verdict = std::isfinite(res.predicted_rmse) ? "not refitted" : "failed";
+      if (res.verdict == "failed") res.message = "non-finite score";
     } catch (const std::exception& e) {
       res.verdict = "failed";
       res.message = e.what();
+    } catch (...) {
+      res.verdict = "failed";
+      res.message = "unknown exception";
     }
   });
   // Best scores first: the predicted fit RMSE with the candidate as given.
@@ -476,8 +547,8 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
       continue;
     }
     if (!out.control.end.ok) {
-      c.verdict = "failed";
-      c.message = "the control's refit failed: " + out.control.message;
+      c.verdict = "no control";
+      c.message = "refitted, but the control's refit failed: " + out.control.message;
       continue;
     }
     c.fit_shrink = 1.0 - c.refit.end.fit_rmse / out.control.end.fit_rmse;
@@ -486,7 +557,7 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
     if (!(c.fit_shrink >= o.min_shrink)) {
       c.verdict = "no gain";
       c.message = "refitted: the fit trials' RMSE shrinks by less than min_shrink";
-    } else if (std::isfinite(c.validation_shrink) && c.validation_shrink < 0.0) {
+    } else if (std::isfinite(c.validation_shrink) && c.validation_shrink < -o.min_shrink) {
       c.verdict = "fit only";
     } else {
       c.verdict = "explains";
@@ -512,7 +583,7 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
 JsonValue EffectScreenToJson(const EffectScreenSummary& s) {
   JsonValue j = JsonValue::Object();
   j.Set("specimen", s.specimen);
-  j.Set("parameters", s.parameter_source);
+  j.Set("parameter_source", s.parameter_source);
   j.Set("ok", s.ok);
   if (!s.message.empty()) j.Set("message", s.message);
   j.Set("free_unknowns", s.free_unknowns);
@@ -521,7 +592,7 @@ JsonValue EffectScreenToJson(const EffectScreenSummary& s) {
   j.Set("score_trials", s.score_trials);
   j.Set("scored_noise_floor_mm", units::MToMm(s.noise_floor));
   JsonValue base = PointToJson(s.base);
-  base.Set("predicted_fit_rmse_mm", units::MToMm(s.predicted_base_rmse));
+  base.Set("predicted_scored_rmse_mm", units::MToMm(s.predicted_base_rmse));
   j.Set("base", base);
   j.Set("control_refit", RefitToJson(s.control));
   JsonValue candidates = JsonValue::Array();
@@ -535,8 +606,8 @@ JsonValue EffectScreenToJson(const EffectScreenSummary& s) {
     if (!c.message.empty()) e.Set("message", c.message);
     e.Set("change_rms_mm", units::MToMm(c.change_rms));
     e.Set("amplitude", c.amplitude);
-    e.Set("predicted_free_fit_rmse_mm", units::MToMm(c.predicted_free_rmse));
-    e.Set("predicted_fit_rmse_mm", units::MToMm(c.predicted_rmse));
+    e.Set("predicted_free_scored_rmse_mm", units::MToMm(c.predicted_free_rmse));
+    e.Set("predicted_scored_rmse_mm", units::MToMm(c.predicted_rmse));
     e.Set("refit", RefitToJson(c.refit));
     e.Set("fit_shrink", c.fit_shrink);
     e.Set("validation_shrink", c.validation_shrink);
@@ -567,8 +638,8 @@ std::string EffectScreenToMarkdown(const EffectScreenSummary& s) {
        "not see (calibrate/effect_screen.h).\n\n";
   t += "| rank | model | verdict | score: RMSE (mm) | amplitude | refit: fit RMSE (mm) | validation RMSE (mm) | fit shrink | validation shrink |\n";
   t += "|---|---|---|---|---|---|---|---|---|\n";
-  t += "| - | base at the given set | | " + mm(s.predicted_base_rmse) + " | | " + mm(s.base.fit_rmse) +
-       " (as given) | " + mm(s.base.validation_rmse) + " (as given) | | |\n";
+  t += "| - | base at the given set | | " + mm(s.predicted_base_rmse) + " (linearized) | | " +
+       mm(s.base.fit_rmse) + " (as given) | " + mm(s.base.validation_rmse) + " (as given) | | |\n";
   if (s.control.done)
     t += "| - | base refitted (control) | " + s.control.termination + " | | | " + mm(s.control.end.fit_rmse) +
          " | " + mm(s.control.end.validation_rmse) + " | | |\n";

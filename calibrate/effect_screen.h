@@ -45,10 +45,12 @@
 // Verdict per candidate:
 //   "explains"   refitted: the fit trials' RMSE shrinks by at least
 //                min_shrink and the validation trials' (when there are any)
-//                does not grow;
+//                grows by less than min_shrink (the refits' scatter about
+//                the noise);
 //   "fit only"   refitted: the fit trials' shrinks by min_shrink, the
-//                validation trials' grows: the effect (or the tissue change
-//                that came with it) fits what the held-out data contradict;
+//                validation trials' grows by more: the effect (or the tissue
+//                change that came with it) fits what the held-out data
+//                contradict;
 //   "no gain"    refitted, the fit trials' shrinks by less than min_shrink;
 //                or scored, the score is above the refit's threshold;
 //   "not refitted" a score below the threshold, beyond the best `refits`;
@@ -56,10 +58,17 @@
 //                RMS of d below a thousandth of their noise floor: a
 //                tester's control error on trials driven by their measured
 //                load, grips far above the load);
+//   "no control" refitted, but the control's refit failed: no shrink;
 //   "failed"     a simulation or the refit with the candidate failed (the
 //                message says which).
 // The ranking: refitted candidates by their refit's fit RMSE, then the
 // others by score, then "no change"; failed ones last.
+//
+// The iDisps: the set's for each trial (ParameterSetFile::InitialDisplacement:
+// the file's per-trial value, else the trial's own, else the set's) at the
+// base point and in the score; the refits start each fit trial there and
+// validate, as calibrate does, at the trial's own iDisp, else the first fit
+// trial's fitted one (ValidationIdisp, calibrate/fit.h).
 //
 // Cost: 1 + (free unknowns) simulations of each fit trial for J (in
 // parallel, calibrate/point_evaluation.h), 1 of each per candidate for d,
@@ -77,6 +86,9 @@
 
 namespace tessera {
 
+// The default candidates without the effects `base` already has (a screen
+// adds each candidate to the base model).
+std::vector<EffectEntry> DefaultEffectCandidates(const EffectSet& base);
 // The default candidates, each entry an effect with SI parameters (their
 // YAML keys in docs/effects.md):
 //   tester_control_error, time constant 0.02 s (the ELF-3300 of the shipped
@@ -137,10 +149,10 @@ struct EffectCandidateResult {
   EffectEntry candidate;
   std::string verdict;                   // see above
   std::string message;
-  // RMS of d over the fit trials (m): how much the candidate changes them.
+  // RMS of d over the scored trials (m): how much the candidate changes them.
   double change_rms = 0.0;
-  // The linearized fit with a free: its a and predicted fit RMSE (m); the
-  // score, with a = 1: the predicted fit RMSE (m).
+  // The linearized fit with a free: its a and predicted RMSE over the
+  // scored trials (m); the score, with a = 1: the predicted RMSE (m).
   double amplitude = NAN;
   double predicted_free_rmse = NAN;
   double predicted_rmse = NAN;
@@ -165,11 +177,18 @@ struct EffectScreenSummary {
   double wall_time = 0.0;                // s
 };
 
+// The checks ScreenEffects makes before it simulates anything, for a caller
+// that wants every input checked before a batch runs: the options, the
+// candidates against the base model and the catalogue, the fit trials with
+// data, the set's values against the bounds. @throws std::invalid_argument
+// naming the file.
+void CheckEffectScreenInputs(const SpecimenDescription& description, const ParameterSetFile& set,
+                             const EffectScreenOptions& options);
+
 // Screens `options.candidates` at `set` (its iDisp per trial:
 // ParameterSetFile::InitialDisplacement). @throws std::invalid_argument for
-// bad options, a specimen without fit trials with data, or a candidate the
-// catalogue rejects; a failed simulation is a status (ok false, or the
-// candidate's verdict "failed").
+// the inputs CheckEffectScreenInputs rejects; a failed alignment or
+// simulation is a status (ok false, or the candidate's verdict "failed").
 EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const ParameterSetFile& set,
                                   const EffectScreenOptions& options);
 

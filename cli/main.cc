@@ -590,7 +590,9 @@ int RunDiagnose(int argc, char** argv) {
   if (files.empty()) throw UsageError("diagnose: no specimen file given");
   if (out.empty()) throw UsageError("diagnose: --out DIR is required");
   CheckOutputFolder("diagnose", out);
-  if (!candidates.empty()) o.candidates = candidates;
+  // Given candidates as given (one the base model has is bad input); the
+  // defaults without the base model's effects.
+  o.candidates = candidates.empty() ? DefaultEffectCandidates(o.rig.effects) : candidates;
   // Every input checked before anything runs: the YAML, the set, the data.
   std::vector<SpecimenDescription> descriptions;
   std::vector<ParameterSetFile> sets;
@@ -609,6 +611,7 @@ int RunDiagnose(int argc, char** argv) {
         const MeasuredTrial m = LoadMeasuredTrial(*t.data);
         if (!m.trial.summary.ok()) throw std::invalid_argument(t.data->file + ": " + m.trial.summary.message);
       }
+      CheckEffectScreenInputs(d, sets.back(), o);
       for (const char* name : {"/diagnosis.json", "/diagnosis.md"}) plan.Output(d.name + name, d.source_file);
     }
   }

@@ -162,6 +162,34 @@ TEST(EffectScreenTest, OnNoiseOnlyDataNothingExplainsAndFarGripsChangeNothing) {
   EXPECT_EQ(sum.simulations, 1 + sum.free_unknowns + 1 + 3);
 }
 
+// Scored on every trial with data (score_trials "all": the ramp with its
+// own iDisp unknown): on noise-only data the same verdicts, nothing
+// refitted, and the linearized base at the noise over both trials.
+TEST(EffectScreenTest, ScoringEveryTrialOnNoiseOnlyDataFindsNothingEither) {
+  const fs::path root = fs::temp_directory_path() / ("tessera_effect_screen_all." + std::to_string(::getpid()));
+  const SynthesisSummary synthesized = testing::SynthesizeCiTwin(root, 7);
+  ASSERT_TRUE(synthesized.ok) << synthesized.message;
+  const PreparedSpecimen prepared = PrepareSpecimen(LoadSpecimenYaml((root / "out" / "twin.yaml").string()));
+  ParameterSetFile set;
+  set.source_file = "optimized";
+  set.set = SelectParameterSet(prepared.description, "optimized");
+  EffectScreenOptions o;
+  o.candidates = ThreeCandidates();
+  o.score_trials = "all";
+  const EffectScreenSummary s = ScreenEffects(prepared, set, o);
+  ASSERT_TRUE(s.ok) << s.message;
+  EXPECT_EQ(s.score_trials, "all");
+  EXPECT_EQ(s.free_unknowns, 11 + 2);  // the tissue, the sine's and the ramp's iDisps
+  EXPECT_LT(s.predicted_base_rmse, kNoiseRatio * synthesized.surviving_displacement_noise);
+  EXPECT_FALSE(s.control.done);
+  for (const EffectCandidateResult& c : s.candidates) {
+    EXPECT_EQ(c.verdict, "no gain") << c.candidate.name << ": " << c.message;
+    EXPECT_FALSE(c.refit.done);
+  }
+  EXPECT_NE(EffectScreenToJson(s).Dump().find("\"score_trials\": \"all\""), std::string::npos);
+  fs::remove_all(root);
+}
+
 TEST(EffectScreenTest, RejectsACandidateTheBaseModelHasAndBadOptions) {
   const fs::path root = fs::temp_directory_path() / ("tessera_effect_screen_bad." + std::to_string(::getpid()));
   ASSERT_TRUE(testing::SynthesizeCiTwin(root, 7).ok);
@@ -178,6 +206,14 @@ TEST(EffectScreenTest, RejectsACandidateTheBaseModelHasAndBadOptions) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("already has grip_slip"), std::string::npos) << e.what();
   }
+  // The defaults without the base model's effect: the other two, three each.
+  const std::vector<EffectEntry> defaults = DefaultEffectCandidates(o.rig.effects);
+  EXPECT_EQ(defaults.size(), 6u);
+  for (const EffectEntry& e : defaults) EXPECT_NE(e.name, "grip_slip");
+  // A start outside the bounds (iDisp 5 mm, beyond +-2) is named.
+  ParameterSetFile far = set;
+  far.trial_initial_displacement["twin-sine"] = 5e-3;
+  EXPECT_THROW(CheckEffectScreenInputs(prepared.description, far, EffectScreenOptions{}), std::invalid_argument);
   EffectScreenOptions bad;
   bad.refit_iterations = 0;
   EXPECT_THROW(ScreenEffects(prepared, set, bad), std::invalid_argument);

@@ -1112,5 +1112,38 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   EXPECT_NE(error.find("secant_columns"), std::string::npos);
 }
 
+// FitSpecimen from a parameter-set file: each fit trial starts at the
+// file's iDisp for it (a set file's per-trial value, as calibrate's
+// optimized_set.yaml writes them), the overload by name at the set's own;
+// a file value outside the bounds (+-2 mm) is bad input.
+TEST(FitFromAFileTest, EachFitTrialStartsAtTheFilesIdisp) {
+  const fs::path root = fs::temp_directory_path() / ("tessera_fit_from_file." + std::to_string(::getpid()));
+  double noise = 0.0;
+  std::unique_ptr<PreparedSpecimen> prepared(MakeTwin(root, &noise));
+  ASSERT_NE(prepared, nullptr);
+  FitOptions o = TwinFitOptions();
+  o.start_set = "optimized";
+  o.max_iterations = 1;
+  o.multistart = 1;
+  o.extra_starts = 0;
+  o.compute_covariance = false;
+  o.profile_points = 0;
+  ParameterSetFile start;
+  start.source_file = "optimized";
+  start.set = SelectParameterSet(prepared->description, "optimized");
+  start.trial_initial_displacement["twin-sine"] = 0.3e-3;
+  const FitSummary from_file = FitSpecimen(*prepared, o, start);
+  EXPECT_DOUBLE_EQ(from_file.initial.Idisp()[0], 0.3e-3);
+  const FitSummary by_name = FitSpecimen(*prepared, o);
+  EXPECT_DOUBLE_EQ(by_name.initial.Idisp()[0], start.set.initial_displacement);  // 0.05 mm
+  // 0.25 mm of offset in the start shows in the start's sine RMSE.
+  ASSERT_FALSE(from_file.initial_trials.empty());
+  EXPECT_GT(from_file.initial_trials[0].rmse, 0.1e-3);
+  EXPECT_LT(by_name.initial_trials[0].rmse, 1.5 * noise);
+  start.trial_initial_displacement["twin-sine"] = 5e-3;
+  EXPECT_THROW(FitSpecimen(*prepared, o, start), std::invalid_argument);
+  fs::remove_all(root);
+}
+
 }  // namespace
 }  // namespace tessera

@@ -51,7 +51,7 @@ TEST_F(DiagnoseCommandTest, WritesTheScreenOfEachSpecimen) {
   EXPECT_NE(json.find("\"verdict\": \"no gain\""), std::string::npos) << json;
   EXPECT_EQ(json.find("\"verdict\": \"explains\""), std::string::npos) << json;
   EXPECT_NE(json.find("\"synthetic\": true"), std::string::npos) << json;
-  EXPECT_NE(json.find("\"parameters\": \"optimized\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"parameter_source\": \"optimized\""), std::string::npos) << json;
   EXPECT_NE(json.find("\"slip_force_N\": 1000"), std::string::npos) << json;
   const std::string md = ReadAll(out / "twin" / "diagnosis.md");
   EXPECT_NE(md.find("| grip_slip:slip_force_N=1000 | no change |"), std::string::npos) << md;
@@ -78,6 +78,31 @@ TEST_F(DiagnoseCommandTest, BadInputIsExitTwoAndWritesNothing) {
     EXPECT_NE(r.output.find(c.needle), std::string::npos) << c.args << "\n" << r.output;
     EXPECT_FALSE(fs::exists(out / "twin")) << c.args;
   }
+  // A specimen without a fit trial with data: nothing to screen.
+  const fs::path bare = root_ / "bare.yaml";
+  std::ofstream(bare) << "schema_version: 1\nspecimen: bare\nknee: T\nside: lateral\ngeometry:\n"
+                         "  parametric: {}\ntrials:\n  - name: r\n    role: validate\n"
+                         "    load: {shape: ramp, rate_N_per_s: 8, preload_N: 0.1, force_max_N: 0, duration_s: 1}\n";
+  const CliRun none = Tessera("diagnose " + bare.string() + " --out " + out.string());
+  EXPECT_EQ(none.status, 2) << none.output;
+  EXPECT_NE(none.output.find("bare.yaml: no trial with role 'fit' has measured data"), std::string::npos)
+      << none.output;
+  EXPECT_FALSE(fs::exists(out / "bare"));
+  // A second specimen whose set is outside the bounds: refused before the
+  // first is screened.
+  std::string far = ReadAll(Twin());
+  const size_t name = far.find("specimen: twin");
+  const size_t idisp = far.find("initial_displacement_mm: 0.05");
+  ASSERT_NE(name, std::string::npos);
+  ASSERT_NE(idisp, std::string::npos);
+  far.replace(idisp, std::string("initial_displacement_mm: 0.05").size(), "initial_displacement_mm: 5");
+  far.replace(name, std::string("specimen: twin").size(), "specimen: twin2");
+  std::ofstream(root_ / "out" / "twin2.yaml") << far;
+  const CliRun two = Tessera("diagnose " + Twin() + " " + (root_ / "out" / "twin2.yaml").string() +
+                             " --params optimized --out " + out.string());
+  EXPECT_EQ(two.status, 2) << two.output;
+  EXPECT_NE(two.output.find("initial_displacement:twin-sine"), std::string::npos) << two.output;
+  EXPECT_FALSE(fs::exists(out / "twin")) << two.output;
   const CliRun no_out = Tessera("diagnose " + Twin());
   EXPECT_EQ(no_out.status, 2) << no_out.output;
   EXPECT_NE(no_out.output.find("--out"), std::string::npos) << no_out.output;
