@@ -55,9 +55,10 @@
 //                or scored, the score is above the refit's threshold;
 //   "not refitted" a score below the threshold, beyond the best `refits`;
 //   "no change"  the candidate does not change these trials' curves (the
-//                RMS of d below a thousandth of their noise floor: a
-//                tester's control error on trials driven by their measured
-//                load, grips far above the load);
+//                RMS of d below a thousandth of their noise floor: grips far
+//                above the load). A tester's control error does change a
+//                trial driven by its measured load (it lags that load once
+//                more), which the data then do not want (amplitude <= 0);
 //   "no control" refitted, but the control's refit failed: no shrink;
 //   "failed"     a simulation or the refit with the candidate failed (the
 //                message says which).
