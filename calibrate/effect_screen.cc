@@ -60,7 +60,8 @@ double RootMeanSquare(const std::vector<double>& r) {
 ScreenedPoint SimulatePoint(const Model& m, const ParameterVector& p,
                             const std::vector<double>& validation_idisp,
                             std::vector<double>* fit_residuals,
-                            std::vector<TrialEvaluation>* fit_evaluations) {
+                            std::vector<TrialEvaluation>* fit_evaluations,
+                            std::vector<TrialEvaluation>* validation_evaluations) {
   ScreenedPoint pt;
   pt.ok = true;
   auto add = [&pt, &p](const SpecimenObjective& o, const std::vector<double>& idisp, double* rmse,
@@ -79,7 +80,7 @@ ScreenedPoint SimulatePoint(const Model& m, const ParameterVector& p,
     if (evaluations) *evaluations = std::move(ev);
   };
   add(*m.fit, p.Idisp(), &pt.fit_rmse, fit_residuals, fit_evaluations);
-  if (m.validate) add(*m.validate, validation_idisp, &pt.validation_rmse, nullptr, nullptr);
+  if (m.validate) add(*m.validate, validation_idisp, &pt.validation_rmse, nullptr, validation_evaluations);
   return pt;
 }
 
@@ -252,6 +253,7 @@ bool EffectScreenOptions::IsValid(std::string* error) const {
   if (!(rank_threshold > 0 && rank_threshold < 1)) return fail("rank_threshold must be in (0, 1)");
   if (!(min_shrink >= 0 && min_shrink < 1)) return fail("min_shrink must be in [0, 1)");
   if (refits < 0) return fail("refits must be >= 0");
+  if (!(validation_noise_ratio >= 1)) return fail("validation_noise_ratio must be >= 1");
   if (refit_iterations < 1) return fail("refit_iterations must be >= 1");
   if (score_trials != "fit" && score_trials != "all")
     return fail("score_trials must be fit or all, got '" + score_trials + "'");
@@ -361,7 +363,8 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
   // The base model at the set, each trial at the set's iDisp for it.
   std::vector<double> r_fit;
   std::vector<TrialEvaluation> fit_evaluations;
-  out.base = SimulatePoint(base, p_fit, validation_idisp, &r_fit, &fit_evaluations);
+  std::vector<TrialEvaluation> validation_evaluations;
+  out.base = SimulatePoint(base, p_fit, validation_idisp, &r_fit, &fit_evaluations, &validation_evaluations);
   if (!out.base.ok) {
     out.message = "the base model failed at the given set: " + out.base.message;
     finish();
@@ -402,6 +405,21 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
       count += m;
     }
     out.noise_floor = count > 0 ? std::sqrt(weighted / count) : NAN;
+  }
+  // The validation trials' noise floor, pooled, at the base point.
+  if (base.validate) {
+    double weighted = 0.0;
+    int count = 0;
+    for (size_t i = 0; i < validation_evaluations.size(); ++i) {
+      const ErrorMeasures& e = validation_evaluations[i].errors;
+      const int m = static_cast<int>(e.simulated.size());
+      const double floor = EstimateNoiseFloor(e.simulated.data(), e.measured.data(), m,
+                                              base.validate->trials()[i].measured.trial.summary.filter);
+      if (!std::isfinite(floor)) continue;
+      weighted += m * floor * floor;
+      count += m;
+    }
+    out.validation_noise_floor = count > 0 ? std::sqrt(weighted / count) : NAN;
   }
 
   // J by forward differences (backward where the step would leave the
@@ -557,10 +575,16 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
     if (!(c.fit_shrink >= o.min_shrink)) {
       c.verdict = "no gain";
       c.message = "refitted: the fit trials' RMSE shrinks by less than min_shrink";
-    } else if (std::isfinite(c.validation_shrink) && c.validation_shrink < -o.min_shrink) {
-      c.verdict = "fit only";
-    } else {
+    } else if (!std::isfinite(c.validation_shrink) || c.validation_shrink >= o.min_shrink ||
+               (c.validation_shrink > -o.min_shrink &&
+                c.refit.end.validation_rmse <= o.validation_noise_ratio * out.validation_noise_floor)) {
       c.verdict = "explains";
+    } else {
+      c.verdict = "fit only";
+      c.message = c.validation_shrink < -o.min_shrink
+                      ? "the validation trials' RMSE grows by more than min_shrink"
+                      : "the validation trials' RMSE shrinks by less than min_shrink and stays above "
+                        "validation_noise_ratio x their noise floor";
     }
   }
   // The ranking: refitted by their refit's fit RMSE, then by score, failed last.
@@ -591,6 +615,7 @@ JsonValue EffectScreenToJson(const EffectScreenSummary& s) {
   j.Set("wall_time_s", s.wall_time);
   j.Set("score_trials", s.score_trials);
   j.Set("scored_noise_floor_mm", units::MToMm(s.noise_floor));
+  j.Set("validation_noise_floor_mm", units::MToMm(s.validation_noise_floor));
   JsonValue base = PointToJson(s.base);
   base.Set("predicted_scored_rmse_mm", units::MToMm(s.predicted_base_rmse));
   j.Set("base", base);

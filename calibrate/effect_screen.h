@@ -44,13 +44,15 @@
 //
 // Verdict per candidate:
 //   "explains"   refitted: the fit trials' RMSE shrinks by at least
-//                min_shrink and the validation trials' (when there are any)
-//                grows by less than min_shrink (the refits' scatter about
-//                the noise);
+//                min_shrink, and so does the validation trials' (when there
+//                are any), or these end within validation_noise_ratio x
+//                their noise floor having grown by less than min_shrink
+//                (held-out data already at the noise cannot shrink);
 //   "fit only"   refitted: the fit trials' shrinks by min_shrink, the
-//                validation trials' grows by more: the effect (or the tissue
-//                change that came with it) fits what the held-out data
-//                contradict;
+//                validation trials' does not confirm it (grows by more than
+//                min_shrink, or shrinks by less and stays above the noise):
+//                the effect (or the tissue change that came with it) fits
+//                what the held-out data do not bear out;
 //   "no gain"    refitted, the fit trials' shrinks by less than min_shrink;
 //                or scored, the score is above the refit's threshold;
 //   "not refitted" a score below the threshold, beyond the best `refits`;
@@ -121,6 +123,9 @@ struct EffectScreenOptions {
   // within it (tests/calibrate/effect_screen_test.cc).
   int refit_iterations = 10;
   double min_shrink = 0.1;               // dimensionless, [0, 1)
+  // Validation trials within this many noise floors are at the noise
+  // (>= 1; FitOptions::validation_noise_ratio's 1.5).
+  double validation_noise_ratio = 1.5;
   int threads = 2;                       // >= 1
   bool IsValid(std::string* error) const;
 };
@@ -169,6 +174,7 @@ struct EffectScreenSummary {
   std::string parameter_source;          // the set's file or name
   std::string score_trials;              // EffectScreenOptions::score_trials used
   double noise_floor = NAN;              // m, pooled over the scored trials (calibrate/noise_floor.h)
+  double validation_noise_floor = NAN;   // m, pooled over the validation trials at the base point
   ScreenedPoint base;                    // the base model at u0
   double predicted_base_rmse = NAN;      // m, min | r0 + J du | / sqrt(m) on the scored trials
   ScreenRefit control;                   // the base model refitted (when a candidate is)
