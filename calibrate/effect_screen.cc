@@ -304,6 +304,76 @@ ParameterVector StartVector(const ParameterSetFile& set, const std::vector<const
   return p;
 }
 
+// The noise in the residuals of `objective`'s trials (their evaluations
+// `ev`, one per trial), pooled over their samples (calibrate/noise_floor.h);
+// NAN when no trial has an estimate.
+double PooledNoiseFloor(const SpecimenObjective& objective, const std::vector<TrialEvaluation>& ev) {
+  double weighted = 0.0;
+  int count = 0;
+  for (size_t i = 0; i < ev.size(); ++i) {
+    const ErrorMeasures& e = ev[i].errors;
+    const int m = static_cast<int>(e.simulated.size());
+    const double floor = EstimateNoiseFloor(e.simulated.data(), e.measured.data(), m,
+                                            objective.trials()[i].measured.trial.summary.filter);
+    if (!std::isfinite(floor)) continue;
+    weighted += m * floor * floor;
+    count += m;
+  }
+  return count > 0 ? std::sqrt(weighted / count) : NAN;
+}
+
+// *J (residuals x free unknowns, mm per unit of u) of `objective` at p's
+// free unknowns, whose residuals are r0, by differences of step h: forward
+// where the step stays within the bounds, else backward, else towards the
+// side with more room (the bounds are a factor 100 and 30 about the start:
+// never met at the default step); a probe whose simulation failed is taken
+// again from the other side. False, with *error, when a probe failed.
+bool ForwardJacobian(const SpecimenObjective& objective, const ParameterVector& p,
+                     const std::vector<double>& r0, double h, int threads, Eigen::MatrixXd* J,
+                     std::string* error) {
+  const std::vector<double> u0 = p.FreeUnknowns();
+  const std::vector<double> lower = p.LowerUnknowns(), upper = p.UpperUnknowns();
+  const int n = static_cast<int>(u0.size()), m = static_cast<int>(r0.size());
+  std::vector<double> step(n);
+  std::vector<std::vector<double>> points(1 + n, u0);
+  for (int k = 0; k < n; ++k) {
+    step[k] = u0[k] + h <= upper[k] ? h : u0[k] - h >= lower[k] ? -h : upper[k] - u0[k] >= u0[k] - lower[k] ? h : -h;
+    points[1 + k][k] += step[k];
+  }
+  std::vector<std::vector<double>> residuals(1 + n);
+  residuals[0] = r0;
+  std::vector<char> ok;
+  EvaluateAtPoints(objective, p, points, 0, true, threads, &residuals, &ok);
+  std::vector<int> retry;
+  for (int k = 0; k < n; ++k)
+    if (!ok[1 + k] && u0[k] - step[k] >= lower[k] && u0[k] - step[k] <= upper[k]) retry.push_back(k);
+  if (!retry.empty()) {
+    std::vector<std::vector<double>> again(1 + retry.size(), u0), r_again(1 + retry.size());
+    r_again[0] = r0;
+    for (size_t j = 0; j < retry.size(); ++j) {
+      step[retry[j]] = -step[retry[j]];
+      again[1 + j][retry[j]] += step[retry[j]];
+    }
+    std::vector<char> ok_again;
+    EvaluateAtPoints(objective, p, again, 0, true, threads, &r_again, &ok_again);
+    for (size_t j = 0; j < retry.size(); ++j) {
+      ok[1 + retry[j]] = ok_again[1 + j];
+      residuals[1 + retry[j]] = r_again[1 + j];
+    }
+  }
+  J->resize(m, n);
+  for (int k = 0; k < n; ++k) {
+    if (!ok[1 + k]) {
+      const bool retried = std::find(retry.begin(), retry.end(), k) != retry.end();
+      *error = "the Jacobian's probe of " + p.specs()[p.free_indices()[k]].name + " failed" +
+               (retried ? " on both sides" : "");
+      return false;
+    }
+    for (int i = 0; i < m; ++i) (*J)(i, k) = (residuals[1 + k][i] - r0[i]) / step[k];
+  }
+  return true;
+}
+
 }  // namespace
 
 void CheckEffectScreenInputs(const SpecimenDescription& description, const ParameterSetFile& set,
@@ -375,9 +445,7 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
   const bool score_all = o.score_trials == "all";
   const SpecimenObjective& scored = score_all ? *all_trials : *base.fit;
   const ParameterVector p0 = StartVector(set, TrialsWithData(specimen.description, score_all ? "" : "fit"), o);
-  const std::vector<double> u0 = p0.FreeUnknowns();
-  const std::vector<double> lower = p0.LowerUnknowns(), upper = p0.UpperUnknowns();
-  const int n = static_cast<int>(u0.size());
+  const int n = p0.num_free();
   out.free_unknowns = n;
   std::vector<double> r0 = r_fit;
   std::vector<TrialEvaluation> scored_evaluations = fit_evaluations;
@@ -391,83 +459,14 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
       return out;
     }
   }
-  // The noise floor of the scored trials, pooled over their samples.
-  {
-    double weighted = 0.0;
-    int count = 0;
-    for (size_t i = 0; i < scored_evaluations.size(); ++i) {
-      const ErrorMeasures& e = scored_evaluations[i].errors;
-      const int m = static_cast<int>(e.simulated.size());
-      const double floor = EstimateNoiseFloor(e.simulated.data(), e.measured.data(), m,
-                                              scored.trials()[i].measured.trial.summary.filter);
-      if (!std::isfinite(floor)) continue;
-      weighted += m * floor * floor;
-      count += m;
-    }
-    out.noise_floor = count > 0 ? std::sqrt(weighted / count) : NAN;
-  }
-  // The validation trials' noise floor, pooled, at the base point.
-  if (base.validate) {
-    double weighted = 0.0;
-    int count = 0;
-    for (size_t i = 0; i < validation_evaluations.size(); ++i) {
-      const ErrorMeasures& e = validation_evaluations[i].errors;
-      const int m = static_cast<int>(e.simulated.size());
-      const double floor = EstimateNoiseFloor(e.simulated.data(), e.measured.data(), m,
-                                              base.validate->trials()[i].measured.trial.summary.filter);
-      if (!std::isfinite(floor)) continue;
-      weighted += m * floor * floor;
-      count += m;
-    }
-    out.validation_noise_floor = count > 0 ? std::sqrt(weighted / count) : NAN;
-  }
+  out.noise_floor = PooledNoiseFloor(scored, scored_evaluations);
+  if (base.validate) out.validation_noise_floor = PooledNoiseFloor(*base.validate, validation_evaluations);
 
-  // J by forward differences (backward where the step would leave the
-  // bounds, or where the forward probe failed).
   const int m = static_cast<int>(r0.size());
-  Eigen::MatrixXd J(m, n);
-  {
-    std::vector<double> step(n);
-    std::vector<std::vector<double>> points(1 + n, u0);
-    // Forward where the step stays within the bounds, else backward, else
-    // towards the side with more room (bounds are a factor 100 and 30
-    // about the start: never met at the default step).
-    for (int k = 0; k < n; ++k) {
-      const double h = o.finite_difference_step;
-      step[k] = u0[k] + h <= upper[k] ? h : u0[k] - h >= lower[k] ? -h : upper[k] - u0[k] >= u0[k] - lower[k] ? h : -h;
-      points[1 + k][k] += step[k];
-    }
-    std::vector<std::vector<double>> residuals(1 + n);
-    residuals[0] = r0;
-    std::vector<char> ok;
-    EvaluateAtPoints(scored, p0, points, 0, true, o.threads, &residuals, &ok);
-    std::vector<int> retry;
-    for (int k = 0; k < n; ++k)
-      if (!ok[1 + k] && u0[k] - step[k] >= lower[k] && u0[k] - step[k] <= upper[k]) retry.push_back(k);
-    if (!retry.empty()) {
-      std::vector<std::vector<double>> again(1 + retry.size(), u0), r_again(1 + retry.size());
-      r_again[0] = r0;
-      for (size_t j = 0; j < retry.size(); ++j) {
-        step[retry[j]] = -step[retry[j]];
-        again[1 + j][retry[j]] += step[retry[j]];
-      }
-      std::vector<char> ok_again;
-      EvaluateAtPoints(scored, p0, again, 0, true, o.threads, &r_again, &ok_again);
-      for (size_t j = 0; j < retry.size(); ++j) {
-        ok[1 + retry[j]] = ok_again[1 + j];
-        residuals[1 + retry[j]] = r_again[1 + j];
-      }
-    }
-    for (int k = 0; k < n; ++k) {
-      if (!ok[1 + k]) {
-        const bool retried = std::find(retry.begin(), retry.end(), k) != retry.end();
-        out.message = "the Jacobian's probe of " + p0.specs()[p0.free_indices()[k]].name + " failed" +
-                      (retried ? " on both sides" : "");
-        finish();
-        return out;
-      }
-      for (int i = 0; i < m; ++i) J(i, k) = (residuals[1 + k][i] - r0[i]) / step[k];
-    }
+  Eigen::MatrixXd J;
+  if (!ForwardJacobian(scored, p0, r0, o.finite_difference_step, o.threads, &J, &out.message)) {
+    finish();
+    return out;
   }
   const Eigen::Map<const Eigen::VectorXd> b(r0.data(), m);
   double rss = 0.0;
