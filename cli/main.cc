@@ -10,6 +10,7 @@
 #include <exception>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -593,9 +594,11 @@ int RunDiagnose(int argc, char** argv) {
   // Given candidates as given (one the base model has is bad input); the
   // defaults without the base model's effects.
   o.candidates = candidates.empty() ? DefaultEffectCandidates(o.rig.effects) : candidates;
-  // Every input checked before anything runs: the YAML, the set, the data.
+  // Every input checked before anything runs: the YAML, the set, the data,
+  // the geometry (each specimen prepared).
   std::vector<SpecimenDescription> descriptions;
   std::vector<ParameterSetFile> sets;
+  std::vector<std::unique_ptr<PreparedSpecimen>> prepared;
   {
     OutputPlan plan(out);
     std::error_code ec;
@@ -612,14 +615,14 @@ int RunDiagnose(int argc, char** argv) {
         if (!m.trial.summary.ok()) throw std::invalid_argument(t.data->file + ": " + m.trial.summary.message);
       }
       CheckEffectScreenInputs(d, sets.back(), o);
+      prepared.push_back(std::make_unique<PreparedSpecimen>(PrepareSpecimen(d)));
       for (const char* name : {"/diagnosis.json", "/diagnosis.md"}) plan.Output(d.name + name, d.source_file);
     }
   }
   int failures = 0;
   for (size_t k = 0; k < descriptions.size(); ++k) {
     const SpecimenDescription& d = descriptions[k];
-    const PreparedSpecimen prepared = PrepareSpecimen(d);
-    const EffectScreenSummary s = ScreenEffects(prepared, sets[k], o);
+    const EffectScreenSummary s = ScreenEffects(*prepared[k], sets[k], o);
     const std::string dir = out + "/" + d.name;
     MakeDirectories(dir);
     JsonValue j = EffectScreenToJson(s);
