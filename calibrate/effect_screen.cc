@@ -11,6 +11,7 @@
 #include <Eigen/Dense>
 
 #include "calibrate/fit.h"
+#include "calibrate/fit_report.h"
 #include "calibrate/noise_floor.h"
 #include "calibrate/parallel_for.h"
 #include "calibrate/point_evaluation.h"
@@ -38,13 +39,20 @@ struct Model {
   }
 };
 
+// The trials of `description` with data and role `role` ("": all).
+std::vector<const TrialDescription*> TrialsWithData(const SpecimenDescription& description,
+                                                    const std::string& role) {
+  std::vector<const TrialDescription*> out;
+  for (const TrialDescription& t : description.trials)
+    if (t.data && (role.empty() || t.role == role)) out.push_back(&t);
+  return out;
+}
+
 Model MakeModel(const PreparedSpecimen& specimen, const RigOptions& rig) {
   Model m;
   m.fit = std::make_unique<SpecimenObjective>(specimen, "fit", rig);
-  bool validation = false;
-  for (const TrialDescription& t : specimen.description.trials)
-    validation = validation || (t.role == "validate" && t.data);
-  if (validation) m.validate = std::make_unique<SpecimenObjective>(specimen, "validate", rig);
+  if (!TrialsWithData(specimen.description, "validate").empty())
+    m.validate = std::make_unique<SpecimenObjective>(specimen, "validate", rig);
   return m;
 }
 
@@ -156,15 +164,6 @@ ScreenedPoint PointOfFit(const FitSummary& f) {
   return p;
 }
 
-const char* TerminationName(FitTermination t) {
-  switch (t) {
-    case FitTermination::kConverged: return "converged";
-    case FitTermination::kNoConvergence: return "no_convergence";
-    case FitTermination::kFailed: return "failed";
-  }
-  return "failed";
-}
-
 // A short fit of the model `rig` from `start` (EffectScreenOptions).
 ScreenRefit Refit(const PreparedSpecimen& specimen, const ParameterSetFile& start,
                   const RigOptions& rig, const EffectScreenOptions& o) {
@@ -186,7 +185,7 @@ ScreenRefit Refit(const PreparedSpecimen& specimen, const ParameterSetFile& star
   f.threads = o.threads;
   try {
     const FitSummary s = FitSpecimen(specimen, f, start);
-    r.termination = TerminationName(s.termination);
+    r.termination = FitTerminationName(s.termination);
     r.message = s.message;
     r.simulations = s.simulations;
     r.iterations = s.iterations;
@@ -282,15 +281,6 @@ std::vector<RigOptions> CandidateRigs(const EffectScreenOptions& o) {
   return rigs;
 }
 
-// The trials of `description` with data and role `role` ("": all).
-std::vector<const TrialDescription*> TrialsWithData(const SpecimenDescription& description,
-                                                    const std::string& role) {
-  std::vector<const TrialDescription*> out;
-  for (const TrialDescription& t : description.trials)
-    if (t.data && (role.empty() || t.role == role)) out.push_back(&t);
-  return out;
-}
-
 // The unknowns over `trials` at `set`, each trial at its iDisp there
 // (ParameterSetFile::InitialDisplacement). @throws std::invalid_argument
 // for a value outside the bounds.
@@ -308,26 +298,24 @@ ParameterVector StartVector(const ParameterSetFile& set, const std::vector<const
 // `ev`, one per trial), pooled over their samples (calibrate/noise_floor.h);
 // NAN when no trial has an estimate.
 double PooledNoiseFloor(const SpecimenObjective& objective, const std::vector<TrialEvaluation>& ev) {
-  double weighted = 0.0;
-  int count = 0;
+  std::vector<int> samples;
+  std::vector<double> floors;
   for (size_t i = 0; i < ev.size(); ++i) {
     const ErrorMeasures& e = ev[i].errors;
-    const int m = static_cast<int>(e.simulated.size());
-    const double floor = EstimateNoiseFloor(e.simulated.data(), e.measured.data(), m,
-                                            objective.trials()[i].measured.trial.summary.filter);
-    if (!std::isfinite(floor)) continue;
-    weighted += m * floor * floor;
-    count += m;
+    samples.push_back(static_cast<int>(e.simulated.size()));
+    floors.push_back(EstimateNoiseFloor(e.simulated.data(), e.measured.data(), samples.back(),
+                                        objective.trials()[i].measured.trial.summary.filter));
   }
-  return count > 0 ? std::sqrt(weighted / count) : NAN;
+  return PoolNoiseFloors(samples, floors);
 }
 
 // *J (residuals x free unknowns, mm per unit of u) of `objective` at p's
-// free unknowns, whose residuals are r0, by differences of step h: forward
-// where the step stays within the bounds, else backward, else towards the
-// side with more room (the bounds are a factor 100 and 30 about the start:
-// never met at the default step); a probe whose simulation failed is taken
-// again from the other side. False, with *error, when a probe failed.
+// free unknowns, whose residuals are r0, by differences of step h: forward,
+// backward where that would leave the upper bound (as the fit's, calibrate/
+// fit.cc; the bounds span a factor 3000 or 4 mm about the start, so the
+// backward step stays inside); a probe whose simulation failed is taken
+// again from the other side where that is inside. False, with *error, when
+// a probe failed.
 bool ForwardJacobian(const SpecimenObjective& objective, const ParameterVector& p,
                      const std::vector<double>& r0, double h, int threads, Eigen::MatrixXd* J,
                      std::string* error) {
@@ -337,7 +325,7 @@ bool ForwardJacobian(const SpecimenObjective& objective, const ParameterVector& 
   std::vector<double> step(n);
   std::vector<std::vector<double>> points(1 + n, u0);
   for (int k = 0; k < n; ++k) {
-    step[k] = u0[k] + h <= upper[k] ? h : u0[k] - h >= lower[k] ? -h : upper[k] - u0[k] >= u0[k] - lower[k] ? h : -h;
+    step[k] = u0[k] + h <= upper[k] ? h : -h;
     points[1 + k][k] += step[k];
   }
   std::vector<std::vector<double>> residuals(1 + n);
@@ -444,7 +432,7 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
   // its own iDisp unknown; a validation trial's start as the fit runs it).
   const bool score_all = o.score_trials == "all";
   const SpecimenObjective& scored = score_all ? *all_trials : *base.fit;
-  const ParameterVector p0 = StartVector(set, TrialsWithData(specimen.description, score_all ? "" : "fit"), o);
+  const ParameterVector p0 = score_all ? StartVector(set, TrialsWithData(specimen.description, ""), o) : p_fit;
   const int n = p0.num_free();
   out.free_unknowns = n;
   std::vector<double> r0 = r_fit;

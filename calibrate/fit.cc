@@ -869,14 +869,14 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   {
     // The fit trials' noise floor, pooled over their samples (estimated at
     // the start set: the estimate does not depend on the misfit).
-    double sum = 0.0;
-    long count = 0;
+    std::vector<int> samples;
+    std::vector<double> floors;
     for (const TrialFit& t : summary.initial_trials)
-      if (t.role == "fit" && std::isfinite(t.noise_floor)) {
-        sum += t.samples * t.noise_floor * t.noise_floor;
-        count += t.samples;
+      if (t.role == "fit") {
+        samples.push_back(t.samples);
+        floors.push_back(t.noise_floor);
       }
-    summary.noise_floor = count > 0 ? std::sqrt(sum / count) : NAN;
+    summary.noise_floor = PoolNoiseFloors(samples, floors);
   }
 
   auto stamp_wall_time = [&]() {

@@ -50,6 +50,17 @@ double EstimateNoiseFloor(const double* r, int n, const FilterCoefficients& filt
   return g > 0.0 ? 1.4826 * Median(d) / g : NAN;
 }
 
+double PoolNoiseFloors(const std::vector<int>& samples, const std::vector<double>& floors) {
+  double sum = 0.0;
+  long count = 0;
+  for (size_t i = 0; i < floors.size() && i < samples.size(); ++i)
+    if (std::isfinite(floors[i])) {
+      sum += samples[i] * floors[i] * floors[i];
+      count += samples[i];
+    }
+  return count > 0 ? std::sqrt(sum / count) : NAN;
+}
+
 double EstimateNoiseFloor(const double* simulated, const double* measured, int n,
                           const FilterCoefficients& filter) {
   if (n < 10) return NAN;

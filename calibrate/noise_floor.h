@@ -59,4 +59,9 @@ double EstimateNoiseFloor(const double* r, int n, const FilterCoefficients& filt
 double EstimateNoiseFloor(const double* simulated, const double* measured, int n,
                           const FilterCoefficients& filter);
 
+// Several trials' noise floors pooled over their samples: sqrt(sum n_i
+// sigma_i^2 / sum n_i) over the trials whose sigma_i is finite; NAN when
+// none is. samples and floors are parallel (the same size).
+double PoolNoiseFloors(const std::vector<int>& samples, const std::vector<double>& floors);
+
 }  // namespace tessera

@@ -159,5 +159,14 @@ TEST(NoiseFloorTest, TooFewSamplesIsNan) {
   EXPECT_TRUE(std::isnan(EstimateNoiseFloor(r, r, 9, FilterCoefficients{})));
 }
 
+// Pooled over the samples: 100 samples at 2 and 300 at 4 give
+// sqrt((100 * 4 + 300 * 16) / 400) = sqrt(13); a trial without an estimate
+// (NAN) counts for nothing; none at all is NAN.
+TEST(PoolNoiseFloorsTest, WeighsEachTrialsVarianceByItsSamples) {
+  EXPECT_DOUBLE_EQ(PoolNoiseFloors({100, 300, 50}, {2.0, 4.0, NAN}), std::sqrt(13.0));
+  EXPECT_TRUE(std::isnan(PoolNoiseFloors({100}, {NAN})));
+  EXPECT_TRUE(std::isnan(PoolNoiseFloors({}, {})));
+}
+
 }  // namespace
 }  // namespace tessera
