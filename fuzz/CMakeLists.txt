@@ -6,7 +6,8 @@
 # The targets compile the reader sources directly with the sanitizer flags
 # (instead of linking the tessera_* libraries, which are built without them),
 # so only these translation units are instrumented:
-#   io/trial_csv.cc, io/specimen_yaml.cc, io/yaml_file.cc, io/atomic_file.cc,
+#   io/trial_csv.cc, io/specimen_yaml.cc, io/yaml_map_reader.cc, io/yaml_file.cc,
+#   io/atomic_file.cc,
 #   engine/field_element_parameters.cc
 # yaml-cpp comes from the system (not instrumented) unless
 # TESSERA_FUZZ_YAML_CPP_SOURCE_DIR names a yaml-cpp source tree, which is then
@@ -52,6 +53,7 @@ endif()
 add_library(tessera_fuzz_readers OBJECT
   ${PROJECT_SOURCE_DIR}/io/trial_csv.cc
   ${PROJECT_SOURCE_DIR}/io/specimen_yaml.cc
+  ${PROJECT_SOURCE_DIR}/io/yaml_map_reader.cc
   ${PROJECT_SOURCE_DIR}/io/yaml_file.cc
   ${PROJECT_SOURCE_DIR}/io/atomic_file.cc
   ${PROJECT_SOURCE_DIR}/engine/field_element_parameters.cc)
