@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  std::printf("%-8s %-7s %7s %9s %9s %7s %10s\n", "radius", "pieces", "count", "contacts",
+  std::printf("%-8s %-7s %7s %9s %9s %7s %10s\n", "R_mm", "bond", "pieces", "contacts",
               "depth_mm", "steps", "wall_s");
   for (const double radius_mm : {1.0, 2.0}) {
     for (const bool bonded : {false, true}) {

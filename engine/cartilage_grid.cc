@@ -3,8 +3,15 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace tessera {
+namespace {
+
+// patch_radius / piece_size at most this: about 3.1e5 pieces.
+constexpr double kMaxPatchPieces = 316.0;
+
+}  // namespace
 
 CartilageGrid BuildCartilageGrid(const CartilageGridGeometry& g) {
   if (!(g.piece_size > 0.0 && g.thickness > 0.0 && g.density > 0.0 && g.patch_radius >= 0.0) ||
@@ -12,7 +19,16 @@ CartilageGrid BuildCartilageGrid(const CartilageGridGeometry& g) {
     throw std::invalid_argument(
         "BuildCartilageGrid: piece_size, thickness and density must be > 0, patch_radius >= 0");
   const double s = g.piece_size, h = g.thickness;
-  const int n = static_cast<int>(std::floor(g.patch_radius / s));
+  // The patch in pieces: centres (i s, j s) with i^2 + j^2 <= (r / s)^2,
+  // compared in integers so that a centre on the circle (r = 2.5 mm, s =
+  // 0.5 mm: (5, 0)) is built whatever the quotient's rounding (1e-9
+  // relative, far above it).
+  const double ratio = g.patch_radius / s;
+  if (!(ratio <= kMaxPatchPieces))
+    throw std::invalid_argument("BuildCartilageGrid: patch_radius / piece_size must be at most " +
+                                std::to_string(kMaxPatchPieces));
+  const long r2_cells = static_cast<long>(std::floor(ratio * ratio * (1.0 + 1e-9)));
+  const int n = static_cast<int>(std::floor(std::sqrt(static_cast<double>(r2_cells))));
   CartilageGrid grid;
   grid.piece_size = s;
   grid.thickness = h;
@@ -21,11 +37,10 @@ CartilageGrid BuildCartilageGrid(const CartilageGridGeometry& g) {
   const double mass = g.density * s * s * h;
   const Eigen::Vector3d inertia =
       mass / 12.0 * Eigen::Vector3d(s * s + h * h, s * s + h * h, 2.0 * s * s);
-  const double r2 = g.patch_radius * g.patch_radius;
   std::vector<Eigen::Vector2i> cells;
   for (int j = -n; j <= n; ++j)
     for (int i = -n; i <= n; ++i)
-      if ((i * s) * (i * s) + (j * s) * (j * s) <= r2) cells.emplace_back(i, j);
+      if (static_cast<long>(i) * i + static_cast<long>(j) * j <= r2_cells) cells.emplace_back(i, j);
   // Nearest the axis first (then by j, then i): the pieces an indenter
   // touches first are neighbours in the body order, which keeps a banded
   // step's bandwidth small while it touches only a few.

@@ -9,7 +9,7 @@
 // 0 <= z <= h, its free surface z = h faces +z; the indentation axis is the
 // z axis. Piece (i, j) has its centre at (i s, j s) (so one piece is centred
 // on the axis); every piece whose centre lies within patch_radius of the
-// axis is built, nearest the axis first (ties by j, then i), so piece 0 is
+// axis (i^2 + j^2 <= (patch_radius / s)^2, to 1e-9 relative) is built, nearest the axis first (ties by j, then i), so piece 0 is
 // the one on the axis. Units SI.
 //
 // Bonds: one per piece, between the piece (TissueBond::segment_i, which gets
@@ -29,7 +29,8 @@
 namespace tessera {
 
 // Ranges (BuildCartilageGrid throws std::invalid_argument outside them):
-// every length and the density > 0, patch_radius >= 0.
+// every length and the density > 0, patch_radius >= 0, patch_radius /
+// piece_size <= 316 (about 3e5 pieces).
 struct CartilageGridGeometry {
   double piece_size = 0.5e-3;   // m, s: the square pieces' side (thesis 3.3)
   double thickness = 2.3e-3;    // m, h (Table 11's sites: 2.14-2.56 mm)

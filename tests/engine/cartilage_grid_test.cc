@@ -83,6 +83,19 @@ TEST(CartilageGridTest, NearestTheAxisFirst) {
   EXPECT_EQ(grid.index[12].squaredNorm(), 4);
 }
 
+TEST(CartilageGridTest, CentresOnTheCircleAreBuiltWhateverTheRounding) {
+  // r = 5 s for s in 0.1, 0.3, 0.7 mm (quotients that do not come out as 5
+  // exactly in floating point) and 0.5 mm: the lattice points with i^2 + j^2
+  // <= 25 are 81 (1 + 4 * (5 + 4 + 4 + 4 + 3) = 81: per quadrant row j = 0..4
+  // the counts 5, 4, 4, 4, 3 off the axis, plus the centre).
+  for (double s_mm : {0.1, 0.3, 0.5, 0.7}) {
+    CartilageGridGeometry g = OneMillimetrePatch();
+    g.piece_size = s_mm * 1e-3;
+    g.patch_radius = 5 * s_mm * 1e-3;
+    EXPECT_EQ(BuildCartilageGrid(g).tissue.segments.size(), 81u) << s_mm;
+  }
+}
+
 TEST(CartilageGridTest, ZeroPatchRadiusIsOnePiece) {
   CartilageGridGeometry g = OneMillimetrePatch();
   g.patch_radius = 0.0;
@@ -98,6 +111,9 @@ TEST(CartilageGridTest, BadGeometryThrows) {
   }
   CartilageGridGeometry g = OneMillimetrePatch();
   g.thickness = NAN;
+  EXPECT_THROW(BuildCartilageGrid(g), std::invalid_argument);
+  g = OneMillimetrePatch();
+  g.patch_radius = 1.0;  // 1 m of 0.5 mm pieces: 1.2e7 pieces
   EXPECT_THROW(BuildCartilageGrid(g), std::invalid_argument);
 }
 
