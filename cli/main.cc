@@ -27,7 +27,10 @@
 #include "calibrate/residual_signature.h"
 #include "engine/units.h"
 #include "io/atomic_file.h"
+#include "fixtures/indentation_rig.h"
 #include "fixtures/vblock_rig.h"
+#include "io/indentation_export.h"
+#include "io/indentation_yaml.h"
 #include "io/simulation_export.h"
 #include "io/specimen_pipeline.h"
 #include "io/specimen_yaml.h"
@@ -170,6 +173,12 @@ const char kUsage[] =
     "      with it (--refit-iterations, default 10) beside the base model refitted\n"
     "      the same way, and validated on the trials the refit did not see.\n"
     "      DIR/<specimen>/diagnosis.{json,md}.\n"
+    "  indent SITE.yaml [SITE.yaml ...] --out DIR [--trial NAME] [--time-step S]\n"
+    "      The cartilage indentation test (thesis 3.1.3; docs/indentation.md): the\n"
+    "      site's spherical indenter in force control on its grid of cartilage\n"
+    "      pieces (specimens/cartilage/); DIR/<site>/<trial>.csv (depth over time)\n"
+    "      and .json (summary; Hertz and Waters moduli of the last point and of\n"
+    "      the thesis's depth). --time-step: default 0.001.\n"
     "  --time-step S (simulate, calibrate, doe, diagnose): the engine's step (default\n"
     "      0.02; docs/benchmarks.md: 0.0015-0.0032 mm RMS from h / 8).\n"
     "  --fold-friction on|off (simulate, calibrate, doe, diagnose): the contact friction\n"
@@ -643,6 +652,69 @@ int RunDiagnose(int argc, char** argv) {
   return failures ? kExitFailedRun : kExitOk;
 }
 
+int RunIndent(int argc, char** argv) {
+  using namespace tessera;
+  std::vector<std::string> files;
+  std::string out, trial;
+  IndentationOptions options;
+  for (int i = 2; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--out") {
+      out = OptionValue(argc, argv, &i);
+    } else if (arg == "--trial") {
+      trial = OptionValue(argc, argv, &i);
+    } else if (arg == "--time-step") {
+      // 1e-5 s to 0.01 s: below, a 5 s ramp takes 5e5 steps; above, the
+      // contact's transient is no longer damped within the settling.
+      options.time_step = ParseNumber(arg, OptionValue(argc, argv, &i), 1e-5, 1e-2);
+    } else if (!arg.empty() && arg[0] == '-') {
+      throw UsageError("unknown option '" + arg + "'");
+    } else {
+      files.push_back(arg);
+    }
+  }
+  if (files.empty()) throw UsageError("indent: no site file given");
+  if (out.empty()) throw UsageError("indent: --out DIR is required");
+  CheckOutputFolder("indent", out);
+  // Every site is read and checked before anything runs.
+  std::vector<IndentationSiteDescription> sites;
+  for (const std::string& f : files) sites.push_back(LoadIndentationSiteYaml(f));
+  {
+    OutputPlan plan(out);
+    for (const IndentationSiteDescription& s : sites) plan.Input(s.source_file);
+    bool found = trial.empty();
+    for (const IndentationSiteDescription& s : sites)
+      for (const IndentationTrialDescription& t : s.trials) {
+        if (!trial.empty() && t.name != trial) continue;
+        found = true;
+        for (const char* ext : {".csv", ".json"})
+          plan.Output(s.name + "/" + t.name + ext, s.source_file + " (trial '" + t.name + "')");
+      }
+    if (!found) throw std::invalid_argument("indent: no site has a trial '" + trial + "'");
+  }
+  int runs = 0, failures = 0;
+  for (const IndentationSiteDescription& s : sites) {
+    for (const IndentationTrialDescription& t : s.trials) {
+      if (!trial.empty() && t.name != trial) continue;
+      const IndentationResult r = RunIndentationTrial(s.rig, t.load, options);
+      WriteIndentationExport(out + "/" + s.name, s, t, options, r);
+      ++runs;
+      const IndentationSummary& sum = r.summary;
+      std::printf("%-26s %-12s %-8s depth %.4f mm  contacts %d  steps %d  wall %.3f s\n",
+                  s.name.c_str(), t.name.c_str(), IndentationTerminationName(sum.termination),
+                  r.series.depth.empty() ? 0.0 : units::MToMm(r.series.depth.back()),
+                  sum.max_contacts, sum.steps, sum.wall_time);
+      if (!sum.ok()) {
+        std::fprintf(stderr, "tessera: %s/%s: %s\n", s.name.c_str(), t.name.c_str(),
+                     sum.message.c_str());
+        ++failures;
+      }
+    }
+  }
+  std::printf("%d trial(s) written to %s/<site>/, %d failed\n", runs, out.c_str(), failures);
+  return failures ? kExitFailedRun : kExitOk;
+}
+
 int RunSynthesize(int argc, char** argv) {
   std::vector<std::string> truths;
   std::string out;
@@ -713,6 +785,7 @@ int main(int argc, char** argv) {
     if (command == "calibrate") return RunCalibrate(argc, argv);
     if (command == "doe") return RunDoe(argc, argv);
     if (command == "diagnose") return RunDiagnose(argc, argv);
+    if (command == "indent") return RunIndent(argc, argv);
     throw UsageError("unknown command '" + command + "'");
   } catch (const UsageError& e) {
     std::fprintf(stderr, "tessera: %s\n\n%s", e.what(), kUsage);

@@ -150,35 +150,6 @@ SegmentationOptions ReadSegmentation(const MapReader& top) {
   return s;
 }
 
-ContactParameters ReadContact(const MapReader& top) {
-  const ContactParameters d;
-  MapReader r = top.Sub("contact", {"stiffness_N_per_mm_pow", "exponent", "damping_N_s_per_m", "dmax_mm", "mu_static",
-                                    "mu_dynamic", "stiction_velocity_mm_per_s", "friction_velocity_mm_per_s"});
-  ContactParameters p;
-  p.exponent = r.Number("exponent", d.exponent, Above(1.0), "");
-  // k [N/mm^e] = k / (1e-3 m)^e = k * 1000^e [N/m^e]. The default, 5000
-  // N/mm^e (Table 1), is kept in N/mm^e when only the exponent changes.
-  const double mm_per_m_pow_default = std::pow(u::kMetrePerMillimetre, d.exponent);
-  const double k_file = r.Number("stiffness_N_per_mm_pow", d.stiffness * mm_per_m_pow_default, Positive(), "N/mm^exponent");
-  p.stiffness = k_file * std::pow(u::kMetrePerMillimetre, -p.exponent);
-  p.damping = r.Number("damping_N_s_per_m", d.damping, NonNegative(), "N*s/m");  // already SI (Table 1 gives N*s/m)
-  p.dmax = u::MmToM(r.Number("dmax_mm", u::MToMm(d.dmax), Positive(), "mm"));
-  p.mu_static = r.Number("mu_static", d.mu_static, NonNegative(), "");
-  p.mu_dynamic = r.Number("mu_dynamic", d.mu_dynamic, NonNegative(), "");
-  if (p.mu_dynamic > p.mu_static) {
-    const std::string what = "mu_dynamic (" + Num(p.mu_dynamic) + ") must be <= mu_static (" + Num(p.mu_static) + ")";
-    r.OutOfRange(r.Has("mu_dynamic") ? "mu_dynamic" : "mu_static", what);
-  }
-  const double vs_mm = r.Number("stiction_velocity_mm_per_s", u::MToMm(d.stiction_velocity), Positive(), "mm/s");
-  const double vf_mm = r.Number("friction_velocity_mm_per_s", u::MToMm(d.friction_velocity), Positive(), "mm/s");
-  if (!(vf_mm > vs_mm)) {
-    const std::string what = "friction_velocity_mm_per_s (" + Num(vf_mm) + ") must be > stiction_velocity_mm_per_s (" + Num(vs_mm) + ")";
-    r.OutOfRange(r.Has("friction_velocity_mm_per_s") ? "friction_velocity_mm_per_s" : "stiction_velocity_mm_per_s", what);
-  }
-  p.stiction_velocity = u::MmToM(vs_mm);
-  p.friction_velocity = u::MmToM(vf_mm);
-  return p;
-}
 
 VBlockDescription ReadVBlock(const MapReader& top) {
   const VBlockDescription d;
@@ -252,34 +223,6 @@ AlignmentDescription ReadAlignment(const MapReader& top) {
   return a;
 }
 
-// Parameter-set keys: FieldElementParameters::Names() plus a unit suffix, in
-// PAR order, then initial_displacement_mm.
-struct ParameterKey {
-  std::string key;
-  std::string unit;
-  double si_per_file_unit;
-};
-
-const std::array<ParameterKey, FieldElementParameters::kCount>& ParameterKeys() {
-  static const std::array<ParameterKey, FieldElementParameters::kCount> keys = [] {
-    std::array<ParameterKey, FieldElementParameters::kCount> k;
-    const auto& names = FieldElementParameters::Names();
-    for (int i = 0; i < FieldElementParameters::kCount; ++i) {
-      if (i < 6) {
-        k[i] = {std::string(names[i]) + "_N_per_mm", "N/mm", u::kNewtonPerMetrePerNewtonPerMillimetre};
-      } else if (i < 9) {
-        k[i] = {std::string(names[i]) + "_Nmm_per_deg", "N*mm/deg", u::kNewtonMetrePerRadianPerNewtonMillimetrePerDegree};
-      } else if (i == 9) {
-        k[i] = {std::string(names[i]) + "_mm", "mm", u::kMetrePerMillimetre};  // toe_half_length
-      } else {
-        k[i] = {std::string(names[i]) + "_s", "s", 1.0};  // damping_ratio
-      }
-    }
-    return k;
-  }();
-  return keys;
-}
-
 ParameterSet ThesisInitialSet() {
   const std::array<double, FieldElementParameters::kCount> file = {
       ThesisInitial::k_theta, ThesisInitial::k_theta_r, ThesisInitial::k_theta_z, ThesisInitial::k_r,
@@ -298,13 +241,8 @@ ParameterSet ReadParameterSet(const Context& c, const MapReader& sets, const std
   for (const auto& k : ParameterKeys()) allowed.push_back(k.key);
   allowed.push_back("initial_displacement_mm");
   MapReader r = sets.Sub(name, allowed);
-  std::array<double, FieldElementParameters::kCount> si = base.tissue.ToArray();
-  for (int i = 0; i < FieldElementParameters::kCount; ++i) {
-    const ParameterKey& k = ParameterKeys()[i];
-    if (r.Has(k.key)) si[i] = k.si_per_file_unit * r.Number(k.key, NonNegative(), k.unit);
-  }
   ParameterSet s;
-  s.tissue = FieldElementParameters::FromArray(si);
+  s.tissue = ReadTissueKeys(r, base.tissue);
   s.initial_displacement = base.initial_displacement;
   if (r.Has("initial_displacement_mm")) s.initial_displacement = u::MmToM(r.Number("initial_displacement_mm", AnyFinite(), "mm"));
   std::string error;
@@ -465,7 +403,7 @@ SpecimenDescription ParseSpecimenYaml(const std::string& text, const std::string
   }
   ReadGeometry(c, top, &out);
   out.segmentation = ReadSegmentation(top);
-  out.contact = ReadContact(top);
+  out.contact = ReadContactSection(top, ContactParameters());
   out.vblock = ReadVBlock(top);
   out.vise = ReadVise(top);
   out.alignment = ReadAlignment(top);

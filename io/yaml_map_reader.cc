@@ -6,10 +6,13 @@
 #include <fstream>
 #include <sstream>
 
+#include "engine/units.h"
+
 namespace tessera {
 namespace yaml_reader {
 
 namespace fs = std::filesystem;
+namespace u = units;
 
 [[noreturn]] void Fail(const Context& c, const YAML::Mark& m, const std::string& key,
                        const std::string& what) {
@@ -232,6 +235,64 @@ LoadProfile ReadLoad(const Context& c, const MapReader& trial) {
   return p;
 }
 
+
+ContactParameters ReadContactSection(const MapReader& top, const ContactParameters& d) {
+  MapReader r = top.Sub("contact", {"stiffness_N_per_mm_pow", "exponent", "damping_N_s_per_m", "dmax_mm", "mu_static",
+                                    "mu_dynamic", "stiction_velocity_mm_per_s", "friction_velocity_mm_per_s"});
+  ContactParameters p;
+  p.exponent = r.Number("exponent", d.exponent, Above(1.0), "");
+  // k [N/mm^e] = k / (1e-3 m)^e = k * 1000^e [N/m^e]. The default, 5000
+  // N/mm^e (Table 1), is kept in N/mm^e when only the exponent changes.
+  const double mm_per_m_pow_default = std::pow(u::kMetrePerMillimetre, d.exponent);
+  const double k_file = r.Number("stiffness_N_per_mm_pow", d.stiffness * mm_per_m_pow_default, Positive(), "N/mm^exponent");
+  p.stiffness = k_file * std::pow(u::kMetrePerMillimetre, -p.exponent);
+  p.damping = r.Number("damping_N_s_per_m", d.damping, NonNegative(), "N*s/m");  // already SI (Table 1 gives N*s/m)
+  p.dmax = u::MmToM(r.Number("dmax_mm", u::MToMm(d.dmax), Positive(), "mm"));
+  p.mu_static = r.Number("mu_static", d.mu_static, NonNegative(), "");
+  p.mu_dynamic = r.Number("mu_dynamic", d.mu_dynamic, NonNegative(), "");
+  if (p.mu_dynamic > p.mu_static) {
+    const std::string what = "mu_dynamic (" + Num(p.mu_dynamic) + ") must be <= mu_static (" + Num(p.mu_static) + ")";
+    r.OutOfRange(r.Has("mu_dynamic") ? "mu_dynamic" : "mu_static", what);
+  }
+  const double vs_mm = r.Number("stiction_velocity_mm_per_s", u::MToMm(d.stiction_velocity), Positive(), "mm/s");
+  const double vf_mm = r.Number("friction_velocity_mm_per_s", u::MToMm(d.friction_velocity), Positive(), "mm/s");
+  if (!(vf_mm > vs_mm)) {
+    const std::string what = "friction_velocity_mm_per_s (" + Num(vf_mm) + ") must be > stiction_velocity_mm_per_s (" + Num(vs_mm) + ")";
+    r.OutOfRange(r.Has("friction_velocity_mm_per_s") ? "friction_velocity_mm_per_s" : "stiction_velocity_mm_per_s", what);
+  }
+  p.stiction_velocity = u::MmToM(vs_mm);
+  p.friction_velocity = u::MmToM(vf_mm);
+  return p;
+}
+
+const std::array<ParameterKey, FieldElementParameters::kCount>& ParameterKeys() {
+  static const std::array<ParameterKey, FieldElementParameters::kCount> keys = [] {
+    std::array<ParameterKey, FieldElementParameters::kCount> k;
+    const auto& names = FieldElementParameters::Names();
+    for (int i = 0; i < FieldElementParameters::kCount; ++i) {
+      if (i < 6) {
+        k[i] = {std::string(names[i]) + "_N_per_mm", "N/mm", u::kNewtonPerMetrePerNewtonPerMillimetre};
+      } else if (i < 9) {
+        k[i] = {std::string(names[i]) + "_Nmm_per_deg", "N*mm/deg", u::kNewtonMetrePerRadianPerNewtonMillimetrePerDegree};
+      } else if (i == 9) {
+        k[i] = {std::string(names[i]) + "_mm", "mm", u::kMetrePerMillimetre};  // toe_half_length
+      } else {
+        k[i] = {std::string(names[i]) + "_s", "s", 1.0};  // damping_ratio
+      }
+    }
+    return k;
+  }();
+  return keys;
+}
+
+FieldElementParameters ReadTissueKeys(const MapReader& r, const FieldElementParameters& base) {
+  std::array<double, FieldElementParameters::kCount> si = base.ToArray();
+  for (int i = 0; i < FieldElementParameters::kCount; ++i) {
+    const ParameterKey& k = ParameterKeys()[i];
+    if (r.Has(k.key)) si[i] = k.si_per_file_unit * r.Number(k.key, NonNegative(), k.unit);
+  }
+  return FieldElementParameters::FromArray(si);
+}
 
 }  // namespace yaml_reader
 }  // namespace tessera

@@ -5,6 +5,7 @@
 // the dotted key path (io/specimen_yaml.h). Values come back in the file's
 // units; the loaders convert them to SI. Internal to io/.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -275,6 +276,24 @@ YAML::Node LoadRoot(const Context& c, const std::string& text);
 // The mapping's schema_version must be kSchemaVersion.
 inline constexpr int kSchemaVersion = 1;
 void RequireSchemaVersion(const MapReader& top);
+// The `contact:` section (Eq. 4's law and Macro_contacts's friction; the
+// keys of specimens/SCHEMA.md), each missing key at its value in `defaults`.
+ContactParameters ReadContactSection(const MapReader& top, const ContactParameters& defaults);
+
+// Parameter-set keys: FieldElementParameters::Names() plus a unit suffix, in
+// PAR order, then initial_displacement_mm.
+struct ParameterKey {
+  std::string key;
+  std::string unit;
+  double si_per_file_unit;
+};
+
+const std::array<ParameterKey, FieldElementParameters::kCount>& ParameterKeys();
+// The field-element parameters among r's keys (ParameterKeys, file units;
+// each >= 0), each missing one at its value in `base`; SI. The caller
+// checks the set (FieldElementParameters::IsValid).
+FieldElementParameters ReadTissueKeys(const MapReader& r, const FieldElementParameters& base);
+
 // A trial's `load:` mapping (shape sine, ramp or recorded; specimens/SCHEMA.md).
 LoadProfile ReadLoad(const Context& c, const MapReader& trial);
 

@@ -17,12 +17,8 @@ namespace {
 namespace fs = std::filesystem;
 
 using testing::CliRun;
+using testing::ReadAll;
 using testing::Tessera;
-
-std::string ReadAll(const fs::path& p) {
-  std::ifstream in(p);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
 
 class DiagnoseCommandTest : public ::testing::Test {
  protected:

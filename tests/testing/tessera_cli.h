@@ -1,9 +1,13 @@
 #pragma once
 // Runs the tessera program (TESSERA_CLI) with a command line, its stdout and
-// stderr together, for the command-line tests. Header-only.
+// stderr together, for the command-line tests, and reads the files it
+// wrote. Header-only.
 #include <sys/wait.h>
 
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 namespace tessera::testing {
@@ -25,6 +29,12 @@ inline CliRun Tessera(const std::string& args) {
   const int raw = pclose(pipe);
   r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
   return r;
+}
+
+// The whole text of a file the command wrote ("" when there is none).
+inline std::string ReadAll(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
 }  // namespace tessera::testing

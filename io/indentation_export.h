@@ -1,0 +1,28 @@
+#pragma once
+// The files `tessera indent` writes for one trial of an indentation site
+// (fixtures/indentation_rig.h), atomically (io/atomic_file.h):
+//   DIR/<trial>.csv   time_s, force_N, depth_mm, reaction_N, contacts
+//   DIR/<trial>.json  the site's rig (layer, indenter, contact law, bond),
+//                     the run's summary, and the Hertz and Waters moduli
+//                     (fixtures/indentation_moduli.h) at the run's last
+//                     point and, where the trial gives the thesis's depth
+//                     (Table 11), at that depth under the same load.
+// Units in the key names (mm, N, MPa).
+#include <string>
+#include <vector>
+
+#include "fixtures/indentation_rig.h"
+#include "fixtures/indentation_site.h"
+
+namespace tessera {
+
+// Returns the paths written.
+std::vector<std::string> WriteIndentationExport(const std::string& dir,
+                                                const IndentationSiteDescription& site,
+                                                const IndentationTrialDescription& trial,
+                                                const IndentationOptions& options,
+                                                const IndentationResult& result);
+
+const char* IndentationTerminationName(IndentationTermination t);
+
+}  // namespace tessera

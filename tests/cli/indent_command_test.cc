@@ -1,0 +1,104 @@
+// `tessera indent`: the cartilage indentation test (fixtures/indentation_rig.h)
+// from the command line, on the shipped Table 11 sites (specimens/cartilage/).
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include "tests/testing/tessera_cli.h"
+
+namespace tessera {
+namespace {
+
+namespace fs = std::filesystem;
+
+using testing::CliRun;
+using testing::ReadAll;
+using testing::Tessera;
+
+// The number after "key": in the first place `key` occurs after `from`.
+double NumberAfter(const std::string& json, const std::string& from, const std::string& key) {
+  const size_t a = json.find("\"" + key + "\":", json.find(from));
+  if (a == std::string::npos) return NAN;
+  return std::strtod(json.c_str() + a + key.size() + 3, nullptr);
+}
+
+class IndentCommandTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = fs::temp_directory_path() / ("tessera_indent_test." + std::to_string(::getpid()));
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+  }
+  void TearDown() override { fs::remove_all(root_); }
+  static std::string Site(const std::string& name) {
+    return std::string(TESSERA_SOURCE_DIR) + "/specimens/cartilage/" + name + ".yaml";
+  }
+  fs::path root_;
+};
+
+TEST_F(IndentCommandTest, WritesTheCurveAndTheModuli) {
+  const fs::path out = root_ / "out";
+  const CliRun r = Tessera("indent " + Site("table11-medial-2mm-a") + " --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string csv = ReadAll(out / "table11-medial-2mm-a" / "ramp.csv");
+  EXPECT_NE(csv.find("time_s,force_N,depth_mm,reaction_N,contacts\n"), std::string::npos);
+  // 5 s on the 0.01 s grid: 501 rows, the header and the comment line.
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 503);
+  const std::string json = ReadAll(out / "table11-medial-2mm-a" / "ramp.json");
+  EXPECT_NE(json.find("\"status\": \"completed\""), std::string::npos) << json;
+  // The thesis's point: 9.45 N at 0.528 mm under the 2 mm indenter, Hertz
+  // E = 3 P (1 - nu^2) / (4 sqrt(R) delta^1.5) = 21.2625 / (4 sqrt(2)
+  // 0.528^1.5) = 9.797 MPa (Table 11: 9.74, from the measured peak load).
+  EXPECT_NEAR(NumberAfter(json, "\"thesis\"", "hertz_MPa"), 9.797, 0.001) << json;
+  // Table 1's law is far stiffer than the cartilage: the model's depth is
+  // a fraction of the thesis's, its modulus many times higher.
+  const double depth = NumberAfter(json, "\"model\"", "depth_mm");
+  EXPECT_GT(depth, 0.0);
+  EXPECT_LT(depth, 0.528);
+  EXPECT_GT(NumberAfter(json, "\"model\"", "hertz_MPa"), 10 * 9.797);
+}
+
+TEST_F(IndentCommandTest, BadInputExitsTwo) {
+  const std::string site = Site("table11-lateral-1mm-a");
+  EXPECT_EQ(Tessera("indent " + site).status, 2);  // no --out
+  EXPECT_EQ(Tessera("indent --out " + root_.string()).status, 2);  // no site
+  EXPECT_EQ(Tessera("indent /nonexistent.yaml --out " + root_.string()).status, 2);
+  EXPECT_EQ(Tessera("indent " + site + " --trial nosuch --out " + root_.string()).status, 2);
+  EXPECT_EQ(Tessera("indent " + site + " --time-step 1 --out " + root_.string()).status, 2);
+  const fs::path bad = root_ / "bad.yaml";
+  std::ofstream(bad) << "schema_version: 1\nsite: bad\nside: medial\nlayer: {thickness_mm: 2}\n"
+                        "indenter: {radius_mm: 2, colour: red}\ntrials: []\n";
+  const CliRun r = Tessera("indent " + bad.string() + " --out " + (root_ / "o").string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("bad.yaml:5:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("indenter.colour"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(root_ / "o"));  // nothing written
+}
+
+TEST_F(IndentCommandTest, AFailedRunExitsOneAndIsWritten) {
+  // A law so soft that 9.45 N pushes the sphere through the 0.5 mm layer
+  // to the bone: the run stops there ("out of range"), exit 1.
+  const fs::path site = root_ / "soft.yaml";
+  std::ofstream(site) << "schema_version: 1\nsite: soft\nside: medial\n"
+                         "layer: {thickness_mm: 0.5}\nindenter: {radius_mm: 2}\n"
+                         "contact: {stiffness_N_per_mm_pow: 0.001}\n"
+                         "trials:\n  - {name: r, load: {shape: ramp, rate_N_per_s: 1.89, "
+                         "force_max_N: 9.45, duration_s: 5}}\n";
+  const fs::path out = root_ / "out";
+  const CliRun r = Tessera("indent " + site.string() + " --out " + out.string());
+  EXPECT_EQ(r.status, 1) << r.output;
+  const std::string json = ReadAll(out / "soft" / "r.json");
+  EXPECT_NE(json.find("\"status\": \"out of range\""), std::string::npos) << json;
+  EXPECT_NE(r.output.find("reached the bone"), std::string::npos) << r.output;
+  EXPECT_NE(json.find("\"max_depth_mm\": null"), std::string::npos) << json;
+}
+
+}  // namespace
+}  // namespace tessera
