@@ -1,7 +1,9 @@
 // tessera: command-line front end. It parses arguments and calls the library.
 // Exit status: 0 success, 2 bad input (arguments, YAML, data files),
 // 1 a run that failed (an unstable or failed simulation).
+#include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -23,6 +25,7 @@
 #include "calibrate/doe_batch.h"
 #include "calibrate/effect_screen.h"
 #include "calibrate/fit_options_json.h"
+#include "calibrate/indentation_fit.h"
 #include "calibrate/noise_floor.h"
 #include "calibrate/residual_signature.h"
 #include "engine/units.h"
@@ -174,11 +177,15 @@ const char kUsage[] =
     "      the same way, and validated on the trials the refit did not see.\n"
     "      DIR/<specimen>/diagnosis.{json,md}.\n"
     "  indent SITE.yaml [SITE.yaml ...] --out DIR [--trial NAME] [--time-step S]\n"
+    "         [--fit-stiffness]\n"
     "      The cartilage indentation test (thesis 3.1.3; docs/indentation.md): the\n"
     "      site's spherical indenter in force control on its grid of cartilage\n"
     "      pieces (specimens/cartilage/); DIR/<site>/<trial>.csv (depth over time)\n"
     "      and .json (summary; Hertz and Waters moduli of the last point and of\n"
-    "      the thesis's depth). --time-step: default 0.001.\n"
+    "      the thesis's depth). --time-step: default 0.001. --fit-stiffness: each\n"
+    "      trial with the thesis's depth first fits the contact law's stiffness\n"
+    "      to it (calibrate/indentation_fit.h) and runs at that; the JSON gets\n"
+    "      \"stiffness_fit\" and DIR/stiffness_fit.md lists every site's.\n"
     "  --time-step S (simulate, calibrate, doe, diagnose): the engine's step (default\n"
     "      0.02; docs/benchmarks.md: 0.0015-0.0032 mm RMS from h / 8).\n"
     "  --fold-friction on|off (simulate, calibrate, doe, diagnose): the contact friction\n"
@@ -657,6 +664,7 @@ int RunIndent(int argc, char** argv) {
   std::vector<std::string> files;
   std::string out, trial;
   IndentationOptions options;
+  bool fit_stiffness = false;
   for (int i = 2; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--out") {
@@ -667,6 +675,8 @@ int RunIndent(int argc, char** argv) {
       // 1e-5 s to 0.01 s: below, a 5 s ramp takes 5e5 steps; above, the
       // contact's transient is no longer damped within the settling.
       options.time_step = ParseNumber(arg, OptionValue(argc, argv, &i), 1e-5, 1e-2);
+    } else if (arg == "--fit-stiffness") {
+      fit_stiffness = true;
     } else if (!arg.empty() && arg[0] == '-') {
       throw UsageError("unknown option '" + arg + "'");
     } else {
@@ -690,14 +700,56 @@ int RunIndent(int argc, char** argv) {
         for (const char* ext : {".csv", ".json"})
           plan.Output(s.name + "/" + t.name + ext, s.source_file + " (trial '" + t.name + "')");
       }
+    if (fit_stiffness) plan.Output("stiffness_fit.md", "--fit-stiffness");
     if (!found) throw std::invalid_argument("indent: no site has a trial '" + trial + "'");
   }
   int runs = 0, failures = 0;
+  // --fit-stiffness: one row per fitted trial for DIR/stiffness_fit.md.
+  struct FitRow {
+    std::string site, trial;
+    double radius_mm, thickness_mm, depth_mm, k_mm;
+    IndentationFitSummary fit;
+  };
+  std::vector<FitRow> fit_rows;
   for (const IndentationSiteDescription& s : sites) {
     for (const IndentationTrialDescription& t : s.trials) {
       if (!trial.empty() && t.name != trial) continue;
-      const IndentationResult r = RunIndentationTrial(s.rig, t.load, options);
-      WriteIndentationExport(out + "/" + s.name, s, t, options, r);
+      IndentationRig rig = s.rig;
+      std::vector<std::pair<std::string, JsonValue>> extra;
+      if (fit_stiffness && t.thesis_depth) {
+        IndentationFitOptions fo;
+        fo.simulation = options;
+        const IndentationFitSummary fit = FitContactStiffnessToDepth(rig, t.load, *t.thesis_depth, fo);
+        const double k_mm = fit.stiffness * std::pow(units::kMetrePerMillimetre, fit.exponent);
+        JsonValue j = JsonValue::Object();
+        j.Set("status", IndentationFitTerminationName(fit.termination));
+        j.Set("message", fit.message);
+        j.Set("start_stiffness_N_per_mm_pow",
+              s.rig.contact.stiffness * std::pow(units::kMetrePerMillimetre, fit.exponent));
+        j.Set("stiffness_N_per_mm_pow", k_mm);
+        j.Set("exponent", fit.exponent);
+        j.Set("measured_depth_mm", units::MToMm(fit.measured_depth));
+        j.Set("final_depth_mm", units::MToMm(fit.final_depth));
+        j.Set("iterations", fit.iterations);
+        j.Set("simulations", fit.simulations);
+        j.Set("wall_time_s", fit.wall_time);
+        extra.emplace_back("stiffness_fit", j);
+        fit_rows.push_back({s.name, t.name, units::MToMm(rig.indenter_radius),
+                            units::MToMm(rig.grid.thickness), units::MToMm(*t.thesis_depth), k_mm, fit});
+        std::printf("%-26s %-12s stiffness fit %-14s k %.4g N/mm^%g  %d simulations  %.2f s\n",
+                    s.name.c_str(), t.name.c_str(), IndentationFitTerminationName(fit.termination),
+                    k_mm, fit.exponent, fit.simulations, fit.wall_time);
+        if (!fit.ok()) {
+          std::fprintf(stderr, "tessera: %s/%s: stiffness fit: %s\n", s.name.c_str(), t.name.c_str(),
+                       fit.message.c_str());
+          ++failures;
+        }
+        rig.contact.stiffness = fit.stiffness;
+      }
+      IndentationSiteDescription run_site = s;
+      run_site.rig = rig;
+      const IndentationResult r = RunIndentationTrial(rig, t.load, options);
+      WriteIndentationExport(out + "/" + s.name, run_site, t, options, r, extra);
       ++runs;
       const IndentationSummary& sum = r.summary;
       std::printf("%-26s %-12s %-8s depth %.4f mm  contacts %d  steps %d  wall %.3f s\n",
@@ -710,6 +762,38 @@ int RunIndent(int argc, char** argv) {
         ++failures;
       }
     }
+  }
+  if (fit_stiffness) {
+    // The contact stiffness per site, and its mean and median over the
+    // fits that converged: the thesis's "baseline values for the contact
+    // parameters" (3.3).
+    std::string md = "# Contact stiffness fitted to the measured depth (tessera indent --fit-stiffness)\n\n"
+                     "Eq. 4's k, the exponent as given, fitted so that each trial ends at the depth\n"
+                     "the site gives (calibrate/indentation_fit.h).\n\n"
+                     "| site | trial | R (mm) | h (mm) | measured depth (mm) | k (N/mm^e) | e | status | simulations |\n"
+                     "|---|---|---|---|---|---|---|---|---|\n";
+    std::vector<double> ks;
+    char line[512];
+    for (const FitRow& f : fit_rows) {
+      std::snprintf(line, sizeof(line), "| %s | %s | %g | %g | %g | %.4g | %g | %s | %d |\n", f.site.c_str(),
+                    f.trial.c_str(), f.radius_mm, f.thickness_mm, f.depth_mm, f.k_mm, f.fit.exponent,
+                    IndentationFitTerminationName(f.fit.termination), f.fit.simulations);
+      md += line;
+      if (f.fit.ok()) ks.push_back(f.k_mm);
+    }
+    if (!ks.empty()) {
+      double mean = 0.0;
+      for (double k : ks) mean += k / ks.size();
+      std::vector<double> sorted = ks;
+      std::sort(sorted.begin(), sorted.end());
+      const size_t n = sorted.size();
+      const double median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+      std::snprintf(line, sizeof(line), "\nOver the %zu converged fit(s): mean %.4g, median %.4g N/mm^e.\n",
+                    n, mean, median);
+      md += line;
+      std::printf("stiffness over %zu fit(s): mean %.4g, median %.4g N/mm^e\n", n, mean, median);
+    }
+    WriteFileAtomically(out + "/stiffness_fit.md", md);
   }
   std::printf("%d trial(s) written to %s/<site>/, %d failed\n", runs, out.c_str(), failures);
   return failures ? kExitFailedRun : kExitOk;

@@ -61,7 +61,9 @@ std::vector<std::string> WriteIndentationExport(const std::string& dir,
                                                 const IndentationSiteDescription& site,
                                                 const IndentationTrialDescription& trial,
                                                 const IndentationOptions& options,
-                                                const IndentationResult& result) {
+                                                const IndentationResult& result,
+                                                const std::vector<std::pair<std::string, JsonValue>>&
+                                                    extra_sections) {
   MakeDirectories(dir);
   RemoveOrphanedTemporaries(dir);
   const IndentationSeries& s = result.series;
@@ -108,6 +110,7 @@ std::vector<std::string> WriteIndentationExport(const std::string& dir,
     if (trial.thesis_depth) moduli.Set("thesis", ModuliJson(site, s.force.back(), *trial.thesis_depth));
     j.Set("moduli", moduli);
   }
+  for (const auto& [key, value] : extra_sections) j.Set(key, value);
   const std::string json_path = dir + "/" + trial.name + ".json";
   WriteFileAtomically(json_path, j.Dump() + "\n");
   return {csv_path, json_path};

@@ -6,13 +6,17 @@
 //                     the run's summary, and the Hertz and Waters moduli
 //                     (fixtures/indentation_moduli.h) at the run's last
 //                     point and, where the trial gives the thesis's depth
-//                     (Table 11), at that depth under the same load.
+//                     (Table 11), at that depth under the same load; and
+//                     any sections the caller adds (`tessera indent
+//                     --fit-stiffness`: "stiffness_fit").
 // Units in the key names (mm, N, MPa).
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "fixtures/indentation_rig.h"
 #include "fixtures/indentation_site.h"
+#include "io/json_writer.h"
 
 namespace tessera {
 
@@ -21,7 +25,9 @@ std::vector<std::string> WriteIndentationExport(const std::string& dir,
                                                 const IndentationSiteDescription& site,
                                                 const IndentationTrialDescription& trial,
                                                 const IndentationOptions& options,
-                                                const IndentationResult& result);
+                                                const IndentationResult& result,
+                                                const std::vector<std::pair<std::string, JsonValue>>&
+                                                    extra_sections = {});
 
 const char* IndentationTerminationName(IndentationTermination t);
 

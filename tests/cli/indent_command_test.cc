@@ -65,6 +65,27 @@ TEST_F(IndentCommandTest, WritesTheCurveAndTheModuli) {
   EXPECT_GT(NumberAfter(json, "\"model\"", "hertz_MPa"), 10 * 9.797);
 }
 
+TEST_F(IndentCommandTest, FitsTheStiffnessToTheThesisDepth) {
+  // --fit-stiffness: the run ends at the site's measured depth (0.129 mm,
+  // Table 11) to the fit's 1e-6, with a stiffness far below Table 1's 5000
+  // N/mm^2.25; DIR/stiffness_fit.md lists it with the mean and median.
+  const fs::path out = root_ / "fit";
+  const CliRun r =
+      Tessera("indent " + Site("table11-lateral-1mm-b") + " --fit-stiffness --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string json = ReadAll(out / "table11-lateral-1mm-b" / "ramp.json");
+  EXPECT_NE(json.find("\"stiffness_fit\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"status\": \"converged\""), std::string::npos) << json;
+  EXPECT_NEAR(NumberAfter(json, "\"stiffness_fit\"", "final_depth_mm"), 0.129, 1e-6);
+  EXPECT_NEAR(NumberAfter(json, "\"moduli\"", "depth_mm"), 0.129, 1e-6);  // the run at the fit
+  const double k = NumberAfter(json, "\"stiffness_fit\"", "stiffness_N_per_mm_pow");
+  EXPECT_GT(k, 1.0);
+  EXPECT_LT(k, 500.0);
+  const std::string md = ReadAll(out / "stiffness_fit.md");
+  EXPECT_NE(md.find("| table11-lateral-1mm-b | ramp | 1 | 2.34 | 0.129 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("mean"), std::string::npos) << md;
+}
+
 TEST_F(IndentCommandTest, BadInputExitsTwo) {
   const std::string site = Site("table11-lateral-1mm-a");
   EXPECT_EQ(Tessera("indent " + site).status, 2);  // no --out

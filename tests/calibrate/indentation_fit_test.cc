@@ -1,0 +1,118 @@
+#include "calibrate/indentation_fit.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <gtest/gtest.h>
+
+#include "engine/cartilage_grid.h"
+
+namespace tessera {
+namespace {
+
+// The 2 mm indenter's command (3.1.3), held a second so the run ends at rest.
+LoadProfile RampAndHold() {
+  LoadProfile p;
+  p.shape = LoadShape::kRamp;
+  p.preload = 0.01;
+  p.rate = 9.45 / 5.0;
+  p.force_max = 9.45;
+  p.duration = 6.0;
+  return p;
+}
+
+// The stiffness that holds the fixed grid at rest at depth delta under P
+// (fixtures/spherical_indenter.h): P = k sum_i d_i^e (R - delta) / (R - d_i),
+// d_i = R - sqrt(rho_i^2 + (R - delta)^2), so k = P / that sum.
+double ClosedFormStiffness(const IndentationRig& rig, double delta, double P) {
+  const CartilageGrid grid = BuildCartilageGrid(rig.grid);
+  const double R = rig.indenter_radius, a = 0.5 * grid.piece_size, e = rig.contact.exponent;
+  double sum = 0.0;
+  for (const TissueSegment& s : grid.tissue.segments) {
+    const double dx = std::max(0.0, std::abs(s.mass.p_center_of_mass.x()) - a);
+    const double dy = std::max(0.0, std::abs(s.mass.p_center_of_mass.y()) - a);
+    const double d = R - std::sqrt(dx * dx + dy * dy + (R - delta) * (R - delta));
+    if (d > 0.0) sum += std::pow(d, e) * (R - delta) / (R - d);
+  }
+  return P / sum;
+}
+
+TEST(IndentationFitTest, FixedPiecesGiveTheClosedFormStiffness) {
+  // Target 0.25 mm (Table 11's range) from Table 1's k, 5000 N/mm^2.25.
+  // The fit stops within 1e-6 of the depth; the run's depth at rest is the
+  // closed form's to 1e-10 m (tests/fixtures/indentation_rig_test.cc), and
+  // F ~ k delta^(e + 1) turns a relative depth error x into (e + 1) x = 3.25 x
+  // of k: kStiffnessTolerance covers 1e-6 of depth with room.
+  constexpr double kStiffnessTolerance = 1e-5;  // relative
+  const IndentationRig rig;
+  const double target = 0.25e-3;
+  const IndentationFitSummary s = FitContactStiffnessToDepth(rig, RampAndHold(), target);
+  ASSERT_TRUE(s.ok()) << s.message;
+  EXPECT_NEAR(s.final_depth, target, 1e-6 * target);
+  const double expected = ClosedFormStiffness(rig, target, 9.45);
+  EXPECT_NEAR(s.stiffness / expected, 1.0, kStiffnessTolerance);
+  // Far softer than Table 1's law: about 25 N/mm^2.25.
+  const double k_mm = s.stiffness * std::pow(1e-3, rig.contact.exponent);
+  EXPECT_GT(k_mm, 10.0);
+  EXPECT_LT(k_mm, 100.0);
+  EXPECT_GT(s.simulations, 2);
+  EXPECT_EQ(s.exponent, rig.contact.exponent);
+}
+
+TEST(IndentationFitTest, BondedPiecesNeedAStifferContactForTheSameDepth) {
+  // The bonds add compliance in series, so the contact must give less.
+  // Small enough for the CI tier: a 2 mm patch (49 pieces; the contact
+  // reaches about sqrt(2 R delta) = 1 mm, and the nearest edge piece's face
+  // lies 1.27 mm off the axis: at 1.5 mm one at 0.79 mm would end the runs
+  // as out of range), 2 ms steps, and the bonded fit started from the
+  // fixed one's answer.
+  IndentationRig fixed;
+  fixed.grid.patch_radius = 2e-3;
+  IndentationFitOptions o;
+  o.simulation.time_step = 2e-3;
+  const double target = 0.25e-3;
+  const IndentationFitSummary a = FitContactStiffnessToDepth(fixed, RampAndHold(), target, o);
+  ASSERT_TRUE(a.ok()) << a.message;
+  IndentationRig bonded = fixed;
+  FieldElementParameters bond;
+  bond.toe_half_length = 0.0;
+  bond.k_z = 20e3;  // N/m: soft enough to matter at 0.5 mm pieces
+  bonded.bond = bond;
+  bonded.contact.stiffness = a.stiffness;
+  const IndentationFitSummary b = FitContactStiffnessToDepth(bonded, RampAndHold(), target, o);
+  ASSERT_TRUE(b.ok()) << b.message;
+  EXPECT_NEAR(b.final_depth, target, 1e-6 * target);
+  EXPECT_GT(b.stiffness, a.stiffness);
+}
+
+TEST(IndentationFitTest, ATargetBeyondTheBoundsIsAStatus) {
+  // A floor of 1000 N/mm^2.25 cannot reach 0.25 mm (about 25 are needed):
+  // the fit ends on the bound, reports the miss, does not throw.
+  IndentationFitOptions o;
+  o.stiffness_min = 1000.0 / std::pow(1e-3, 2.25);
+  o.stiffness_max = 1e4 / std::pow(1e-3, 2.25);
+  const IndentationFitSummary s =
+      FitContactStiffnessToDepth(IndentationRig(), RampAndHold(), 0.25e-3, o);
+  EXPECT_EQ(s.termination, IndentationFitTermination::kNoConvergence) << s.message;
+  EXPECT_NEAR(s.stiffness / o.stiffness_min, 1.0, 1e-9);
+  EXPECT_LT(s.final_depth, 0.25e-3);
+}
+
+TEST(IndentationFitTest, BadInputThrows) {
+  const IndentationRig rig;
+  EXPECT_THROW(FitContactStiffnessToDepth(rig, RampAndHold(), 0.0), std::invalid_argument);
+  EXPECT_THROW(FitContactStiffnessToDepth(rig, RampAndHold(), 3e-3), std::invalid_argument);
+  IndentationFitOptions o;
+  o.depth_tolerance = 0.0;
+  EXPECT_THROW(FitContactStiffnessToDepth(rig, RampAndHold(), 0.2e-3, o), std::invalid_argument);
+  o = IndentationFitOptions();
+  o.stiffness_min = 2.0;
+  o.stiffness_max = 1.0;
+  EXPECT_THROW(FitContactStiffnessToDepth(rig, RampAndHold(), 0.2e-3, o), std::invalid_argument);
+  o = IndentationFitOptions();
+  o.simulation.time_step = 1.0;
+  EXPECT_THROW(FitContactStiffnessToDepth(rig, RampAndHold(), 0.2e-3, o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace tessera
