@@ -5,33 +5,12 @@
 #include <cmath>
 #include <stdexcept>
 
-#include <ceres/ceres.h>
-
 namespace tessera {
 namespace {
 
-// 1 mm^e in m^e is 1e-3^e: k [N/mm^e] = k [N/m^e] * 1e-3^e.
-double PerMmPow(double exponent) { return std::pow(1e-3, exponent); }
-
-struct DepthResidual {
-  const IndentationRig* rig;
-  const LoadProfile* load;
-  const IndentationOptions* simulation;
-  double measured_depth;
-  int* simulations;
-
-  bool operator()(const double* u, double* residual) const {
-    IndentationRig r = *rig;
-    r.contact.stiffness = std::exp(u[0]);
-    const IndentationResult result = RunIndentationTrial(r, *load, *simulation);
-    ++*simulations;
-    if (!result.summary.ok() || result.series.depth.empty()) return false;
-    const double depth = result.series.depth.back();
-    if (!std::isfinite(depth)) return false;
-    residual[0] = (depth - measured_depth) / measured_depth;
-    return true;
-  }
-};
+// Step of the bracket search in ln k: a factor e^2 = 7.4 of k, about
+// e^(2 / 3.25) = 1.85 of the depth at e = 2.25.
+constexpr double kBracketStep = 2.0;
 
 }  // namespace
 
@@ -39,12 +18,12 @@ const char* IndentationFitTerminationName(IndentationFitTermination t) {
   switch (t) {
     case IndentationFitTermination::kConverged:
       return "converged";
+    case IndentationFitTermination::kOutOfBounds:
+      return "out of bounds";
     case IndentationFitTermination::kNoConvergence:
       return "no convergence";
-    case IndentationFitTermination::kFailed:
-      return "failed";
   }
-  return "failed";
+  return "no convergence";
 }
 
 IndentationFitSummary FitContactStiffnessToDepth(const IndentationRig& rig, const LoadProfile& load,
@@ -56,79 +35,101 @@ IndentationFitSummary FitContactStiffnessToDepth(const IndentationRig& rig, cons
     throw std::invalid_argument(
         "FitContactStiffnessToDepth: the measured depth must be in (0, min(thickness, radius))");
   if (!(options.depth_tolerance > 0.0 && options.depth_tolerance < 0.1) ||
-      options.max_iterations < 1)
+      options.max_simulations < 2)
     throw std::invalid_argument(
-        "FitContactStiffnessToDepth: depth_tolerance must be in (0, 0.1), max_iterations >= 1");
+        "FitContactStiffnessToDepth: depth_tolerance must be in (0, 0.1), max_simulations >= 2");
   const double e = rig.contact.exponent;
-  const double k_min = options.stiffness_min > 0.0 ? options.stiffness_min : 1e-3 / PerMmPow(e);
-  const double k_max = options.stiffness_max > 0.0 ? options.stiffness_max : 1e6 / PerMmPow(e);
-  if (!(k_min < k_max) || !std::isfinite(k_max))
+  const double si_per_mm_pow = std::pow(1e3, e);  // N/m^e per N/mm^e
+  const double u_min = std::log(options.stiffness_min_N_per_mm_pow * si_per_mm_pow);
+  const double u_max = std::log(options.stiffness_max_N_per_mm_pow * si_per_mm_pow);
+  if (!(options.stiffness_min_N_per_mm_pow > 0.0 && u_min < u_max && std::isfinite(u_max)))
     throw std::invalid_argument("FitContactStiffnessToDepth: need 0 < stiffness_min < stiffness_max");
-  // Throws for anything the simulation rejects, before the fit starts.
-  std::string error;
-  if (!options.simulation.IsValid(&error))
-    throw std::invalid_argument("FitContactStiffnessToDepth: " + error);
+  ValidateIndentationTrial(rig, load, options.simulation);  // throws before any run
 
   IndentationFitSummary sum;
   sum.exponent = e;
   sum.measured_depth = measured_depth;
-  double u = std::log(std::clamp(rig.contact.stiffness, k_min, k_max));
-  auto* functor =
-      new DepthResidual{&rig, &load, &options.simulation, measured_depth, &sum.simulations};
-  ceres::NumericDiffOptions diff;
-  // A step of 1e-3 in ln k moves the depth by about 3e-4 relative: far
-  // above the simulation's rounding, well inside its smooth range.
-  diff.relative_step_size = 1e-3;
-  ceres::Problem problem;
-  problem.AddResidualBlock(
-      new ceres::NumericDiffCostFunction<DepthResidual, ceres::CENTRAL, 1, 1>(
-          functor, ceres::TAKE_OWNERSHIP, 1, diff),
-      nullptr, &u);
-  problem.SetParameterLowerBound(&u, 0, std::log(k_min));
-  problem.SetParameterUpperBound(&u, 0, std::log(k_max));
-  ceres::Solver::Options so;
-  so.logging_type = ceres::SILENT;
-  so.minimizer_progress_to_stdout = false;
-  so.max_num_iterations = options.max_iterations;
-  // Cost 0.5 r^2: at |r| = depth_tolerance it is 0.5 tolerance^2.
-  so.function_tolerance = 0.0;
-  so.gradient_tolerance = 0.0;
-  so.parameter_tolerance = 1e-12;
-  struct StopAtTolerance : ceres::IterationCallback {
-    double tolerance;
-    ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
-      return std::sqrt(2.0 * s.cost) <= tolerance ? ceres::SOLVER_TERMINATE_SUCCESSFULLY
-                                                  : ceres::SOLVER_CONTINUE;
-    }
-  } stop;
-  stop.tolerance = options.depth_tolerance;
-  so.callbacks.push_back(&stop);
-  ceres::Solver::Summary ss;
-  ceres::Solve(so, &problem, &ss);
-  sum.iterations = static_cast<int>(ss.iterations.size());
-  sum.stiffness = std::exp(u);
-  // The depth at the answer, from its own run.
-  IndentationRig at = rig;
-  at.contact.stiffness = sum.stiffness;
-  const IndentationResult final_run = RunIndentationTrial(at, load, options.simulation);
-  ++sum.simulations;
-  if (!final_run.summary.ok() || final_run.series.depth.empty()) {
-    sum.termination = IndentationFitTermination::kFailed;
-    sum.message = "the run at the fitted stiffness did not complete: " + final_run.summary.message;
-  } else {
-    sum.final_depth = final_run.series.depth.back();
-    const double miss = std::abs(sum.final_depth - measured_depth) / measured_depth;
-    if (miss <= options.depth_tolerance) {
-      sum.termination = IndentationFitTermination::kConverged;
-      sum.message = "the depth is within the tolerance of the measured one";
+  sum.final_depth = NAN;
+  // f(u) = ln(depth / measured); a run that does not complete counts as too
+  // soft (+infinity).
+  struct Point {
+    double u, f, depth;
+  };
+  auto run = [&](double u) -> Point {
+    IndentationRig r = rig;
+    r.contact.stiffness = std::exp(u);
+    const IndentationResult result = RunIndentationTrial(r, load, options.simulation);
+    ++sum.simulations;
+    if (!result.summary.ok() || result.series.depth.empty() || !(result.series.depth.back() > 0.0))
+      return {u, INFINITY, NAN};
+    const double depth = result.series.depth.back();
+    return {u, std::log(depth / measured_depth), depth};
+  };
+  auto converged = [&](const Point& p) {
+    return std::isfinite(p.f) && std::abs(p.depth / measured_depth - 1.0) <= options.depth_tolerance;
+  };
+  Point best{0.0, INFINITY, NAN};
+  auto keep = [&](const Point& p) {
+    if (std::abs(p.f) < std::abs(best.f) || !std::isfinite(best.f)) best = p;
+  };
+  auto finish = [&](IndentationFitTermination why, const std::string& message) {
+    sum.termination = why;
+    sum.message = message;
+    sum.stiffness = std::exp(best.u);
+    sum.final_depth = best.depth;
+    sum.wall_time =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+    return sum;
+  };
+
+  const double u0 = std::clamp(std::log(rig.contact.stiffness), u_min, u_max);
+  sum.start_stiffness = std::exp(u0);
+  Point a = run(u0);
+  best = a;
+  if (converged(a)) return finish(IndentationFitTermination::kConverged, "the start is within the tolerance");
+  // Bracket: step towards the answer (f > 0: too deep, stiffer) until f
+  // changes sign.
+  Point b = a;
+  const double direction = a.f > 0.0 ? 1.0 : -1.0;
+  while ((b.f > 0.0) == (a.f > 0.0)) {
+    if (sum.simulations >= options.max_simulations)
+      return finish(IndentationFitTermination::kNoConvergence, "no bracket within max_simulations");
+    const double at_bound = direction > 0 ? u_max : u_min;
+    if (b.u == at_bound)
+      return finish(IndentationFitTermination::kOutOfBounds,
+                    std::string("the measured depth needs a stiffness ") +
+                        (direction > 0 ? "above stiffness_max" : "below stiffness_min"));
+    a = b;
+    b = run(direction > 0 ? std::min(u_max, a.u + kBracketStep) : std::max(u_min, a.u - kBracketStep));
+    keep(b);
+    if (converged(b)) return finish(IndentationFitTermination::kConverged, "converged while bracketing");
+  }
+  // a and b bracket the root (f of opposite signs; a soft end may be +inf).
+  int side = 0;  // Illinois: the end kept twice in a row has its f halved
+  double fa = a.f, fb = b.f;
+  while (sum.simulations < options.max_simulations) {
+    double u;
+    if (std::isfinite(fa) && std::isfinite(fb)) {
+      u = (a.u * fb - b.u * fa) / (fb - fa);
     } else {
-      sum.termination = IndentationFitTermination::kNoConvergence;
-      sum.message = "the depth misses the measured one by " + std::to_string(miss * 100.0) +
-                    " % (Ceres: " + ss.message + ")";
+      u = 0.5 * (a.u + b.u);
+    }
+    const Point c = run(u);
+    keep(c);
+    if (converged(c)) return finish(IndentationFitTermination::kConverged, "converged");
+    if ((c.f > 0.0) == (fa > 0.0)) {
+      a = c;
+      fa = c.f;
+      if (side == -1 && std::isfinite(fb)) fb *= 0.5;
+      side = -1;
+    } else {
+      b = c;
+      fb = c.f;
+      if (side == 1 && std::isfinite(fa)) fa *= 0.5;
+      side = 1;
     }
   }
-  sum.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  return sum;
+  return finish(IndentationFitTermination::kNoConvergence, "max_simulations reached");
 }
 
 }  // namespace tessera

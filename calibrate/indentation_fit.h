@@ -6,13 +6,21 @@
 //
 // With one measured depth per trial only the stiffness k of Eq. 4's law
 // k d^e can be fitted; the exponent e (and the damping) stay as given: a
-// curve of depths would be needed to separate e from k. Fitted: u = ln k
-// (k in N/m^e), bounded to [ln k_min, ln k_max], by Ceres (Levenberg-
-// Marquardt, central differences in u) on the one residual
-//     r(u) = (delta_end(u) - delta_measured) / delta_measured,
+// curve of depths would be needed to separate e from k.
+//
+// Method: a bracketed root find on u = ln k (k in N/m^e) of
+//     f(u) = ln(delta_end(u) / delta_measured),
 // delta_end the depth at the end of the profile (fixtures/indentation_rig.h).
-// A simulation that fails or leaves the model's range makes the
-// evaluation fail, which Ceres takes as an unsuccessful step.
+// The depth falls as k grows (near the answer f is close to linear in u,
+// slope -1/(e + 1), from F ~ k delta^(e + 1)), and a run that leaves the
+// model's range or fails counts as too soft (its depth reached the bone or
+// beyond). From the start (rig.contact.stiffness clamped to the bounds) u
+// steps by kBracketStep (ln units) towards the answer until the sign of f
+// changes or a bound is reached; then false position with the Illinois
+// modification (bisection where an end has no depth) until |delta_end /
+// delta_measured - 1| <= depth_tolerance. Ceres is not used: for one
+// monotone unknown a bracket is the robust method (a least-squares
+// minimizer's failed start or difference step ends its solve at the start).
 //
 // For pieces fixed to the bone the answer is known in closed form (tests/
 // calibrate/indentation_fit_test.cc): at rest, k = P / sum_i d_i^e (R -
@@ -26,36 +34,40 @@ namespace tessera {
 
 struct IndentationFitOptions {
   IndentationOptions simulation;  // the runs' options (fixtures/indentation_rig.h)
-  // N/m^e bounds of k (SI; e the rig's exponent): 1e-3 to 1e6 N/mm^e at
-  // e = 2.25 are about 5.6e3 and 5.6e12 N/m^2.25. Defaults: those at the
-  // rig's exponent (0: derived so).
-  double stiffness_min = 0.0;
-  double stiffness_max = 0.0;
+  // Bounds of k in N/mm^e (the site file's unit; e the rig's exponent).
+  // 1e-3 to 1e6: Table 1's 5000 and cartilage's tens lie well inside.
+  double stiffness_min_N_per_mm_pow = 1e-3;
+  double stiffness_max_N_per_mm_pow = 1e6;
   // Stop when the depth is within this fraction of the measured one
   // (1e-6: far below the depth's own digits, 3 in Table 11), or after
-  // max_iterations Ceres iterations.
+  // max_simulations runs.
   double depth_tolerance = 1e-6;
-  int max_iterations = 50;
+  int max_simulations = 80;
 };
 
-enum class IndentationFitTermination { kConverged, kNoConvergence, kFailed };
+enum class IndentationFitTermination {
+  kConverged,      // within depth_tolerance
+  kOutOfBounds,    // the answer lies beyond a stiffness bound
+  kNoConvergence,  // max_simulations reached
+};
 
 struct IndentationFitSummary {
-  IndentationFitTermination termination = IndentationFitTermination::kFailed;
+  IndentationFitTermination termination = IndentationFitTermination::kNoConvergence;
   std::string message;
-  double stiffness = 0.0;       // N/m^e, the fitted k
-  double exponent = 0.0;        // e, as given
-  double final_depth = 0.0;     // m, at the fitted k
-  double measured_depth = 0.0;  // m
-  int iterations = 0;
+  double start_stiffness = 0.0;  // N/m^e, the start after clamping to the bounds
+  double stiffness = 0.0;        // N/m^e: the answer, or the best run found
+  double exponent = 0.0;         // e, as given
+  // m, of the run at `stiffness`; NaN when no run completed.
+  double final_depth = 0.0;
+  double measured_depth = 0.0;   // m
   int simulations = 0;
-  double wall_time = 0.0;       // s
+  double wall_time = 0.0;        // s
   bool ok() const { return termination == IndentationFitTermination::kConverged; }
 };
 
-// Starts from rig.contact.stiffness (clamped to the bounds).
 // @throws std::invalid_argument for a measured depth outside (0, min(h, R)),
-// options out of range or what RunIndentationTrial rejects.
+// options out of range, or what RunIndentationTrial rejects (checked before
+// the first run: ValidateIndentationTrial).
 IndentationFitSummary FitContactStiffnessToDepth(const IndentationRig& rig, const LoadProfile& load,
                                                  double measured_depth,
                                                  const IndentationFitOptions& options = {});

@@ -184,7 +184,8 @@ const char kUsage[] =
     "      and .json (summary; Hertz and Waters moduli of the last point and of\n"
     "      the thesis's depth). --time-step: default 0.001. --fit-stiffness: each\n"
     "      trial with the thesis's depth first fits the contact law's stiffness\n"
-    "      to it (calibrate/indentation_fit.h) and runs at that; the JSON gets\n"
+    "      to it (calibrate/indentation_fit.h) and runs at that (at the site's\n"
+    "      own when the fit fails); the JSON gets\n"
     "      \"stiffness_fit\" and DIR/stiffness_fit.md lists every site's.\n"
     "  --time-step S (simulate, calibrate, doe, diagnose): the engine's step (default\n"
     "      0.02; docs/benchmarks.md: 0.0015-0.0032 mm RMS from h / 8).\n"
@@ -700,9 +701,23 @@ int RunIndent(int argc, char** argv) {
         for (const char* ext : {".csv", ".json"})
           plan.Output(s.name + "/" + t.name + ext, s.source_file + " (trial '" + t.name + "')");
       }
-    if (fit_stiffness) plan.Output("stiffness_fit.md", "--fit-stiffness");
     if (!found) throw std::invalid_argument("indent: no site has a trial '" + trial + "'");
+    if (fit_stiffness) plan.Output("stiffness_fit.md", "--fit-stiffness");
   }
+  // Everything each run would reject, before the first one.
+  bool any_depth = false;
+  for (const IndentationSiteDescription& s : sites) {
+    if (fit_stiffness && s.name == "stiffness_fit.md")
+      throw std::invalid_argument(s.source_file +
+                                  ": a site named stiffness_fit.md would collide with --fit-stiffness's table");
+    for (const IndentationTrialDescription& t : s.trials) {
+      if (!trial.empty() && t.name != trial) continue;
+      ValidateIndentationTrial(s.rig, t.load, options);
+      any_depth = any_depth || t.thesis_depth.has_value();
+    }
+  }
+  if (fit_stiffness && !any_depth)
+    throw std::invalid_argument("indent: --fit-stiffness needs a trial with thesis_depth_mm");
   int runs = 0, failures = 0;
   // --fit-stiffness: one row per fitted trial for DIR/stiffness_fit.md.
   struct FitRow {
@@ -715,6 +730,7 @@ int RunIndent(int argc, char** argv) {
     for (const IndentationTrialDescription& t : s.trials) {
       if (!trial.empty() && t.name != trial) continue;
       IndentationRig rig = s.rig;
+      bool trial_failed = false;
       std::vector<std::pair<std::string, JsonValue>> extra;
       if (fit_stiffness && t.thesis_depth) {
         IndentationFitOptions fo;
@@ -725,12 +741,13 @@ int RunIndent(int argc, char** argv) {
         j.Set("status", IndentationFitTerminationName(fit.termination));
         j.Set("message", fit.message);
         j.Set("start_stiffness_N_per_mm_pow",
-              s.rig.contact.stiffness * std::pow(units::kMetrePerMillimetre, fit.exponent));
+              fit.start_stiffness * std::pow(units::kMetrePerMillimetre, fit.exponent));
+        // The answer, or (not converged) the best run found; the trial then
+        // runs at the site's own stiffness.
         j.Set("stiffness_N_per_mm_pow", k_mm);
         j.Set("exponent", fit.exponent);
         j.Set("measured_depth_mm", units::MToMm(fit.measured_depth));
-        j.Set("final_depth_mm", units::MToMm(fit.final_depth));
-        j.Set("iterations", fit.iterations);
+        j.Set("final_depth_mm", units::MToMm(fit.final_depth));  // null: no run completed
         j.Set("simulations", fit.simulations);
         j.Set("wall_time_s", fit.wall_time);
         extra.emplace_back("stiffness_fit", j);
@@ -739,12 +756,13 @@ int RunIndent(int argc, char** argv) {
         std::printf("%-26s %-12s stiffness fit %-14s k %.4g N/mm^%g  %d simulations  %.2f s\n",
                     s.name.c_str(), t.name.c_str(), IndentationFitTerminationName(fit.termination),
                     k_mm, fit.exponent, fit.simulations, fit.wall_time);
-        if (!fit.ok()) {
+        if (fit.ok()) {
+          rig.contact.stiffness = fit.stiffness;
+        } else {
           std::fprintf(stderr, "tessera: %s/%s: stiffness fit: %s\n", s.name.c_str(), t.name.c_str(),
                        fit.message.c_str());
-          ++failures;
+          trial_failed = true;
         }
-        rig.contact.stiffness = fit.stiffness;
       }
       IndentationSiteDescription run_site = s;
       run_site.rig = rig;
@@ -759,8 +777,9 @@ int RunIndent(int argc, char** argv) {
       if (!sum.ok()) {
         std::fprintf(stderr, "tessera: %s/%s: %s\n", s.name.c_str(), t.name.c_str(),
                      sum.message.c_str());
-        ++failures;
+        trial_failed = true;
       }
+      if (trial_failed) ++failures;
     }
   }
   if (fit_stiffness) {
@@ -769,7 +788,8 @@ int RunIndent(int argc, char** argv) {
     // parameters" (3.3).
     std::string md = "# Contact stiffness fitted to the measured depth (tessera indent --fit-stiffness)\n\n"
                      "Eq. 4's k, the exponent as given, fitted so that each trial ends at the depth\n"
-                     "the site gives (calibrate/indentation_fit.h).\n\n"
+                     "the site gives (calibrate/indentation_fit.h); a fit that did not converge\n"
+                     "lists its best run.\n\n"
                      "| site | trial | R (mm) | h (mm) | measured depth (mm) | k (N/mm^e) | e | status | simulations |\n"
                      "|---|---|---|---|---|---|---|---|---|\n";
     std::vector<double> ks;
@@ -788,7 +808,8 @@ int RunIndent(int argc, char** argv) {
       std::sort(sorted.begin(), sorted.end());
       const size_t n = sorted.size();
       const double median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
-      std::snprintf(line, sizeof(line), "\nOver the %zu converged fit(s): mean %.4g, median %.4g N/mm^e.\n",
+      std::snprintf(line, sizeof(line),
+                    "\nOver the %zu converged fit(s), one per trial: mean %.4g, median %.4g N/mm^e.\n",
                     n, mean, median);
       md += line;
       std::printf("stiffness over %zu fit(s): mean %.4g, median %.4g N/mm^e\n", n, mean, median);

@@ -38,6 +38,26 @@ JsonValue LawJson(const PenaltyContactLaw& law) {
   j.Set("dmax_mm", units::MToMm(law.dmax));
   j.Set("mu_static", law.mu_static);
   j.Set("mu_dynamic", law.mu_dynamic);
+  j.Set("stiction_velocity_mm_per_s", units::MToMm(law.stiction_velocity));
+  j.Set("friction_velocity_mm_per_s", units::MToMm(law.friction_velocity));
+  return j;
+}
+
+// The bond's field-element parameters in the site file's keys and units.
+JsonValue BondJson(const FieldElementParameters& p) {
+  JsonValue j = JsonValue::Object();
+  j.Set("k_theta_N_per_mm", p.k_theta / units::kNewtonPerMetrePerNewtonPerMillimetre);
+  j.Set("k_theta_r_N_per_mm", p.k_theta_r / units::kNewtonPerMetrePerNewtonPerMillimetre);
+  j.Set("k_theta_z_N_per_mm", p.k_theta_z / units::kNewtonPerMetrePerNewtonPerMillimetre);
+  j.Set("k_r_N_per_mm", p.k_r / units::kNewtonPerMetrePerNewtonPerMillimetre);
+  j.Set("k_rz_N_per_mm", p.k_rz / units::kNewtonPerMetrePerNewtonPerMillimetre);
+  j.Set("k_z_N_per_mm", p.k_z / units::kNewtonPerMetrePerNewtonPerMillimetre);
+  const double nmm_per_deg = units::kNewtonMetrePerRadianPerNewtonMillimetrePerDegree;
+  j.Set("t_theta_Nmm_per_deg", p.t_theta / nmm_per_deg);
+  j.Set("t_r_Nmm_per_deg", p.t_r / nmm_per_deg);
+  j.Set("t_z_Nmm_per_deg", p.t_z / nmm_per_deg);
+  j.Set("toe_half_length_mm", units::MToMm(p.toe_half_length));
+  j.Set("damping_ratio_s", p.damping_ratio);
   return j;
 }
 
@@ -91,6 +111,7 @@ std::vector<std::string> WriteIndentationExport(const std::string& dir,
   layer.Set("pieces", sum.pieces);
   layer.Set("pieces_fixed_to_bone", !rig.bond.has_value());
   j.Set("layer", layer);
+  if (rig.bond) j.Set("bond", BondJson(*rig.bond));
   j.Set("indenter_radius_mm", units::MToMm(rig.indenter_radius));
   j.Set("contact", LawJson(rig.contact));
   j.Set("time_step_s", options.time_step);

@@ -2,7 +2,8 @@
 // The files `tessera indent` writes for one trial of an indentation site
 // (fixtures/indentation_rig.h), atomically (io/atomic_file.h):
 //   DIR/<trial>.csv   time_s, force_N, depth_mm, reaction_N, contacts
-//   DIR/<trial>.json  the site's rig (layer, indenter, contact law, bond),
+//   DIR/<trial>.json  the site's rig (layer, indenter, contact law, and the
+//                     bond's parameters where the pieces are bonded),
 //                     the run's summary, and the Hertz and Waters moduli
 //                     (fixtures/indentation_moduli.h) at the run's last
 //                     point and, where the trial gives the thesis's depth

@@ -1,5 +1,6 @@
 #include "io/indentation_yaml.h"
 
+#include <algorithm>
 #include <set>
 
 #include "engine/units.h"
@@ -24,6 +25,10 @@ void ReadLayer(const MapReader& top, IndentationRig* rig) {
   g.piece_size = u::MmToM(r.Number("piece_size_mm", u::MToMm(d.piece_size), Between(0, true, 10, false), "mm"));
   g.patch_radius =
       u::MmToM(r.Number("patch_radius_mm", u::MToMm(d.patch_radius), Between(0, false, 100, false), "mm"));
+  // The grid's own bound (engine/cartilage_grid.h), here with the key.
+  if (!(g.patch_radius / g.piece_size <= 316.0))
+    r.OutOfRange(r.Has("patch_radius_mm") ? "patch_radius_mm" : "piece_size_mm",
+                 "patch_radius_mm / piece_size_mm must be at most 316 (about 3e5 pieces)");
   g.density = r.Number("density_kg_per_m3", d.density, kDensityRange, "kg/m^3");  // already SI
 }
 
@@ -60,9 +65,11 @@ void ReadBond(const Context& c, const MapReader& top, IndentationRig* rig) {
 void ReadTrials(const Context& c, const MapReader& top, IndentationSiteDescription* out) {
   if (!top.Has("trials")) top.Missing("trials", " (a list with at least one trial)");
   const YAML::Node list = top.Value("trials");
-  if (!list.IsSequence() || list.size() == 0)
+  if (!list.IsSequence())
     Fail(c, top.ValueMark("trials"), top.PathOf("trials"),
          "wrong type: expected a list of trials, got " + DescribeNode(list));
+  if (list.size() == 0)
+    Fail(c, top.ValueMark("trials"), top.PathOf("trials"), "out of range: the list of trials is empty");
   std::set<std::string> names;
   for (size_t i = 0; i < list.size(); ++i) {
     const std::string path = top.PathOf("trials") + "[" + std::to_string(i) + "]";
@@ -72,9 +79,17 @@ void ReadTrials(const Context& c, const MapReader& top, IndentationSiteDescripti
     t.name = r.FileName("name");
     if (!names.insert(t.name).second) r.OutOfRange("name", "trial '" + t.name + "' given twice");
     t.load = ReadLoad(c, r);
+    // An indentation pushes: a recorded command must not pull (a sine's
+    // minimum and a ramp's preload are >= 0 by the load's own ranges).
+    for (size_t k = 0; k < t.load.forces.size(); ++k)
+      if (!(t.load.forces[k] >= 0.0))
+        Fail(c, r.ValueMark("load"), r.PathOf("load") + ".forces_N[" + std::to_string(k) + "]",
+             "out of range: an indentation's force must be >= 0, got " + Num(t.load.forces[k]) + " N");
     if (auto d = r.OptionalNumber("thesis_depth_mm", Positive(), "mm")) {
-      if (!(u::MmToM(*d) < 2.0 * out->rig.indenter_radius))
-        r.OutOfRange("thesis_depth_mm", "must be below the indenter's diameter");
+      // The model's range (fixtures/indentation_rig.h): above the bone and
+      // with the sphere's centre above the surface.
+      if (!(u::MmToM(*d) < std::min(out->rig.grid.thickness, out->rig.indenter_radius)))
+        r.OutOfRange("thesis_depth_mm", "must be below both the layer's thickness and the indenter's radius");
       t.thesis_depth = u::MmToM(*d);
     }
     out->trials.push_back(std::move(t));

@@ -240,12 +240,17 @@ ContactParameters ReadContactSection(const MapReader& top, const ContactParamete
   MapReader r = top.Sub("contact", {"stiffness_N_per_mm_pow", "exponent", "damping_N_s_per_m", "dmax_mm", "mu_static",
                                     "mu_dynamic", "stiction_velocity_mm_per_s", "friction_velocity_mm_per_s"});
   ContactParameters p;
-  p.exponent = r.Number("exponent", d.exponent, Above(1.0), "");
+  // (1, 10]: Hertz's 1.5 and Table 1's 2.25 well inside; far above, the
+  // SI stiffness k 1000^e overflows.
+  p.exponent = r.Number("exponent", d.exponent, Between(1.0, true, 10.0, false), "");
   // k [N/mm^e] = k / (1e-3 m)^e = k * 1000^e [N/m^e]. The default, 5000
   // N/mm^e (Table 1), is kept in N/mm^e when only the exponent changes.
   const double mm_per_m_pow_default = std::pow(u::kMetrePerMillimetre, d.exponent);
   const double k_file = r.Number("stiffness_N_per_mm_pow", d.stiffness * mm_per_m_pow_default, Positive(), "N/mm^exponent");
   p.stiffness = k_file * std::pow(u::kMetrePerMillimetre, -p.exponent);
+  if (!std::isfinite(p.stiffness))
+    r.OutOfRange(r.Has("stiffness_N_per_mm_pow") ? "stiffness_N_per_mm_pow" : "exponent",
+                 "the stiffness in SI (N/m^exponent) is not a finite number");
   p.damping = r.Number("damping_N_s_per_m", d.damping, NonNegative(), "N*s/m");  // already SI (Table 1 gives N*s/m)
   p.dmax = u::MmToM(r.Number("dmax_mm", u::MToMm(d.dmax), Positive(), "mm"));
   p.mu_static = r.Number("mu_static", d.mu_static, NonNegative(), "");

@@ -39,7 +39,7 @@ double ClosedFormStiffness(const IndentationRig& rig, double delta, double P) {
 
 TEST(IndentationFitTest, FixedPiecesGiveTheClosedFormStiffness) {
   // Target 0.25 mm (Table 11's range) from Table 1's k, 5000 N/mm^2.25.
-  // The fit stops within 1e-6 of the depth; the run's depth at rest is the
+  // The search stops within 1e-6 of the depth; the run's depth at rest is the
   // closed form's to 1e-10 m (tests/fixtures/indentation_rig_test.cc), and
   // F ~ k delta^(e + 1) turns a relative depth error x into (e + 1) x = 3.25 x
   // of k: kStiffnessTolerance covers 1e-6 of depth with room.
@@ -87,15 +87,40 @@ TEST(IndentationFitTest, BondedPiecesNeedAStifferContactForTheSameDepth) {
 
 TEST(IndentationFitTest, ATargetBeyondTheBoundsIsAStatus) {
   // A floor of 1000 N/mm^2.25 cannot reach 0.25 mm (about 25 are needed):
-  // the fit ends on the bound, reports the miss, does not throw.
+  // the search walks down to the floor, reports that, and keeps the
+  // floor's run (the best one) as its answer.
   IndentationFitOptions o;
-  o.stiffness_min = 1000.0 / std::pow(1e-3, 2.25);
-  o.stiffness_max = 1e4 / std::pow(1e-3, 2.25);
+  o.stiffness_min_N_per_mm_pow = 1000.0;
+  o.stiffness_max_N_per_mm_pow = 1e4;
   const IndentationFitSummary s =
       FitContactStiffnessToDepth(IndentationRig(), RampAndHold(), 0.25e-3, o);
-  EXPECT_EQ(s.termination, IndentationFitTermination::kNoConvergence) << s.message;
-  EXPECT_NEAR(s.stiffness / o.stiffness_min, 1.0, 1e-9);
+  EXPECT_EQ(s.termination, IndentationFitTermination::kOutOfBounds) << s.message;
+  EXPECT_NEAR(s.stiffness * std::pow(1e-3, 2.25) / 1000.0, 1.0, 1e-9);
   EXPECT_LT(s.final_depth, 0.25e-3);
+}
+
+TEST(IndentationFitTest, ATargetNextToTheModelsRangeIsReached) {
+  // 0.497 mm in a 0.5 mm layer (the review's case): runs a little softer
+  // than the answer reach the bone and count as too soft, and the bracket
+  // closes in on the answer from both sides.
+  IndentationRig rig;
+  rig.grid.thickness = 0.5e-3;
+  const double target = 0.497e-3;
+  const IndentationFitSummary s = FitContactStiffnessToDepth(rig, RampAndHold(), target);
+  ASSERT_TRUE(s.ok()) << s.message;
+  EXPECT_NEAR(s.final_depth, target, 1e-6 * target);
+  EXPECT_LT(s.simulations, 40);
+}
+
+TEST(IndentationFitTest, AStartThatFailsIsOnlyTooSoft) {
+  // A start so soft that its run reaches the bone: the search steps
+  // stiffer from there and converges as from any other start.
+  IndentationRig rig;
+  rig.contact.stiffness = 1e-2 * std::pow(1e3, rig.contact.exponent);  // 0.01 N/mm^2.25
+  const IndentationFitSummary s = FitContactStiffnessToDepth(rig, RampAndHold(), 0.25e-3);
+  ASSERT_TRUE(s.ok()) << s.message;
+  EXPECT_NEAR(s.final_depth, 0.25e-3, 1e-6 * 0.25e-3);
+  EXPECT_NEAR(s.stiffness / ClosedFormStiffness(rig, 0.25e-3, 9.45), 1.0, 1e-5);
 }
 
 TEST(IndentationFitTest, BadInputThrows) {
@@ -106,9 +131,13 @@ TEST(IndentationFitTest, BadInputThrows) {
   o.depth_tolerance = 0.0;
   EXPECT_THROW(FitContactStiffnessToDepth(rig, RampAndHold(), 0.2e-3, o), std::invalid_argument);
   o = IndentationFitOptions();
-  o.stiffness_min = 2.0;
-  o.stiffness_max = 1.0;
+  o.stiffness_min_N_per_mm_pow = 2.0;
+  o.stiffness_max_N_per_mm_pow = 1.0;
   EXPECT_THROW(FitContactStiffnessToDepth(rig, RampAndHold(), 0.2e-3, o), std::invalid_argument);
+  // A load the rig rejects throws before any run.
+  LoadProfile pull = RampAndHold();
+  pull.preload = -1.0;
+  EXPECT_THROW(FitContactStiffnessToDepth(rig, pull, 0.2e-3), std::invalid_argument);
   o = IndentationFitOptions();
   o.simulation.time_step = 1.0;
   EXPECT_THROW(FitContactStiffnessToDepth(rig, RampAndHold(), 0.2e-3, o), std::invalid_argument);

@@ -101,6 +101,25 @@ TEST_F(IndentCommandTest, BadInputExitsTwo) {
   EXPECT_NE(r.output.find("bad.yaml:5:"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("indenter.colour"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(root_ / "o"));  // nothing written
+  // --fit-stiffness needs a measured depth; checked before anything runs.
+  const fs::path plain = root_ / "plain.yaml";
+  std::ofstream(plain) << "schema_version: 1\nsite: plain\nside: medial\nlayer: {thickness_mm: 2}\n"
+                          "indenter: {radius_mm: 2}\n"
+                          "trials:\n  - {name: r, load: {shape: ramp, rate_N_per_s: 1, force_max_N: 2, "
+                          "duration_s: 2}}\n";
+  const CliRun nodepth =
+      Tessera("indent " + site + " " + plain.string() + " --fit-stiffness --out " + (root_ / "o").string());
+  EXPECT_EQ(Tessera("indent " + plain.string() + " --fit-stiffness --out " + (root_ / "o").string()).status, 2);
+  EXPECT_EQ(nodepth.status, 0) << nodepth.output;  // the first site has one: the other runs as given
+  // A site named as the table would collide with it.
+  const fs::path clash = root_ / "clash.yaml";
+  std::ofstream(clash) << "schema_version: 1\nsite: stiffness_fit.md\nside: medial\nlayer: {thickness_mm: 2}\n"
+                          "indenter: {radius_mm: 2}\n"
+                          "trials:\n  - {name: r, load: {shape: ramp, rate_N_per_s: 1, force_max_N: 2, "
+                          "duration_s: 2}, thesis_depth_mm: 0.1}\n";
+  const CliRun c = Tessera("indent " + clash.string() + " --fit-stiffness --out " + (root_ / "c").string());
+  EXPECT_EQ(c.status, 2) << c.output;
+  EXPECT_FALSE(fs::exists(root_ / "c" / "stiffness_fit.md"));
 }
 
 TEST_F(IndentCommandTest, AFailedRunExitsOneAndIsWritten) {

@@ -114,12 +114,31 @@ TEST(IndentationYamlTest, BadInputNamesFileLineAndKey) {
   ExpectError("  exponent: 2\n", "  exponent: 1\n", 14, "contact.exponent", "out of range");
   ExpectError("  k_z_N_per_mm: 50", "  k_z_N_per_mm: -50", 16, "bond.k_z_N_per_mm", "out of range");
   ExpectError("side: lateral", "side: left", 4, "side", "must be one of medial|lateral");
-  ExpectError("    thesis_depth_mm: 0.302", "    thesis_depth_mm: 2.5", 20,
-              "trials[0].thesis_depth_mm", "below the indenter's diameter");
+  // 1.5 mm: below the 2 mm diameter but beyond the 1 mm radius.
+  ExpectError("    thesis_depth_mm: 0.302", "    thesis_depth_mm: 1.5", 20,
+              "trials[0].thesis_depth_mm", "below both the layer's thickness and the indenter's radius");
+  ExpectError("  patch_radius_mm: 1.5", "  patch_radius_mm: 90", 8, "layer.patch_radius_mm",
+              "at most 316");
+  ExpectError("  exponent: 2\n", "  exponent: 400\n", 14, "contact.exponent", "out of range");
+  ExpectError("forces_N: [0, 2.36, 2.36]", "forces_N: [0, -2.36, 2.36]", 22,
+              "trials[1].load.forces_N[1]", "must be >= 0");
   ExpectError("  - name: hold", "  - name: ramp", 21, "trials[1].name", "given twice");
   ExpectError("schema_version: 1", "schema_version: 2", 1, "schema_version", "unsupported");
   ExpectError("    load: {shape: ramp,", "    load: {shape: spiral,", 19, "trials[0].load.shape",
               "must be one of sine|ramp|recorded");
+}
+
+TEST(IndentationYamlTest, AnEmptyListOfTrialsIsBadInput) {
+  try {
+    ParseIndentationSiteYaml("schema_version: 1\nsite: s\nside: medial\nlayer: {thickness_mm: 2}\n"
+                             "indenter: {radius_mm: 2}\ntrials: []\n",
+                             "s.yaml");
+    ADD_FAILURE() << "no error";
+  } catch (const SpecimenYamlError& e) {
+    EXPECT_EQ(e.line(), 6) << e.what();
+    EXPECT_EQ(e.key(), "trials");
+    EXPECT_NE(std::string(e.what()).find("empty"), std::string::npos) << e.what();
+  }
 }
 
 TEST(IndentationYamlTest, AnUnreadableFileIsBadInput) {

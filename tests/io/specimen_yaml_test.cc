@@ -487,8 +487,9 @@ TEST(SpecimenYaml, ErrorBadEnum) {
 }
 
 TEST(SpecimenYaml, ErrorOtherRanges) {
-  // exponent must exceed 1.
-  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "contact:\n  exponent: 1\n"), "bad.yaml:8:13: key 'contact.exponent': out of range: must be > 1");
+  // exponent in (1, 10] (above, the SI stiffness k 1000^e overflows).
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "contact:\n  exponent: 1\n"), "bad.yaml:8:13: key 'contact.exponent': out of range: must be in (1, 10]");
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "contact:\n  exponent: 400\n"), "bad.yaml:8:13: key 'contact.exponent': out of range: must be in (1, 10]");
   // mu_dynamic <= mu_static.
   EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "contact:\n  mu_static: 0.2\n  mu_dynamic: 0.4\n"), "bad.yaml:9:15: key 'contact.mu_dynamic': out of range");
   // cell angle in (0, 90] deg.
