@@ -673,8 +673,8 @@ int RunIndent(int argc, char** argv) {
     } else if (arg == "--trial") {
       trial = OptionValue(argc, argv, &i);
     } else if (arg == "--time-step") {
-      // 1e-5 s to 0.01 s: below, a 5 s ramp takes 5e5 steps; above, the
-      // contact's transient is no longer damped within the settling.
+      // IndentationOptions's range: 1e-5 to 0.01 s (the default 1 ms is
+      // first order, below 1 um from h / 8: docs/indentation.md).
       options.time_step = ParseNumber(arg, OptionValue(argc, argv, &i), 1e-5, 1e-2);
     } else if (arg == "--fit-stiffness") {
       fit_stiffness = true;
