@@ -6,7 +6,8 @@
 # The targets compile the reader sources directly with the sanitizer flags
 # (instead of linking the tessera_* libraries, which are built without them),
 # so only these translation units are instrumented:
-#   io/trial_csv.cc, io/specimen_yaml.cc, io/yaml_map_reader.cc, io/yaml_file.cc,
+#   io/trial_csv.cc, io/specimen_yaml.cc, io/indentation_yaml.cc,
+#   io/yaml_map_reader.cc, io/yaml_file.cc,
 #   io/atomic_file.cc,
 #   engine/field_element_parameters.cc
 # yaml-cpp comes from the system (not instrumented) unless
@@ -53,6 +54,7 @@ endif()
 add_library(tessera_fuzz_readers OBJECT
   ${PROJECT_SOURCE_DIR}/io/trial_csv.cc
   ${PROJECT_SOURCE_DIR}/io/specimen_yaml.cc
+  ${PROJECT_SOURCE_DIR}/io/indentation_yaml.cc
   ${PROJECT_SOURCE_DIR}/io/yaml_map_reader.cc
   ${PROJECT_SOURCE_DIR}/io/yaml_file.cc
   ${PROJECT_SOURCE_DIR}/io/atomic_file.cc
@@ -62,11 +64,11 @@ target_compile_definitions(tessera_fuzz_readers PUBLIC dDOUBLE)
 target_compile_options(tessera_fuzz_readers PRIVATE ${TESSERA_FUZZ_COMPILE_FLAGS})
 target_link_libraries(tessera_fuzz_readers PUBLIC Eigen3::Eigen ${TESSERA_FUZZ_YAML})
 
-foreach(t trial_csv specimen_yaml)
+foreach(t trial_csv specimen_yaml indentation_yaml)
   add_executable(fuzz_${t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${t}.cc)
   target_compile_options(fuzz_${t} PRIVATE ${TESSERA_FUZZ_COMPILE_FLAGS})
   target_link_libraries(fuzz_${t} PRIVATE tessera_fuzz_readers)
   target_link_options(fuzz_${t} PRIVATE ${TESSERA_FUZZ_LINK_FLAGS})
 endforeach()
 
-add_custom_target(fuzz_targets DEPENDS fuzz_trial_csv fuzz_specimen_yaml)
+add_custom_target(fuzz_targets DEPENDS fuzz_trial_csv fuzz_specimen_yaml fuzz_indentation_yaml)
