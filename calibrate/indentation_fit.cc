@@ -5,6 +5,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "fixtures/load_profile.h"
+
 namespace tessera {
 namespace {
 
@@ -45,6 +47,10 @@ IndentationFitSummary FitContactStiffnessToDepth(const IndentationRig& rig, cons
   if (!(options.stiffness_min_N_per_mm_pow > 0.0 && u_min < u_max && std::isfinite(u_max)))
     throw std::invalid_argument("FitContactStiffnessToDepth: need 0 < stiffness_min < stiffness_max");
   ValidateIndentationTrial(rig, load, options.simulation);  // throws before any run
+  // A depth measured at no load says nothing of the stiffness (and a run
+  // that ends unloaded ends at no depth, which would count as too soft).
+  if (!(CommandedForce(load, load.duration) > 0.0))
+    throw std::invalid_argument("FitContactStiffnessToDepth: the load must be > 0 at the profile's end");
 
   IndentationFitSummary sum;
   sum.exponent = e;

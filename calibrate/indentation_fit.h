@@ -66,8 +66,9 @@ struct IndentationFitSummary {
 };
 
 // @throws std::invalid_argument for a measured depth outside (0, min(h, R)),
-// options out of range, or what RunIndentationTrial rejects (checked before
-// the first run: ValidateIndentationTrial).
+// a profile that ends at no load, options out of range, or what
+// RunIndentationTrial rejects (checked before the first run:
+// ValidateIndentationTrial).
 IndentationFitSummary FitContactStiffnessToDepth(const IndentationRig& rig, const LoadProfile& load,
                                                  double measured_depth,
                                                  const IndentationFitOptions& options = {});

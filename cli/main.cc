@@ -31,6 +31,7 @@
 #include "engine/units.h"
 #include "io/atomic_file.h"
 #include "fixtures/indentation_rig.h"
+#include "fixtures/load_profile.h"
 #include "fixtures/vblock_rig.h"
 #include "io/indentation_export.h"
 #include "io/indentation_yaml.h"
@@ -714,6 +715,9 @@ int RunIndent(int argc, char** argv) {
       if (!trial.empty() && t.name != trial) continue;
       ValidateIndentationTrial(s.rig, t.load, options);
       any_depth = any_depth || t.thesis_depth.has_value();
+      if (fit_stiffness && t.thesis_depth && !(CommandedForce(t.load, t.load.duration) > 0.0))
+        throw std::invalid_argument(s.source_file + ": trial '" + t.name +
+                                    "': --fit-stiffness needs a load > 0 at the profile's end");
     }
   }
   if (fit_stiffness && !any_depth)

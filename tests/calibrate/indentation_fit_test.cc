@@ -134,6 +134,15 @@ TEST(IndentationFitTest, BadInputThrows) {
   o.stiffness_min_N_per_mm_pow = 2.0;
   o.stiffness_max_N_per_mm_pow = 1.0;
   EXPECT_THROW(FitContactStiffnessToDepth(rig, RampAndHold(), 0.2e-3, o), std::invalid_argument);
+  // A profile that ends unloaded (a sine back at 0 N after a whole period)
+  // measures no stiffness.
+  LoadProfile sine;
+  sine.shape = LoadShape::kSine;
+  sine.frequency = 1.0;
+  sine.force_min = 0.0;
+  sine.force_max = 2.0;
+  sine.duration = 1.0;
+  EXPECT_THROW(FitContactStiffnessToDepth(rig, sine, 0.2e-3), std::invalid_argument);
   // A load the rig rejects throws before any run.
   LoadProfile pull = RampAndHold();
   pull.preload = -1.0;

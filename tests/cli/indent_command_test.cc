@@ -111,6 +111,18 @@ TEST_F(IndentCommandTest, BadInputExitsTwo) {
       Tessera("indent " + site + " " + plain.string() + " --fit-stiffness --out " + (root_ / "o").string());
   EXPECT_EQ(Tessera("indent " + plain.string() + " --fit-stiffness --out " + (root_ / "o").string()).status, 2);
   EXPECT_EQ(nodepth.status, 0) << nodepth.output;  // the first site has one: the other runs as given
+  // A measured depth at no load (a sine back at 0 N) fits nothing: exit 2,
+  // checked with every input before the first run, so nothing is written.
+  const fs::path unloaded = root_ / "unloaded.yaml";
+  std::ofstream(unloaded) << "schema_version: 1\nsite: unloaded\nside: medial\nlayer: {thickness_mm: 2}\n"
+                             "indenter: {radius_mm: 2}\n"
+                             "trials:\n  - {name: s, load: {shape: sine, frequency_Hz: 1, force_min_N: 0, "
+                             "force_max_N: 2, duration_s: 1}, thesis_depth_mm: 0.1}\n";
+  EXPECT_EQ(Tessera("indent " + site + " " + unloaded.string() + " --fit-stiffness --out " +
+                    (root_ / "u").string())
+                .status,
+            2);
+  EXPECT_FALSE(fs::exists(root_ / "u"));
   // A site named as the table would collide with it.
   const fs::path clash = root_ / "clash.yaml";
   std::ofstream(clash) << "schema_version: 1\nsite: stiffness_fit.md\nside: medial\nlayer: {thickness_mm: 2}\n"
