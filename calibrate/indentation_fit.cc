@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "engine/units.h"
 #include "fixtures/load_profile.h"
 
 namespace tessera {
@@ -32,8 +33,7 @@ IndentationFitSummary FitContactStiffnessToDepth(const IndentationRig& rig, cons
                                                  double measured_depth,
                                                  const IndentationFitOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
-  if (!(measured_depth > 0.0 &&
-        measured_depth < std::min(rig.grid.thickness, rig.indenter_radius)))
+  if (!(measured_depth > 0.0 && measured_depth < rig.DepthLimit()))
     throw std::invalid_argument(
         "FitContactStiffnessToDepth: the measured depth must be in (0, min(thickness, radius))");
   if (!(options.depth_tolerance > 0.0 && options.depth_tolerance < 0.1) ||
@@ -41,9 +41,8 @@ IndentationFitSummary FitContactStiffnessToDepth(const IndentationRig& rig, cons
     throw std::invalid_argument(
         "FitContactStiffnessToDepth: depth_tolerance must be in (0, 0.1), max_simulations >= 2");
   const double e = rig.contact.exponent;
-  const double si_per_mm_pow = std::pow(1e3, e);  // N/m^e per N/mm^e
-  const double u_min = std::log(options.stiffness_min_N_per_mm_pow * si_per_mm_pow);
-  const double u_max = std::log(options.stiffness_max_N_per_mm_pow * si_per_mm_pow);
+  const double u_min = std::log(units::ContactStiffnessFromNPerMmPow(options.stiffness_min_N_per_mm_pow, e));
+  const double u_max = std::log(units::ContactStiffnessFromNPerMmPow(options.stiffness_max_N_per_mm_pow, e));
   if (!(options.stiffness_min_N_per_mm_pow > 0.0 && u_min < u_max && std::isfinite(u_max)))
     throw std::invalid_argument("FitContactStiffnessToDepth: need 0 < stiffness_min < stiffness_max");
   ValidateIndentationTrial(rig, load, options.simulation);  // throws before any run

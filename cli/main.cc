@@ -740,12 +740,12 @@ int RunIndent(int argc, char** argv) {
         IndentationFitOptions fo;
         fo.simulation = options;
         const IndentationFitSummary fit = FitContactStiffnessToDepth(rig, t.load, *t.thesis_depth, fo);
-        const double k_mm = fit.stiffness * std::pow(units::kMetrePerMillimetre, fit.exponent);
+        const double k_mm = units::ContactStiffnessToNPerMmPow(fit.stiffness, fit.exponent);
         JsonValue j = JsonValue::Object();
         j.Set("status", IndentationFitTerminationName(fit.termination));
         j.Set("message", fit.message);
         j.Set("start_stiffness_N_per_mm_pow",
-              fit.start_stiffness * std::pow(units::kMetrePerMillimetre, fit.exponent));
+              units::ContactStiffnessToNPerMmPow(fit.start_stiffness, fit.exponent));
         // The answer, or (not converged) the best run found; the trial then
         // runs at the site's own stiffness.
         j.Set("stiffness_N_per_mm_pow", k_mm);

@@ -6,27 +6,25 @@
 #include <string>
 
 namespace tessera {
-namespace {
 
-// patch_radius / piece_size at most this: about 3.1e5 pieces.
-constexpr double kMaxPatchPieces = 316.0;
-
-}  // namespace
-
-CartilageGrid BuildCartilageGrid(const CartilageGridGeometry& g) {
+void CheckCartilageGridGeometry(const CartilageGridGeometry& g) {
   if (!(g.piece_size > 0.0 && g.thickness > 0.0 && g.density > 0.0 && g.patch_radius >= 0.0) ||
       !std::isfinite(g.piece_size + g.thickness + g.density + g.patch_radius))
     throw std::invalid_argument(
         "BuildCartilageGrid: piece_size, thickness and density must be > 0, patch_radius >= 0");
+  if (!(g.patch_radius / g.piece_size <= kMaxPatchRadiusOverPieceSize))
+    throw std::invalid_argument("BuildCartilageGrid: patch_radius / piece_size must be at most " +
+                                std::to_string(kMaxPatchRadiusOverPieceSize));
+}
+
+CartilageGrid BuildCartilageGrid(const CartilageGridGeometry& g) {
+  CheckCartilageGridGeometry(g);
   const double s = g.piece_size, h = g.thickness;
   // The patch in pieces: centres (i s, j s) with i^2 + j^2 <= (r / s)^2,
   // compared in integers so that a centre on the circle (r = 2.5 mm, s =
   // 0.5 mm: (5, 0)) is built whatever the quotient's rounding (1e-9
   // relative, far above it).
   const double ratio = g.patch_radius / s;
-  if (!(ratio <= kMaxPatchPieces))
-    throw std::invalid_argument("BuildCartilageGrid: patch_radius / piece_size must be at most " +
-                                std::to_string(kMaxPatchPieces));
   const long r2_cells = static_cast<long>(std::floor(ratio * ratio * (1.0 + 1e-9)));
   const int n = static_cast<int>(std::floor(std::sqrt(static_cast<double>(r2_cells))));
   CartilageGrid grid;

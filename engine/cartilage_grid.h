@@ -50,6 +50,12 @@ struct CartilageGrid {
   static constexpr int kBone = -1;     // TissueBond::segment_j of a bone bond
 };
 
+// patch_radius / piece_size at most this: about 3.1e5 pieces.
+inline constexpr double kMaxPatchRadiusOverPieceSize = 316.0;
+
+// @throws std::invalid_argument for a geometry outside the ranges above.
+void CheckCartilageGridGeometry(const CartilageGridGeometry& geometry);
+// @throws std::invalid_argument as CheckCartilageGridGeometry.
 CartilageGrid BuildCartilageGrid(const CartilageGridGeometry& geometry);
 
 }  // namespace tessera

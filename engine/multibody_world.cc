@@ -450,10 +450,8 @@ Eigen::Vector3d MultibodyWorld::PrismaticForceOnBody(int joint) const {
 }
 
 void MultibodyWorld::SetContactLaw(const PenaltyContactLaw& law) {
-  if (!(law.exponent > 1.0) || law.stiffness < 0 || law.damping < 0 || !(law.dmax > 0) ||
-      law.mu_static < 0 || law.mu_dynamic < 0 || !(law.stiction_velocity > 0) ||
-      !(law.friction_velocity > law.stiction_velocity))
-    throw std::invalid_argument("MultibodyWorld::SetContactLaw: parameters out of range");
+  if (std::string error; !law.IsValid(&error))
+    throw std::invalid_argument("MultibodyWorld::SetContactLaw: " + error);
   impl_->law = law;
 }
 

@@ -18,6 +18,8 @@
 // with mu = mu_s for s <= v_s and FrictionCoefficient(s) beyond, and
 // F_n0 = k d^e the elastic force at the start of the step
 // (docs/integration.md).
+#include <string>
+
 namespace tessera {
 
 struct PenaltyContactLaw {
@@ -40,6 +42,10 @@ struct PenaltyContactLaw {
   double NormalForce(double d, double d_dot) const;
   // mu(s) as above.
   double FrictionCoefficient(double slip_speed) const;
+  // True when every value is finite and in range: exponent > 1; stiffness,
+  // damping and the coefficients >= 0; dmax > 0; 0 < stiction_velocity <
+  // friction_velocity. Otherwise false and *error says which.
+  bool IsValid(std::string* error) const;
 };
 
 // ADAMS STEP with cubic blending: h0 for x <= x0, h1 for x >= x1.

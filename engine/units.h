@@ -4,6 +4,8 @@
 // only in YAML and CSV files; the loaders in io/ convert with these factors
 // and nothing else converts.
 
+#include <cmath>
+
 namespace tessera::units {
 
 inline constexpr double kPi = 3.14159265358979323846;
@@ -22,6 +24,14 @@ inline constexpr double kNewtonSecondPerMetrePerNewtonSecondPerMillimetre = 1e3;
 inline constexpr double kKilogramPerCubicMetrePerGramPerCubicMillimetre = 1e6;
 
 inline constexpr double MmToM(double mm) { return mm * kMetrePerMillimetre; }
+// Eq. 4's stiffness k of k d^e between N/mm^e (the files' unit) and N/m^e:
+// k [N/m^e] = k [N/mm^e] / (1e-3 m/mm)^e.
+inline double ContactStiffnessFromNPerMmPow(double k, double exponent) {
+  return k * std::pow(kMetrePerMillimetre, -exponent);
+}
+inline double ContactStiffnessToNPerMmPow(double k, double exponent) {
+  return k * std::pow(kMetrePerMillimetre, exponent);
+}
 inline constexpr double MToMm(double m) { return m / kMetrePerMillimetre; }
 inline constexpr double DegToRad(double deg) { return deg * kRadianPerDegree; }
 inline constexpr double RadToDeg(double rad) { return rad / kRadianPerDegree; }

@@ -8,63 +8,37 @@
 // (TESSERA_FUZZ_STRICT=1) aborts on any exception other than
 // SpecimenYamlError or std::bad_alloc, and checks what a successful parse
 // returns: finite, positive lengths; a thesis depth inside the model's range.
-#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
-#include <cstdio>
-#include <cstdlib>
-#include <exception>
-#include <new>
 #include <string>
 
+#include "fuzz/fuzz_contract.h"
 #include "io/indentation_yaml.h"
-#include "io/specimen_yaml.h"
 
 namespace {
 
-bool Strict() {
-  static const bool on = [] {
-    const char* e = std::getenv("TESSERA_FUZZ_STRICT");
-    return e != nullptr && e[0] == '1';
-  }();
-  return on;
-}
-
 void Check(bool ok, const char* what) {
-  if (!ok && Strict()) {
-    std::fprintf(stderr, "fuzz_indentation_yaml: strict check failed: %s\n", what);
-    std::abort();
-  }
+  if (!ok && tessera::fuzz::Strict()) tessera::fuzz::Violation("fuzz_indentation_yaml", what);
 }
 
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
-  try {
-    const tessera::IndentationSiteDescription s = tessera::ParseIndentationSiteYaml(text, "fuzz.yaml");
-    const tessera::IndentationRig& r = s.rig;
-    Check(std::isfinite(r.grid.thickness) && r.grid.thickness > 0.0, "thickness");
-    Check(std::isfinite(r.grid.piece_size) && r.grid.piece_size > 0.0, "piece size");
-    Check(std::isfinite(r.indenter_radius) && r.indenter_radius > 0.0, "radius");
-    Check(std::isfinite(r.contact.stiffness) && r.contact.stiffness > 0.0, "stiffness");
-    Check(!s.trials.empty(), "trials");
-    for (const tessera::IndentationTrialDescription& t : s.trials)
-      if (t.thesis_depth)
-        Check(*t.thesis_depth > 0.0 && *t.thesis_depth < std::min(r.grid.thickness, r.indenter_radius),
-              "thesis depth");
-  } catch (const tessera::SpecimenYamlError& e) {
-    volatile std::size_t sink = e.file().size() + e.key().size() + e.reason().size() +
-                                static_cast<std::size_t>(e.line() + e.column()) +
-                                std::string(e.what()).size();
-    (void)sink;
-  } catch (const std::bad_alloc&) {
-  } catch (const std::exception& e) {
-    if (Strict()) {
-      std::fprintf(stderr, "fuzz_indentation_yaml: undocumented exception: %s\n", e.what());
-      std::abort();
-    }
-  }
+  tessera::fuzz::WithinContract<tessera::SpecimenYamlError>(
+      "fuzz_indentation_yaml",
+      [&] {
+        const tessera::IndentationSiteDescription s = tessera::ParseIndentationSiteYaml(text, "fuzz.yaml");
+        const tessera::IndentationRig& r = s.rig;
+        Check(std::isfinite(r.grid.thickness) && r.grid.thickness > 0.0, "thickness");
+        Check(std::isfinite(r.grid.piece_size) && r.grid.piece_size > 0.0, "piece size");
+        Check(std::isfinite(r.indenter_radius) && r.indenter_radius > 0.0, "radius");
+        Check(std::isfinite(r.contact.stiffness) && r.contact.stiffness > 0.0, "stiffness");
+        Check(!s.trials.empty(), "trials");
+        for (const tessera::IndentationTrialDescription& t : s.trials)
+          if (t.thesis_depth) Check(*t.thesis_depth > 0.0 && *t.thesis_depth < r.DepthLimit(), "thesis depth");
+      },
+      [](const tessera::SpecimenYamlError& e) { tessera::fuzz::Touch(e); });
   return 0;
 }

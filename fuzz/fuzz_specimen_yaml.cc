@@ -20,6 +20,7 @@
 #include <new>
 #include <string>
 
+#include "fuzz/fuzz_contract.h"
 #include "io/specimen_yaml.h"
 
 namespace {
@@ -32,38 +33,17 @@ const std::string& BaseDir() {
   return dir;
 }
 
-bool Strict() {
-  static const bool on = [] {
-    const char* e = std::getenv("TESSERA_FUZZ_STRICT");
-    return e != nullptr && e[0] == '1';
-  }();
-  return on;
-}
-
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
-  try {
-    const tessera::SpecimenDescription d = tessera::ParseSpecimenYaml(text, "fuzz.yaml", BaseDir());
-    volatile std::size_t sink = d.name.size() + d.parameter_sets.size() + d.trials.size();
-    (void)sink;
-  } catch (const tessera::SpecimenYamlError& e) {
-    // Documented failure mode; the message must be well formed.
-    volatile std::size_t sink = e.file().size() + e.key().size() + e.reason().size() +
-                                static_cast<std::size_t>(e.line() + e.column()) +
-                                std::string(e.what()).size();
-    (void)sink;
-  } catch (const std::bad_alloc&) {
-    // Out of memory (-rss_limit_mb / -malloc_limit_mb): tolerated.
-  } catch (const std::exception& e) {
-    // Within the contract ("or another std::exception"), but undocumented.
-    if (Strict()) {
-      std::fprintf(stderr, "fuzz_specimen_yaml: undocumented exception: %s\n", e.what());
-      std::abort();
-    }
-  }
-  // Anything not derived from std::exception propagates: libFuzzer reports
-  // the resulting abort as a crash.
+  tessera::fuzz::WithinContract<tessera::SpecimenYamlError>(
+      "fuzz_specimen_yaml",
+      [&] {
+        const tessera::SpecimenDescription d = tessera::ParseSpecimenYaml(text, "fuzz.yaml", BaseDir());
+        volatile std::size_t sink = d.name.size() + d.parameter_sets.size() + d.trials.size();
+        (void)sink;
+      },
+      [](const tessera::SpecimenYamlError& e) { tessera::fuzz::Touch(e); });
   return 0;
 }

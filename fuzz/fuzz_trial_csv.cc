@@ -28,22 +28,12 @@
 #include <sstream>
 #include <string>
 
+#include "fuzz/fuzz_contract.h"
 #include "io/trial_csv.h"
 
 namespace {
 
-bool Strict() {
-  static const bool on = [] {
-    const char* e = std::getenv("TESSERA_FUZZ_STRICT");
-    return e != nullptr && e[0] == '1';
-  }();
-  return on;
-}
-
-[[noreturn]] void Violation(const char* what) {
-  std::fprintf(stderr, "fuzz_trial_csv: strict check failed: %s\n", what);
-  std::abort();
-}
+[[noreturn]] void Violation(const char* what) { tessera::fuzz::Violation("fuzz_trial_csv", what); }
 
 void Check(const tessera::TrialCsv& r, bool with_command) {
   const auto& t = r.trial;
@@ -62,24 +52,18 @@ void Check(const tessera::TrialCsv& r, bool with_command) {
 
 void ParseOne(const std::string& text, const tessera::TrialColumns& cols, bool with_command) {
   std::istringstream in(text);
-  try {
-    const tessera::TrialCsv r = tessera::ParseTrialCsv(in, "fuzz.csv", cols);
-    if (Strict()) Check(r, with_command);
-  } catch (const tessera::TrialFileError& e) {
-    // Documented failure mode. Touch the accessors and message.
-    volatile std::size_t sink = e.row() + e.line() + e.file().size() + e.column().size();
-    (void)sink;
-    volatile std::size_t len = std::string(e.what()).size();
-    (void)len;
-  } catch (const std::bad_alloc&) {
-    // Out of memory (-rss_limit_mb / -malloc_limit_mb): tolerated.
-  } catch (const std::exception& e) {
-    // Within the contract ("or another std::exception"), but undocumented.
-    if (Strict()) {
-      std::fprintf(stderr, "fuzz_trial_csv: undocumented exception: %s\n", e.what());
-      std::abort();
-    }
-  }
+  tessera::fuzz::WithinContract<tessera::TrialFileError>(
+      "fuzz_trial_csv",
+      [&] {
+        const tessera::TrialCsv r = tessera::ParseTrialCsv(in, "fuzz.csv", cols);
+        if (tessera::fuzz::Strict()) Check(r, with_command);
+      },
+      [](const tessera::TrialFileError& e) {
+        // Documented failure mode. Touch the accessors and message.
+        volatile std::size_t sink = e.row() + e.line() + e.file().size() + e.column().size() +
+                                    std::string(e.what()).size();
+        (void)sink;
+      });
   // Anything not derived from std::exception propagates and libFuzzer
   // reports it as a crash (uncaught exception -> std::terminate -> abort).
 }

@@ -7,6 +7,7 @@
 #include "fixtures/indentation_moduli.h"
 #include "io/atomic_file.h"
 #include "io/json_writer.h"
+#include "io/simulation_export.h"
 
 namespace tessera {
 namespace {
@@ -32,7 +33,7 @@ JsonValue ModuliJson(const IndentationSiteDescription& site, double load, double
 
 JsonValue LawJson(const PenaltyContactLaw& law) {
   JsonValue j = JsonValue::Object();
-  j.Set("stiffness_N_per_mm_pow", law.stiffness * std::pow(units::kMetrePerMillimetre, law.exponent));
+  j.Set("stiffness_N_per_mm_pow", units::ContactStiffnessToNPerMmPow(law.stiffness, law.exponent));
   j.Set("exponent", law.exponent);
   j.Set("damping_N_s_per_m", law.damping);
   j.Set("dmax_mm", units::MToMm(law.dmax));
@@ -40,24 +41,6 @@ JsonValue LawJson(const PenaltyContactLaw& law) {
   j.Set("mu_dynamic", law.mu_dynamic);
   j.Set("stiction_velocity_mm_per_s", units::MToMm(law.stiction_velocity));
   j.Set("friction_velocity_mm_per_s", units::MToMm(law.friction_velocity));
-  return j;
-}
-
-// The bond's field-element parameters in the site file's keys and units.
-JsonValue BondJson(const FieldElementParameters& p) {
-  JsonValue j = JsonValue::Object();
-  j.Set("k_theta_N_per_mm", p.k_theta / units::kNewtonPerMetrePerNewtonPerMillimetre);
-  j.Set("k_theta_r_N_per_mm", p.k_theta_r / units::kNewtonPerMetrePerNewtonPerMillimetre);
-  j.Set("k_theta_z_N_per_mm", p.k_theta_z / units::kNewtonPerMetrePerNewtonPerMillimetre);
-  j.Set("k_r_N_per_mm", p.k_r / units::kNewtonPerMetrePerNewtonPerMillimetre);
-  j.Set("k_rz_N_per_mm", p.k_rz / units::kNewtonPerMetrePerNewtonPerMillimetre);
-  j.Set("k_z_N_per_mm", p.k_z / units::kNewtonPerMetrePerNewtonPerMillimetre);
-  const double nmm_per_deg = units::kNewtonMetrePerRadianPerNewtonMillimetrePerDegree;
-  j.Set("t_theta_Nmm_per_deg", p.t_theta / nmm_per_deg);
-  j.Set("t_r_Nmm_per_deg", p.t_r / nmm_per_deg);
-  j.Set("t_z_Nmm_per_deg", p.t_z / nmm_per_deg);
-  j.Set("toe_half_length_mm", units::MToMm(p.toe_half_length));
-  j.Set("damping_ratio_s", p.damping_ratio);
   return j;
 }
 
@@ -111,7 +94,7 @@ std::vector<std::string> WriteIndentationExport(const std::string& dir,
   layer.Set("pieces", sum.pieces);
   layer.Set("pieces_fixed_to_bone", !rig.bond.has_value());
   j.Set("layer", layer);
-  if (rig.bond) j.Set("bond", BondJson(*rig.bond));
+  if (rig.bond) j.Set("bond", FieldElementParametersToJson(*rig.bond));  // the site file's keys
   j.Set("indenter_radius_mm", units::MToMm(rig.indenter_radius));
   j.Set("contact", LawJson(rig.contact));
   j.Set("time_step_s", options.time_step);

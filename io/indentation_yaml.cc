@@ -1,6 +1,5 @@
 #include "io/indentation_yaml.h"
 
-#include <algorithm>
 #include <set>
 
 #include "engine/units.h"
@@ -26,9 +25,10 @@ void ReadLayer(const MapReader& top, IndentationRig* rig) {
   g.patch_radius =
       u::MmToM(r.Number("patch_radius_mm", u::MToMm(d.patch_radius), Between(0, false, 100, false), "mm"));
   // The grid's own bound (engine/cartilage_grid.h), here with the key.
-  if (!(g.patch_radius / g.piece_size <= 316.0))
+  if (!(g.patch_radius / g.piece_size <= kMaxPatchRadiusOverPieceSize))
     r.OutOfRange(r.Has("patch_radius_mm") ? "patch_radius_mm" : "piece_size_mm",
-                 "patch_radius_mm / piece_size_mm must be at most 316 (about 3e5 pieces)");
+                 "patch_radius_mm / piece_size_mm must be at most " + Num(kMaxPatchRadiusOverPieceSize) +
+                     " (about 3e5 pieces)");
   g.density = r.Number("density_kg_per_m3", d.density, kDensityRange, "kg/m^3");  // already SI
 }
 
@@ -88,7 +88,7 @@ void ReadTrials(const Context& c, const MapReader& top, IndentationSiteDescripti
     if (auto d = r.OptionalNumber("thesis_depth_mm", Positive(), "mm")) {
       // The model's range (fixtures/indentation_rig.h): above the bone and
       // with the sphere's centre above the surface.
-      if (!(u::MmToM(*d) < std::min(out->rig.grid.thickness, out->rig.indenter_radius)))
+      if (!(u::MmToM(*d) < out->rig.DepthLimit()))
         r.OutOfRange("thesis_depth_mm", "must be below both the layer's thickness and the indenter's radius");
       t.thesis_depth = u::MmToM(*d);
     }

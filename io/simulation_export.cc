@@ -37,9 +37,8 @@ JsonValue Vector(const Eigen::Vector3d& v) {
 
 }  // namespace
 
-JsonValue ParameterSetToJson(const ParameterSet& p) {
+JsonValue FieldElementParametersToJson(const FieldElementParameters& t) {
   using namespace units;
-  const FieldElementParameters& t = p.tissue;
   const double kN = kNewtonPerMetrePerNewtonPerMillimetre;
   const double kT = kNewtonMetrePerRadianPerNewtonMillimetrePerDegree;
   JsonValue j = JsonValue::Object();
@@ -54,7 +53,12 @@ JsonValue ParameterSetToJson(const ParameterSet& p) {
   j.Set("t_z_Nmm_per_deg", t.t_z / kT);
   j.Set("damping_ratio_s", t.damping_ratio);
   j.Set("toe_half_length_mm", MToMm(t.toe_half_length));
-  j.Set("initial_displacement_mm", MToMm(p.initial_displacement));
+  return j;
+}
+
+JsonValue ParameterSetToJson(const ParameterSet& p) {
+  JsonValue j = FieldElementParametersToJson(p.tissue);
+  j.Set("initial_displacement_mm", units::MToMm(p.initial_displacement));
   return j;
 }
 

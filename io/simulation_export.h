@@ -42,7 +42,10 @@ struct TrialExport {
   JsonValue effects = JsonValue::Array();  // effects switched on in the model (EffectSetToJson)
 };
 
-// The parameter set in the thesis's units (the keys of specimens/SCHEMA.md).
+// The field element's 11 parameters in the thesis's units (the keys of
+// specimens/SCHEMA.md's parameter sets).
+JsonValue FieldElementParametersToJson(const FieldElementParameters& p);
+// The same and the set's initial_displacement_mm.
 JsonValue ParameterSetToJson(const ParameterSet& p);
 
 // Writes both files; returns their paths. @throws std::runtime_error.

@@ -245,9 +245,9 @@ ContactParameters ReadContactSection(const MapReader& top, const ContactParamete
   p.exponent = r.Number("exponent", d.exponent, Between(1.0, true, 10.0, false), "");
   // k [N/mm^e] = k / (1e-3 m)^e = k * 1000^e [N/m^e]. The default, 5000
   // N/mm^e (Table 1), is kept in N/mm^e when only the exponent changes.
-  const double mm_per_m_pow_default = std::pow(u::kMetrePerMillimetre, d.exponent);
-  const double k_file = r.Number("stiffness_N_per_mm_pow", d.stiffness * mm_per_m_pow_default, Positive(), "N/mm^exponent");
-  p.stiffness = k_file * std::pow(u::kMetrePerMillimetre, -p.exponent);
+  const double k_file = r.Number("stiffness_N_per_mm_pow", u::ContactStiffnessToNPerMmPow(d.stiffness, d.exponent),
+                                 Positive(), "N/mm^exponent");
+  p.stiffness = u::ContactStiffnessFromNPerMmPow(k_file, p.exponent);
   if (!std::isfinite(p.stiffness))
     r.OutOfRange(r.Has("stiffness_N_per_mm_pow") ? "stiffness_N_per_mm_pow" : "exponent",
                  "the stiffness in SI (N/m^exponent) is not a finite number");
