@@ -7,11 +7,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "calibrate/fit_report.h"
 #include "calibrate/nominal_sets.h"
 #include "calibrate/specimen_objective.h"
+#include "calibrate/trial_export.h"
 #include "io/atomic_file.h"
 #include "io/specimen_pipeline.h"
 #include "io/specimen_yaml.h"
@@ -97,12 +99,37 @@ bool FinishedFit(const fs::path& fit_json) {
   }
 }
 
+// Every trial of the specimen simulated at the fit's optimum, as `tessera
+// simulate SPECIMEN --params optimized_set.yaml` writes it (the same
+// parameters and iDisps, read back from the file): <trials_dir>/<trial>.csv
+// and .json, for `tessera report`. The folder is replaced whole, so no
+// curve of an earlier fit stays beside this one's.
+void WriteOptimumTrials(const PreparedSpecimen& prepared, const std::string& optimized_set_file,
+                        const RigOptions& rig, const std::string& trials_dir) {
+  const SpecimenDescription& d = prepared.description;
+  const ParameterSetFile chosen = LoadParameterSetYaml(optimized_set_file, d);
+  const AlignmentSummary aligned =
+      AlignInVBlock(prepared.rig, SelectParameterSet(d, "initial").tissue, rig);
+  fs::remove_all(trials_dir);
+  if (!aligned.ok) return;  // the fit aligned the same way; nothing to draw if not
+  for (const TrialDescription& t : d.trials) {
+    std::optional<MeasuredTrial> measured;
+    if (t.data) measured = LoadMeasuredTrial(*t.data);
+    const TrialExport e = SimulateTrialExport(prepared, t, measured ? &*measured : nullptr,
+                                              aligned, chosen, rig);
+    WriteTrialExport(trials_dir, e, false);
+  }
+}
+
 }  // namespace
 
 BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const BatchOptions& o) {
   std::string error;
   if (!o.fit.IsValid(&error)) throw std::invalid_argument("fit options: " + error);
   if (o.jobs < 1) throw std::invalid_argument("--jobs must be >= 1");
+  if (o.shard_count < 1 || o.shard_index < 0 || o.shard_index >= o.shard_count)
+    throw std::invalid_argument("--shard K/N needs 1 <= K <= N");
+  const bool sharded = o.shard_count > 1;
   std::vector<SpecimenDescription> specimens;
   for (const std::string& f : files) {
     specimens.push_back(LoadSpecimenYaml(f));
@@ -165,6 +192,11 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
   auto worker = [&] {
     for (size_t i = next++; i < n; i = next++) {
       const SpecimenDescription& d = specimens[i];
+      if (static_cast<int>(i % o.shard_count) != o.shard_index) {
+        std::lock_guard<std::mutex> lock(mutex);
+        ++summary.other_shards;
+        continue;
+      }
       const fs::path dir = fs::path(o.out_dir) / d.name;
       bool has_fit_trial = false;
       for (const TrialDescription& t : d.trials) has_fit_trial |= t.role == "fit" && t.data.has_value();
@@ -217,6 +249,9 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
                                    " (the fit's end point; fit.json has its errors and intervals).\n"
                                    "Rerun it: tessera simulate " + d.source_file +
                                    " --params <this file> --out DIR"));
+        if (fit.IsSolutionUsable())
+          WriteOptimumTrials(prepared, (dir / "optimized_set.yaml").string(), fo.rig,
+                             (dir / "trials").string());
         WriteFileAtomically((dir / "history.tsv").string(), FitHistoryTsv(fit));
         WriteFileAtomically((dir / "fit.json").string(), FitSummaryToJson(d.name, fit).Dump());
         fs::remove(dir / "error.txt");
@@ -253,6 +288,8 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
   worker();
   for (std::thread& t : pool) t.join();
 
+  // A shard leaves the tables to the run without shards after the last.
+  if (sharded) return summary;
   // The table over every specimen of this batch that has a fit.
   std::vector<FitTableColumn> columns;
   for (const SpecimenDescription& d : specimens) {

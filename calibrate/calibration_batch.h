@@ -5,7 +5,8 @@
 // DIR/<specimen>/error.txt; the others finish), and a rerun resumes: a
 // specimen whose fit.json exists is skipped unless `force`. After the batch,
 // DIR/summary.csv and DIR/summary.md hold the table of thesis Tables 4-8 over
-// every specimen with a fit (this run's and earlier ones'). Specimens without
+// every specimen with a fit (this run's and earlier ones'), unless the run
+// is one shard of several (BatchOptions::shard_count). Specimens without
 // a fit (sine) trial with data are skipped with a message. With two or more
 // fitted specimens, DIR/nominal.{md,csv} hold Tables 9 and 10.
 #include <functional>
@@ -20,6 +21,15 @@ struct BatchOptions {
   std::string out_dir;
   int jobs = 1;                 // specimens in parallel
   bool force = false;           // refit specimens that have a fit.json
+  // A cluster's array job (docs/cluster.md): this process fits the
+  // specimens whose 0-based position i among the files given has
+  // i % shard_count == shard_index; every file is still loaded and checked
+  // (bad input is refused by every shard alike). A shard writes its
+  // specimens' folders only, never the tables over the batch (summary,
+  // nominal sets): a run without shards after the last shard resumes (every
+  // finished fit skipped) and writes them.
+  int shard_index = 0;          // in [0, shard_count)
+  int shard_count = 1;          // 1: no sharding
   // Per specimen; fit.threads: per-fit FD threads, while `jobs` fits run
   // (the batch's jobs x threads cores are shared among the running fits).
   FitOptions fit;
@@ -36,6 +46,7 @@ struct BatchSummary {
   // written), skipped (finished before, resumed), or failed (its fit threw or
   // found no usable solution; fit.json of the latter says "failed").
   int fitted = 0, skipped = 0, failed = 0;
+  int other_shards = 0;         // specimens left to the other shards
   std::vector<std::string> failed_specimens;
   std::vector<std::string> messages;
 };

@@ -26,8 +26,7 @@
 #include "calibrate/effect_screen.h"
 #include "calibrate/fit_options_json.h"
 #include "calibrate/indentation_fit.h"
-#include "calibrate/noise_floor.h"
-#include "calibrate/residual_signature.h"
+#include "calibrate/trial_export.h"
 #include "engine/units.h"
 #include "io/atomic_file.h"
 #include "fixtures/indentation_rig.h"
@@ -35,6 +34,7 @@
 #include "fixtures/vblock_rig.h"
 #include "io/indentation_export.h"
 #include "io/indentation_yaml.h"
+#include "io/results_report.h"
 #include "io/simulation_export.h"
 #include "io/specimen_pipeline.h"
 #include "io/specimen_yaml.h"
@@ -129,7 +129,10 @@ const char kUsage[] =
     "      Simulates the truth's trials and writes synthetic tester recordings\n"
     "      (DIR/data/*.csv), a specimen YAML referencing them and, apart, the\n"
     "      truth's manifest (DIR/manifests/).\n"
-    "  calibrate SPECIMEN.yaml [...] --out DIR [--jobs N] [--force]\n"
+    "  calibrate SPECIMEN.yaml [...] --out DIR [--jobs N] [--force] [--shard K/N]\n"
+    "           (--shard: one task of a cluster's array job fits the K-th of every N\n"
+    "           specimens and writes no tables; rerun without it to tabulate:\n"
+    "           docs/cluster.md)\n"
     "           [--freeze NAME,NAME] [--start SET] [--multistart N] [--seed S] [--fit-ramps]\n"
     "           [--extra-starts N] [--extra-start-ratio R] [--validation-ratio R]\n"
     "           [--confirming-starts N] [--linearity-factor F]\n"
@@ -188,6 +191,14 @@ const char kUsage[] =
     "      to it (calibrate/indentation_fit.h) and runs at that (at the site's\n"
     "      own when the fit fails); the JSON gets\n"
     "      \"stiffness_fit\" and DIR/stiffness_fit.md lists every site's.\n"
+    "  report DIR [--out REPORT]\n"
+    "      A report of what calibrate or simulate wrote to DIR, simulating\n"
+    "      nothing (io/results_report.h): REPORT/index.html (default\n"
+    "      DIR/report) with each fit's table (termination, cost, simulations,\n"
+    "      seed, parameters with units and intervals, identifiability) and SVG\n"
+    "      figures: every trial's force, displacement (measured and model) and\n"
+    "      residual over time, each fit's cost over its simulations and its\n"
+    "      K_theta-T_z profile.\n"
     "  --time-step S (simulate, calibrate, doe, diagnose): the engine's step (default\n"
     "      0.02; docs/benchmarks.md: 0.0015-0.0032 mm RMS from h / 8).\n"
     "  --fold-friction on|off (simulate, calibrate, doe, diagnose): the contact friction\n"
@@ -373,35 +384,9 @@ int RunSimulate(const SimulateArgs& args) {
     }
     for (const TrialDescription& t : d.trials) {
       if (!args.trial.empty() && t.name != args.trial) continue;
-      TrialExport e;
-      e.specimen = d.name;
-      e.trial = t.name;
-      e.parameter_set = chosen.source_file;
-      e.parameters = chosen.set;
-      e.parameters.initial_displacement = chosen.InitialDisplacement(t);
-      e.alignment = aligned;
-      e.synthetic = d.synthetic;
-      e.effects = EffectSetToJson(options.effects);
-      LoadProfile drive = t.load;
       const auto m = measured_trials.find(&t);
-      const MeasuredTrial* measured = m == measured_trials.end() ? nullptr : &m->second;
-      if (measured) {
-        if (t.data->drive_with_measured_load) drive = MeasuredLoadProfile(*measured);
-        e.preprocessing = PreprocessingToJson(measured->trial.summary, *t.data);
-      }
-      e.result = RunVBlockTrial(prepared.rig, aligned, e.parameters.tissue,
-                                e.parameters.initial_displacement, drive, options);
-      if (measured) {
-        e.errors = CompareWithMeasured(e.result.series, *measured);
-        if (e.result.summary.ok()) {
-          const ErrorMeasures& c = *e.errors;
-          e.noise_floor = EstimateNoiseFloor(c.simulated.data(), c.measured.data(),
-                                             static_cast<int>(c.simulated.size()),
-                                             measured->trial.summary.filter);
-          e.residual_signature =
-              ResidualSignatureToJson(ComputeResidualSignature(c));
-        }
-      }
+      const TrialExport e = SimulateTrialExport(
+          prepared, t, m == measured_trials.end() ? nullptr : &m->second, aligned, chosen, options);
       WriteTrialExport(args.out, e, args.poses);
       ++runs;
       const TrialSummary& s = e.result.summary;
@@ -448,6 +433,15 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--options-from") value();  // read above
     else if (arg == "--jobs") o.jobs = static_cast<int>(ParseInteger(arg, value(), 1, 64));
     else if (arg == "--force") o.force = true;
+    else if (arg == "--shard") {
+      const std::string v = value();
+      const size_t slash = v.find('/');
+      if (slash == std::string::npos) throw UsageError("--shard must be K/N, got '" + v + "'");
+      const long long count = ParseInteger(arg + " N", v.substr(slash + 1), 1, 1000000);
+      const long long index = ParseInteger(arg + " K", v.substr(0, slash), 1, count);
+      o.shard_index = static_cast<int>(index - 1);
+      o.shard_count = static_cast<int>(count);
+    }
     else if (arg == "--start") o.fit.start_set = value();
     else if (arg == "--multistart") o.fit.multistart = static_cast<int>(ParseInteger(arg, value(), 1, 100));
     else if (arg == "--extra-starts") o.fit.extra_starts = static_cast<int>(ParseInteger(arg, value(), 0, 100));
@@ -528,6 +522,13 @@ int RunCalibrate(int argc, char** argv) {
   const BatchSummary s = RunCalibrationBatch(files, o);
   if (tty) std::fprintf(stderr, "\r\033[K");
   std::error_code ec;
+  if (o.shard_count > 1) {
+    std::printf("calibrate: shard %d/%d: %d fitted, %d skipped, %d failed, %d left to the other shards; "
+                "the tables: rerun without --shard once every shard is done\n",
+                o.shard_index + 1, o.shard_count, s.fitted, s.skipped, s.failed, s.other_shards);
+    for (const std::string& f : s.failed_specimens) std::printf("  failed: %s\n", f.c_str());
+    return s.failed ? kExitFailedRun : kExitOk;
+  }
   const bool tables = std::filesystem::exists(std::filesystem::path(o.out_dir) / "summary.md", ec);
   std::printf("calibrate: %d fitted, %d skipped, %d failed; %s\n", s.fitted, s.skipped, s.failed,
               tables     ? ("results in " + o.out_dir + " (summary.md)").c_str()
@@ -659,6 +660,30 @@ int RunDiagnose(int argc, char** argv) {
   std::printf("diagnose: %zu specimen(s) screened, %d failed; %s/<specimen>/diagnosis.{json,md}\n",
               descriptions.size(), failures, out.c_str());
   return failures ? kExitFailedRun : kExitOk;
+}
+
+int RunReport(int argc, char** argv) {
+  tessera::ReportOptions o;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--out") {
+      if (i + 1 >= argc) throw UsageError("report: --out needs a folder");
+      o.out_dir = argv[++i];
+    } else if (!a.empty() && a[0] == '-') {
+      throw UsageError("report: unknown option '" + a + "'");
+    } else if (o.results_dir.empty()) {
+      o.results_dir = a;
+    } else {
+      throw UsageError("report: one results folder only ('" + a + "' is a second)");
+    }
+  }
+  if (o.results_dir.empty()) throw UsageError("report: no results folder given");
+  if (!o.out_dir.empty()) CheckOutputFolder("report", o.out_dir);
+  const tessera::ReportSummary s = tessera::WriteResultsReport(o);
+  for (const std::string& w : s.warnings) std::fprintf(stderr, "tessera: report: %s\n", w.c_str());
+  std::printf("report: %d fit(s), %d trial figure(s); %s\n", s.fits, s.trial_figures,
+              s.index_file.c_str());
+  return kExitOk;
 }
 
 int RunIndent(int argc, char** argv) {
@@ -895,6 +920,7 @@ int main(int argc, char** argv) {
     if (command == "doe") return RunDoe(argc, argv);
     if (command == "diagnose") return RunDiagnose(argc, argv);
     if (command == "indent") return RunIndent(argc, argv);
+    if (command == "report") return RunReport(argc, argv);
     throw UsageError("unknown command '" + command + "'");
   } catch (const UsageError& e) {
     std::fprintf(stderr, "tessera: %s\n\n%s", e.what(), kUsage);

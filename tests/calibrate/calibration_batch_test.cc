@@ -1,6 +1,7 @@
 #include "calibrate/calibration_batch.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -8,6 +9,7 @@
 
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <yaml-cpp/yaml.h>
 
 #include "calibrate/fit.h"
 #include "io/atomic_file.h"
@@ -103,6 +105,93 @@ TEST_F(CalibrationBatchTest, WritesResultsResumesAndRefitsOnForce) {
   EXPECT_EQ(s.skipped, 1);
   EXPECT_EQ(ReadFileText((root_ / "out" / "a" / "fit.json").string()).find("\"termination\": \"failed\""),
             std::string::npos);
+}
+
+// The curves at the optimum (DIR/<specimen>/trials/, what `tessera report`
+// draws) are the curves the fit scored: the trial's RMSE in the export
+// equals fit.json's, and the RMS of the CSV's residual column is that RMSE.
+// Tolerances: both JSON files print %.10g (relative 5e-10 each); the CSV
+// prints residuals to 9 significant digits, so the RMS of 1000-odd of them
+// agrees to about 1e-8 relative: kCsvRelative 1e-6 leaves a wide margin
+// and still fails for any other parameter set (the fit moved the RMSE by
+// far more than that).
+TEST_F(CalibrationBatchTest, WritesEachTrialsCurveAtTheOptimumAsTheFitScoredIt) {
+  constexpr double kJsonRelative = 2e-9;
+  constexpr double kCsvRelative = 1e-6;
+  ASSERT_EQ(RunCalibrationBatch(files_, options_).fitted, 1);
+  const fs::path trials = root_ / "out" / "a" / "trials";
+  ASSERT_TRUE(fs::exists(trials / "quick-sine.csv"));
+  ASSERT_TRUE(fs::exists(trials / "quick-sine.json"));
+  const YAML::Node fit = YAML::LoadFile((root_ / "out" / "a" / "fit.json").string());
+  const YAML::Node exported = YAML::LoadFile((trials / "quick-sine.json").string());
+  const double fit_rmse = fit["trials"][0]["rmse_mm"].as<double>();
+  const double initial_rmse = fit["trials_initial"][0]["rmse_mm"].as<double>();
+  ASSERT_GT(std::abs(initial_rmse - fit_rmse), 1e-3 * fit_rmse);  // the fit moved it
+  EXPECT_NEAR(exported["errors"]["rmse_mm"].as<double>(), fit_rmse, kJsonRelative * fit_rmse);
+  EXPECT_EQ(exported["status"].as<std::string>(), "completed");
+
+  std::ifstream csv(trials / "quick-sine.csv");
+  std::string line;
+  double sum_sq = 0.0;
+  int rows = 0;
+  bool header = false;
+  while (std::getline(csv, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (!header) {
+      EXPECT_EQ(line, "time_s,force_N,displacement_mm,measured_displacement_mm,residual_mm");
+      header = true;
+      continue;
+    }
+    const double residual = std::stod(line.substr(line.rfind(',') + 1));
+    sum_sq += residual * residual;
+    ++rows;
+  }
+  ASSERT_GT(rows, 100);
+  EXPECT_NEAR(std::sqrt(sum_sq / rows), fit_rmse, kCsvRelative * fit_rmse);
+
+  // A refit replaces the folder whole: nothing of an earlier fit stays.
+  std::ofstream(trials / "stale.csv") << "time_s\n";
+  options_.force = true;
+  ASSERT_EQ(RunCalibrationBatch(files_, options_).fitted, 1);
+  EXPECT_FALSE(fs::exists(trials / "stale.csv"));
+  EXPECT_TRUE(fs::exists(trials / "quick-sine.csv"));
+}
+
+// A cluster's array job: each shard fits its own specimens (position i
+// with i % N == K - 1) and writes no tables; the run without shards after
+// them skips every finished fit and writes the tables.
+TEST_F(CalibrationBatchTest, ShardsSplitTheSpecimensAndLeaveTheTablesToTheRunWithout) {
+  const fs::path out = root_ / "out";
+  options_.shard_count = 2;
+  options_.shard_index = 1;  // --shard 2/2: ramp-only, which has nothing to fit
+  BatchSummary s = RunCalibrationBatch(files_, options_);
+  EXPECT_EQ(s.fitted, 0);
+  EXPECT_EQ(s.skipped, 1);
+  EXPECT_EQ(s.other_shards, 1);
+  EXPECT_FALSE(fs::exists(out / "a" / "fit.json"));
+  options_.shard_index = 0;  // --shard 1/2: a
+  s = RunCalibrationBatch(files_, options_);
+  EXPECT_EQ(s.fitted, 1);
+  EXPECT_EQ(s.other_shards, 1);
+  EXPECT_TRUE(fs::exists(out / "a" / "fit.json"));
+  for (const char* table : {"summary.md", "summary.csv", "nominal.md"})
+    EXPECT_FALSE(fs::exists(out / table)) << table;
+  const auto written = fs::last_write_time(out / "a" / "fit.json");
+  options_.shard_count = 1;
+  options_.shard_index = 0;
+  s = RunCalibrationBatch(files_, options_);
+  EXPECT_EQ(s.fitted, 0);
+  EXPECT_EQ(s.skipped, 2);
+  EXPECT_EQ(s.other_shards, 0);
+  EXPECT_EQ(fs::last_write_time(out / "a" / "fit.json"), written);
+  EXPECT_TRUE(fs::exists(out / "summary.md"));
+  EXPECT_NE(ReadFileText((out / "summary.md").string()).find("| a optimized |"), std::string::npos);
+  // A shard outside its count is bad input.
+  for (const auto& [index, count] : {std::pair{2, 2}, std::pair{-1, 2}, std::pair{0, 0}}) {
+    options_.shard_index = index;
+    options_.shard_count = count;
+    EXPECT_THROW(RunCalibrationBatch(files_, options_), std::invalid_argument) << index << "/" << count;
+  }
 }
 
 TEST_F(CalibrationBatchTest, APerTrialFreezeOfATrialTheSpecimenLacksIsBadInput) {

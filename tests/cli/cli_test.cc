@@ -17,6 +17,7 @@ namespace {
 
 using tessera::testing::CliRun;
 using tessera::testing::Tessera;
+using tessera::testing::ReadAll;
 
 // This test process's scratch folder; removed when its tests end.
 std::filesystem::path ScratchFolder() {
@@ -129,6 +130,30 @@ std::string ReadText(const std::filesystem::path& p) {
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
+// `tessera report` draws what simulate wrote (exit 0) and refuses a folder
+// with nothing to report, a missing folder and unknown options (exit 2).
+TEST(CliTest, ReportDrawsASimulationAndRefusesBadInput) {
+  const std::string good = TempYaml("report.yaml", kGood);
+  const auto out = ScratchFolder() / "report-sim";
+  std::filesystem::remove_all(out);
+  ASSERT_EQ(Tessera("simulate " + good + " --params initial --out " + out.string()).status, 0);
+  const CliRun r = Tessera("report " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("report: 0 fit(s), 1 trial figure(s)"), std::string::npos) << r.output;
+  const std::string svg = ReadAll(out / "report" / "trials" / "cli-ramp.svg");
+  EXPECT_EQ(svg.rfind("<svg", 0), 0u) << svg.substr(0, 200);
+  EXPECT_NE(ReadAll(out / "report" / "index.html").find("trials/cli-ramp.svg"), std::string::npos);
+
+  EXPECT_EQ(Tessera("report").status, 2);
+  EXPECT_EQ(Tessera("report " + NoOut()).status, 2);
+  ExpectNothingWritten("report " + NoOut());
+  EXPECT_EQ(Tessera("report " + out.string() + " --bogus").status, 2);
+  EXPECT_EQ(Tessera("report " + out.string() + " " + out.string()).status, 2);
+  const CliRun empty = Tessera("report " + ScratchFolder().string() + "/report-sim/report");
+  EXPECT_EQ(empty.status, 2) << empty.output;
+  EXPECT_NE(empty.output.find("no results to report"), std::string::npos) << empty.output;
+}
+
 TEST(CliTest, SimulateReadsAParameterSetFile) {
   const std::string good = TempYaml("good.yaml", kGood);
   const auto dir = ScratchFolder();
@@ -211,6 +236,13 @@ TEST(CliTest, CalibrateAndDoeRejectBadInput) {
   const CliRun r = Tessera("calibrate " + good + " --out " + NoOut() + " --freeze nosuchparameter");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.output.find("nosuchparameter"), std::string::npos);
+  // --shard K/N: whole numbers with 1 <= K <= N.
+  for (const char* shard : {"0/2", "3/2", "1", "1/0", "a/2", "1/b", "/2", "1/"}) {
+    const CliRun bad = Tessera("calibrate " + good + " --out " + NoOut() + " --shard " + shard);
+    EXPECT_EQ(bad.status, 2) << shard << ": " << bad.output;
+    EXPECT_NE(bad.output.find("--shard"), std::string::npos) << shard << ": " << bad.output;
+  }
+  ExpectNothingWritten("calibrate --shard");
 }
 
 TEST(CliTest, CalibrateSkipsSpecimensWithoutFitTrials) {

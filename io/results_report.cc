@@ -1,0 +1,479 @@
+#include "io/results_report.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "io/atomic_file.h"
+#include "io/svg_plot.h"
+
+namespace tessera {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
+// Colours: measured data black, the model blue, residuals red; the starts
+// of a fit cycle through the rest.
+constexpr const char* kMeasuredColor = "#000000";
+constexpr const char* kModelColor = "#1f77b4";
+constexpr const char* kResidualColor = "#d62728";
+constexpr const char* kForceColor = "#555555";
+constexpr const char* kStartColors[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd",
+                                        "#8c564b", "#e377c2", "#7f7f7f", "#17becf"};
+
+std::vector<std::string> SplitCells(const std::string& line, char sep) {
+  std::vector<std::string> cells;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, sep)) cells.push_back(cell);
+  if (!line.empty() && line.back() == sep) cells.push_back("");
+  return cells;
+}
+
+std::string Trim(std::string s) {
+  while (!s.empty() && (s.back() == '\r' || s.back() == ' ' || s.back() == '\t')) s.pop_back();
+  size_t i = 0;
+  while (i < s.size() && (s[i] == ' ' || s[i] == '\t')) ++i;
+  return s.substr(i);
+}
+
+// A number cell; false when it is not one (an empty cell is not).
+bool ParseNumber(const std::string& cell, double* v) {
+  const std::string c = Trim(cell);
+  if (c.empty()) return false;
+  if (c == "nan" || c == "NaN" || c == "failed") {
+    *v = kNan;
+    return true;
+  }
+  errno = 0;
+  char* end = nullptr;
+  *v = std::strtod(c.c_str(), &end);
+  return end == c.c_str() + c.size() && errno != ERANGE;
+}
+
+double Num(const YAML::Node& n) {
+  if (!n || !n.IsScalar()) return kNan;
+  double v = kNan;
+  return ParseNumber(n.Scalar(), &v) ? v : kNan;
+}
+
+// n[key], or a null node when n is not a map or has no such key (yaml-cpp
+// throws on a lookup in a node that does not exist, so chains go through here).
+YAML::Node Child(const YAML::Node& n, const char* key) {
+  if (!n || !n.IsMap()) return YAML::Node();
+  const YAML::Node c = n[key];
+  return c ? c : YAML::Node();
+}
+
+// The items of a sequence (none when n is not one).
+std::vector<YAML::Node> Items(const YAML::Node& n) {
+  std::vector<YAML::Node> items;
+  if (n && n.IsSequence())
+    for (const YAML::Node& i : n) items.push_back(i);
+  return items;
+}
+
+std::string Str(const YAML::Node& n) { return n && n.IsScalar() ? n.Scalar() : std::string(); }
+
+bool Bool(const YAML::Node& n) { return n && n.IsScalar() && n.Scalar() == "true"; }
+
+std::string Cell(double v, const char* format = "%.4g") {
+  if (!std::isfinite(v)) return "&ndash;";
+  char buf[48];
+  std::snprintf(buf, sizeof(buf), format, v);
+  return buf;
+}
+
+std::string Html(const std::string& s) { return EscapeXml(s); }
+
+YAML::Node LoadJson(const std::string& path) {
+  try {
+    return YAML::LoadFile(path);  // JSON is YAML
+  } catch (const YAML::Exception& e) {
+    throw ReportInputError(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+}
+
+// The trial files of a folder: <name>.csv with a <name>.json beside it
+// (what WriteTrialExport writes), sorted by name.
+std::vector<std::string> TrialNames(const fs::path& folder) {
+  std::vector<std::string> names;
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) return names;
+  for (const auto& e : fs::directory_iterator(folder)) {
+    if (!e.is_regular_file() || e.path().extension() != ".csv") continue;
+    const fs::path json = fs::path(e.path()).replace_extension(".json");
+    if (fs::exists(json)) names.push_back(e.path().stem().string());
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// Figure of the cost over the simulations spent, one series per start.
+std::string HistorySvg(const std::string& history_file, const std::string& title) {
+  std::ifstream in(history_file);
+  std::string line;
+  if (!std::getline(in, line)) throw ReportInputError(history_file + ":1: no header");
+  const std::vector<std::string> header = SplitCells(Trim(line), '\t');
+  auto column = [&](const char* name) -> int {
+    const auto it = std::find(header.begin(), header.end(), name);
+    if (it == header.end())
+      throw ReportInputError(history_file + ":1: no column '" + std::string(name) + "'");
+    return static_cast<int>(it - header.begin());
+  };
+  const int c_start = column("start"), c_accepted = column("accepted"), c_cost = column("cost_mm2"),
+            c_sims = column("simulations");
+  std::map<int, PlotSeries> starts;
+  for (int row = 2; std::getline(in, line); ++row) {
+    line = Trim(line);
+    if (line.empty()) continue;
+    const std::vector<std::string> cells = SplitCells(line, '\t');
+    if (cells.size() != header.size())
+      throw ReportInputError(history_file + ":" + std::to_string(row) + ": " +
+                             std::to_string(cells.size()) + " cells, the header has " +
+                             std::to_string(header.size()));
+    double start = 0, accepted = 0, cost = 0, sims = 0;
+    if (!ParseNumber(cells[c_start], &start) || !ParseNumber(cells[c_accepted], &accepted) ||
+        !ParseNumber(cells[c_cost], &cost) || !ParseNumber(cells[c_sims], &sims))
+      throw ReportInputError(history_file + ":" + std::to_string(row) + ": not a number");
+    if (accepted != 1.0) continue;  // rejected steps and failed candidates
+    PlotSeries& s = starts[static_cast<int>(start)];
+    s.x.push_back(sims);
+    s.y.push_back(cost);
+  }
+  PlotPanel p;
+  p.title = title;
+  p.x_label = "simulations";
+  p.y_label = "cost (mm^2)";
+  p.log_y = true;
+  size_t k = 0;
+  for (auto& [start, s] : starts) {
+    s.label = "start " + std::to_string(start);
+    s.color = kStartColors[k++ % (sizeof(kStartColors) / sizeof(kStartColors[0]))];
+    s.markers = true;
+    p.series.push_back(std::move(s));
+  }
+  return PlotToSvg({p});
+}
+
+std::string ProfileSvg(const YAML::Node& profile, const std::string& title) {
+  PlotPanel p;
+  p.title = title;
+  p.x_label = "K_theta / optimum (T_z scaled by the trade-off)";
+  p.y_label = "cost (mm^2)";
+  p.log_y = true;
+  PlotSeries s;
+  s.label = "cost";
+  s.markers = true;
+  const YAML::Node k = Child(profile, "k_theta_factor"), c = Child(profile, "cost_mm2");
+  for (size_t i = 0; k && c && i < k.size() && i < c.size(); ++i) {
+    s.x.push_back(Num(k[i]));
+    s.y.push_back(Num(c[i]));
+  }
+  p.series.push_back(std::move(s));
+  return PlotToSvg({p});
+}
+
+// The rows of a trial's errors for the tables.
+struct TrialRow {
+  std::string trial, role;
+  bool ok = true, synthetic = false;
+  double rmse = kNan, nrms = kNan, max_measured = kNan, max_simulated = kNan, floor = kNan;
+  std::string figure;  // relative to the report
+};
+
+std::string TrialTable(const std::vector<TrialRow>& rows) {
+  std::string h =
+      "<table><tr><th>trial</th><th>role</th><th>RMSE (mm)</th><th>NRMS</th><th>max measured "
+      "(mm)</th><th>max model (mm)</th><th>noise floor (mm)</th><th>RMSE / floor</th></tr>\n";
+  for (const TrialRow& r : rows) {
+    h += "<tr><td>" + Html(r.trial) + (r.synthetic ? " <span class=\"syn\">synthetic</span>" : "") +
+         "</td><td>" + Html(r.role) + "</td><td>" + (r.ok ? Cell(r.rmse) : "failed") + "</td><td>" +
+         Cell(r.nrms) + "</td><td>" + Cell(r.max_measured) + "</td><td>" + Cell(r.max_simulated) +
+         "</td><td>" + Cell(r.floor) + "</td><td>" +
+         Cell(r.floor > 0 ? r.rmse / r.floor : kNan, "%.3f") + "</td></tr>\n";
+  }
+  return h + "</table>\n";
+}
+
+std::string Figure(const std::string& relative, const std::string& caption) {
+  return "<figure><img src=\"" + Html(relative) + "\" alt=\"" + Html(caption) + "\"><figcaption>" +
+         Html(caption) + "</figcaption></figure>\n";
+}
+
+std::string List(const YAML::Node& items) {
+  if (!items || !items.IsSequence() || items.size() == 0) return "none";
+  std::string s;
+  for (size_t i = 0; i < items.size(); ++i) s += (i ? "; " : "") + Html(Str(items[i]));
+  return s;
+}
+
+const char kStyle[] =
+    "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}"
+    "table{border-collapse:collapse;margin:0.5em 0 1em}td,th{border:1px solid #bbb;padding:2px 6px;"
+    "text-align:right;font-size:13px}th{background:#f0f0f0}td:first-child{text-align:left}"
+    "figure{margin:0.5em 0}img{max-width:100%}figcaption{font-size:12px;color:#555}"
+    ".syn{background:#fff3c4;border:1px solid #d9b400;padding:0 4px;font-size:11px}"
+    ".bad{color:#b00000}";
+
+}  // namespace
+
+const std::vector<double>& TrialCurves::Column(const std::string& name) const {
+  static const std::vector<double> kEmpty;
+  const auto it = std::find(columns.begin(), columns.end(), name);
+  return it == columns.end() ? kEmpty : values[it - columns.begin()];
+}
+
+TrialCurves ReadTrialCurvesCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ReportInputError(path + ": cannot read");
+  TrialCurves c;
+  c.file = path;
+  std::string line;
+  int row = 0;
+  while (std::getline(in, line)) {
+    ++row;
+    line = Trim(line);
+    if (line.empty()) continue;
+    if (line[0] == '#') {
+      const std::string text = Trim(line.substr(1));
+      if (text == "synthetic: true") c.synthetic = true;
+      c.comments.push_back(text);
+      continue;
+    }
+    const std::vector<std::string> cells = SplitCells(line, ',');
+    if (c.columns.empty()) {
+      for (const std::string& cell : cells) {
+        double unused;
+        if (ParseNumber(cell, &unused))
+          throw ReportInputError(path + ":" + std::to_string(row) + ": a number where the header should be");
+        c.columns.push_back(Trim(cell));
+      }
+      c.values.assign(c.columns.size(), {});
+      continue;
+    }
+    if (cells.size() != c.columns.size())
+      throw ReportInputError(path + ":" + std::to_string(row) + ": " + std::to_string(cells.size()) +
+                             " cells, the header has " + std::to_string(c.columns.size()));
+    for (size_t k = 0; k < cells.size(); ++k) {
+      double v;
+      if (!ParseNumber(cells[k], &v))
+        throw ReportInputError(path + ":" + std::to_string(row) + ": column '" + c.columns[k] +
+                               "': '" + Trim(cells[k]) + "' is not a number");
+      c.values[k].push_back(v);
+    }
+  }
+  if (c.columns.empty()) throw ReportInputError(path + ": no header");
+  for (const char* required : {"time_s", "force_N", "displacement_mm"})
+    if (std::find(c.columns.begin(), c.columns.end(), required) == c.columns.end())
+      throw ReportInputError(path + ": no column '" + std::string(required) + "'");
+  return c;
+}
+
+std::string TrialFigureSvg(const TrialCurves& curves, const std::string& title) {
+  const std::vector<double>& t = curves.Column("time_s");
+  const std::vector<double>& measured = curves.Column("measured_displacement_mm");
+  const std::string suffix = curves.synthetic ? " (synthetic experiment)" : "";
+  PlotPanel force;
+  force.title = title + suffix;
+  force.y_label = "force (N)";
+  force.series.push_back({"applied", t, curves.Column("force_N"), kForceColor});
+  PlotPanel displacement;
+  displacement.title = "displacement";
+  displacement.y_label = "displacement (mm)";
+  if (!measured.empty())
+    displacement.series.push_back({curves.synthetic ? "measured (synthetic)" : "measured", t, measured,
+                                   kMeasuredColor});
+  displacement.series.push_back({"model", t, curves.Column("displacement_mm"), kModelColor,
+                                 !measured.empty()});
+  std::vector<PlotPanel> panels = {force, displacement};
+  if (!curves.Column("residual_mm").empty()) {
+    PlotPanel residual;
+    residual.title = "residual (model - measured)";
+    residual.y_label = "residual (mm)";
+    residual.zero_line = true;
+    residual.series.push_back({"", t, curves.Column("residual_mm"), kResidualColor});
+    panels.push_back(residual);
+  }
+  panels.back().x_label = "time (s)";
+  PlotLayout layout;
+  layout.panel_height = 230.0;
+  return PlotToSvg(panels, layout);
+}
+
+ReportSummary WriteResultsReport(const ReportOptions& options) {
+  const fs::path results(options.results_dir);
+  std::error_code ec;
+  if (!fs::is_directory(results, ec))
+    throw ReportInputError(options.results_dir + ": not a folder of results");
+  const fs::path out = options.out_dir.empty() ? results / "report" : fs::path(options.out_dir);
+  // What the report is built from: fits in subfolders, trial exports at the top.
+  std::vector<std::string> fits;
+  for (const auto& e : fs::directory_iterator(results))
+    if (e.is_directory() && fs::exists(e.path() / "fit.json") &&
+        !fs::equivalent(e.path(), out, ec))
+      fits.push_back(e.path().filename().string());
+  std::sort(fits.begin(), fits.end());
+  const std::vector<std::string> top_trials = TrialNames(results);
+  if (fits.empty() && top_trials.empty())
+    throw ReportInputError(options.results_dir +
+                           ": no results to report (neither <specimen>/fit.json from `tessera "
+                           "calibrate` nor <trial>.csv and .json from `tessera simulate`)");
+
+  ReportSummary summary;
+  MakeDirectories(out.string());
+  RemoveOrphanedTemporaries(out.string());
+  std::string body, overview;
+
+  // Trial figures of one folder of exports into OUT/<sub>/, with their rows.
+  auto draw_trials = [&](const fs::path& folder, const std::string& sub) {
+    std::vector<TrialRow> rows;
+    for (const std::string& name : TrialNames(folder)) {
+      const TrialCurves curves = ReadTrialCurvesCsv((folder / (name + ".csv")).string());
+      const YAML::Node j = LoadJson((folder / (name + ".json")).string());
+      TrialRow r;
+      r.trial = name;
+      r.synthetic = curves.synthetic || Bool(Child(j, "synthetic"));
+      r.ok = Str(Child(j, "status")) == "completed";
+      r.rmse = Num(Child(Child(j, "errors"), "rmse_mm"));
+      r.nrms = Num(Child(Child(j, "errors"), "nrms"));
+      r.max_measured = Num(Child(Child(j, "errors"), "max_measured_displacement_mm"));
+      r.max_simulated = Num(Child(j, "max_displacement_mm"));
+      r.floor = Num(Child(Child(j, "errors"), "noise_floor_mm"));
+      const std::string specimen = Str(Child(j, "specimen"));
+      // The set's name, or its file's name (a path would not fit the figure).
+      const std::string set = fs::path(Str(Child(j, "parameter_set"))).filename().string();
+      const std::string title = (specimen.empty() ? "" : specimen + " / ") + name + " (" + set + ")";
+      MakeDirectories((out / sub).string());
+      r.figure = sub + "/" + name + ".svg";
+      WriteFileAtomically((out / r.figure).string(), TrialFigureSvg(curves, title));
+      ++summary.trial_figures;
+      rows.push_back(r);
+    }
+    return rows;
+  };
+
+  if (!fits.empty()) {
+    overview +=
+        "<h2>Calibrations</h2>\n<table><tr><th>specimen</th><th>termination</th><th>initial cost "
+        "(mm^2)</th><th>final cost (mm^2)</th><th>iterations</th><th>simulations</th><th>wall "
+        "(s)</th><th>seed</th><th>fit RMSE (mm)</th><th>validation RMSE (mm)</th></tr>\n";
+  }
+  for (const std::string& specimen : fits) {
+    const fs::path dir = results / specimen;
+    const std::string fit_file = (dir / "fit.json").string();
+    const YAML::Node fit = LoadJson(fit_file);
+    if (!fit.IsMap() || !Child(fit, "termination"))
+      throw ReportInputError(fit_file + ": not a fit.json of `tessera calibrate` (no 'termination')");
+    ++summary.fits;
+    // Errors at the optimum from fit.json (the curves' files agree with them).
+    std::vector<TrialRow> rows;
+    std::map<std::string, std::string> figures;
+    std::map<std::string, bool> synthetic;
+    const fs::path trials_dir = dir / "trials";
+    if (!TrialNames(trials_dir).empty()) {
+      for (const TrialRow& r : draw_trials(trials_dir, specimen)) {
+        figures[r.trial] = r.figure;
+        synthetic[r.trial] = r.synthetic;
+      }
+    } else {
+      summary.warnings.push_back(specimen + ": no curves at the optimum (" + (dir / "trials").string() +
+                                 "; `tessera calibrate --force` writes them)");
+    }
+    std::string fit_rmse, validation_rmse;
+    for (const YAML::Node& t : Items(Child(fit, "trials"))) {
+      TrialRow r;
+      r.trial = Str(Child(t, "trial"));
+      r.role = Str(Child(t, "role"));
+      r.ok = Bool(Child(t, "ok"));
+      r.rmse = Num(Child(t, "rmse_mm"));
+      r.nrms = Num(Child(t, "nrms"));
+      r.max_measured = Num(Child(t, "max_measured_displacement_mm"));
+      r.max_simulated = Num(Child(t, "max_simulated_displacement_mm"));
+      r.floor = Num(Child(t, "noise_floor_mm"));
+      r.synthetic = synthetic.count(r.trial) && synthetic[r.trial];
+      std::string& cell = r.role == "fit" ? fit_rmse : validation_rmse;
+      cell += (cell.empty() ? "" : ", ") + (r.ok ? Cell(r.rmse) : std::string("failed"));
+      rows.push_back(r);
+    }
+    const std::string termination = Str(Child(fit, "termination"));
+    const bool failed = termination == "failed";
+    overview += "<tr><td><a href=\"#" + Html(specimen) + "\">" + Html(specimen) + "</a></td><td" +
+                (failed ? " class=\"bad\"" : "") + ">" + Html(termination) + "</td><td>" +
+                Cell(Num(Child(fit, "initial_cost_mm2"))) + "</td><td>" + Cell(Num(Child(fit, "final_cost_mm2"))) +
+                "</td><td>" + Html(Str(Child(fit, "iterations"))) + "</td><td>" + Html(Str(Child(fit, "simulations"))) +
+                "</td><td>" + Cell(Num(Child(fit, "wall_time_s")), "%.1f") + "</td><td>" + Html(Str(Child(fit, "seed"))) +
+                "</td><td>" + (fit_rmse.empty() ? "&ndash;" : fit_rmse) + "</td><td>" +
+                (validation_rmse.empty() ? "&ndash;" : validation_rmse) + "</td></tr>\n";
+
+    body += "<h2 id=\"" + Html(specimen) + "\">" + Html(specimen) + "</h2>\n";
+    body += "<p>Termination: <b" + std::string(failed ? " class=\"bad\"" : "") + ">" + Html(termination) +
+            "</b> &mdash; " + Html(Str(Child(fit, "message"))) + "<br>Seed " + Html(Str(Child(fit, "seed"))) + ", " +
+            Html(Str(Child(fit, "simulations"))) + " simulations, " + Html(Str(Child(fit, "iterations"))) +
+            " iterations, time step " + Html(Str(Child(fit, "time_step_s"))) + " s, iDisps " +
+            Html(Str(Child(fit, "idisps"))) + ".</p>\n";
+    body += "<table><tr><th>parameter</th><th>unit</th><th>initial</th><th>optimized</th><th>95 % "
+            "interval</th><th>rel. std. error</th><th>bounds</th><th>note</th></tr>\n";
+    for (const YAML::Node& p : Items(Child(fit, "parameters"))) {
+      std::string note = Bool(Child(p, "frozen")) ? "frozen" : (Bool(Child(p, "at_bound")) ? "at a bound" : "");
+      body += "<tr><td>" + Html(Str(Child(p, "name"))) + "</td><td>" + Html(Str(Child(p, "unit"))) + "</td><td>" +
+              Cell(Num(Child(p, "initial"))) + "</td><td>" + Cell(Num(Child(p, "optimized"))) + "</td><td>" +
+              Cell(Num(Child(p, "ci95_low"))) + " &ndash; " + Cell(Num(Child(p, "ci95_high"))) + "</td><td>" +
+              Cell(Num(Child(p, "relative_standard_error")), "%.3g") + "</td><td>" + Cell(Num(Child(p, "lower"))) +
+              " &ndash; " + Cell(Num(Child(p, "upper"))) + "</td><td>" + note + "</td></tr>\n";
+    }
+    body += "</table>\n";
+    const YAML::Node id = Child(fit, "identifiability");
+    body += "<p>Undetermined: " + List(Child(id, "undetermined")) + "<br>Correlated pairs: " +
+            List(Child(id, "correlated_pairs")) + "<br>Flat directions: " + List(Child(id, "flat_directions")) +
+            (Str(Child(id, "caveat")).empty() ? "" : "<br>Caveat: " + Html(Str(Child(id, "caveat")))) + "</p>\n";
+    body += TrialTable(rows);
+    for (const TrialRow& r : rows)
+      if (figures.count(r.trial))
+        body += Figure(figures[r.trial], specimen + " / " + r.trial + " (" + r.role + ") at the optimum");
+    if (fs::exists(dir / "history.tsv")) {
+      const std::string rel = specimen + "/history.svg";
+      MakeDirectories((out / specimen).string());
+      WriteFileAtomically((out / rel).string(),
+                          HistorySvg((dir / "history.tsv").string(),
+                                     specimen + ": cost of each accepted step over the simulations spent"));
+      body += Figure(rel, specimen + ": the cost over the simulations, per start");
+    }
+    const YAML::Node profile = Child(fit, "k_theta_t_z_profile");
+    if (profile && Child(profile, "cost_mm2") && Child(profile, "cost_mm2").size() > 0) {
+      const std::string rel = specimen + "/profile.svg";
+      MakeDirectories((out / specimen).string());
+      WriteFileAtomically((out / rel).string(),
+                          ProfileSvg(profile, specimen + ": cost along the K_theta-T_z trade-off"));
+      body += Figure(rel, specimen + ": the cost profile along the K_theta-T_z trade-off");
+    }
+  }
+  if (!fits.empty()) overview += "</table>\n";
+  if (!top_trials.empty()) {
+    const std::vector<TrialRow> rows = draw_trials(results, "trials");
+    body += "<h2>Simulated trials</h2>\n" + TrialTable(rows);
+    for (const TrialRow& r : rows) body += Figure(r.figure, r.trial);
+  }
+  std::string html = "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>Tessera report: " +
+                     Html(results.filename().string()) + "</title><style>" + kStyle +
+                     "</style></head><body>\n<h1>Tessera report</h1>\n<p>Results: " +
+                     Html(options.results_dir) +
+                     ". Figures: SVG beside this file. Errors in mm over each trial's compared "
+                     "samples (thesis Table 8); costs 1/2 sum r^2 in mm^2.</p>\n";
+  for (const std::string& w : summary.warnings) html += "<p class=\"bad\">" + Html(w) + "</p>\n";
+  html += overview + body + "</body></html>\n";
+  summary.index_file = (out / "index.html").string();
+  WriteFileAtomically(summary.index_file, html);
+  return summary;
+}
+
+}  // namespace tessera

@@ -1,0 +1,71 @@
+#pragma once
+// A headless report of Tessera's results (`tessera report DIR`): figures as
+// SVG (io/svg_plot.h) and one index.html that tabulates and links them. It
+// reads only what the commands wrote, so it runs anywhere the results are
+// (a laptop after a cluster batch) and simulates nothing:
+//  - a calibration's results (`tessera calibrate --out DIR`): for every
+//    DIR/<specimen>/fit.json, the fit's table (termination, cost, simulations,
+//    wall time, seed; each parameter's initial and optimized value with its
+//    unit, 95 % interval, bound and freeze; the identifiability findings),
+//    a figure per trial from DIR/<specimen>/trials/<trial>.csv (the curves
+//    at the optimum), the cost over the simulations spent per start
+//    (history.tsv) and the cost along the K_theta-T_z trade-off;
+//  - a simulation's outputs (`tessera simulate --out DIR`): a figure per
+//    DIR/<trial>.csv with its errors from <trial>.json.
+// A trial figure stacks the applied force (N), the displacement (mm:
+// measured and model) and, with measured data, the residual (mm, model -
+// measured) over time (s). Synthetic experiments are labelled synthetic in
+// every figure and table that shows them.
+//
+// Everything is written atomically under the report folder:
+//   OUT/index.html, OUT/<specimen>/<trial>.svg, OUT/<specimen>/history.svg,
+//   OUT/<specimen>/profile.svg (calibrations), OUT/trials/<trial>.svg
+//   (simulations).
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace tessera {
+
+// Bad or unreadable results: the file (and line) in the message.
+class ReportInputError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+// A trial CSV as `tessera simulate` and calibrate's trials/ write it.
+struct TrialCurves {
+  std::string file;
+  bool synthetic = false;                 // "# synthetic: true" in its header
+  std::vector<std::string> comments;      // '#' lines, without the '#'
+  std::vector<std::string> columns;       // the header's names
+  std::vector<std::vector<double>> values;  // values[column][row]
+  // The column's values; empty when there is no such column.
+  const std::vector<double>& Column(const std::string& name) const;
+};
+
+// @throws ReportInputError (file:line) for a missing header, a row whose
+// cell count differs from the header's, or a cell that is not a number.
+TrialCurves ReadTrialCurvesCsv(const std::string& path);
+
+// The trial figure (see above); title at the top.
+std::string TrialFigureSvg(const TrialCurves& curves, const std::string& title);
+
+struct ReportOptions {
+  std::string results_dir;  // what calibrate or simulate wrote (--out)
+  std::string out_dir;      // the report; empty: results_dir + "/report"
+};
+
+struct ReportSummary {
+  int fits = 0;               // specimens with a fit.json
+  int trial_figures = 0;      // trial figures drawn
+  std::vector<std::string> warnings;  // e.g. a fit without its curves
+  std::string index_file;     // OUT/index.html
+};
+
+// @throws ReportInputError when results_dir holds neither a fit.json in a
+// subfolder nor a trial CSV, or when a file in it is malformed;
+// std::runtime_error when the report cannot be written.
+ReportSummary WriteResultsReport(const ReportOptions& options);
+
+}  // namespace tessera

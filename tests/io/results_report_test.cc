@@ -1,0 +1,221 @@
+#include "io/results_report.h"
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+namespace tessera {
+namespace fs = std::filesystem;
+namespace {
+
+std::string ReadText(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+int CountOf(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+// Trial files as WriteTrialExport writes them (io/simulation_export.cc):
+// the CSV at the data's sample times and the JSON beside it.
+void WriteTrial(const fs::path& dir, const std::string& trial, double rmse_mm) {
+  fs::create_directories(dir);
+  std::ofstream(dir / (trial + ".csv"))
+      << "# synthetic: true\n# tessera simulate: specimen s, trial " << trial
+      << ", parameters /somewhere/optimized_set.yaml\n"
+      << "time_s,force_N,displacement_mm,measured_displacement_mm,residual_mm\n"
+      << "0.0000,4,0.8,0.801,-0.001\n0.0100,5,0.9,0.898,0.002\n0.0200,6,1.0,1.0,0\n";
+  std::ofstream(dir / (trial + ".json"))
+      << "{\"specimen\": \"s\", \"trial\": \"" << trial
+      << "\", \"synthetic\": true, \"parameter_set\": \"/somewhere/optimized_set.yaml\", "
+         "\"status\": \"completed\", \"max_displacement_mm\": 1.0, \"errors\": {\"rmse_mm\": "
+      << rmse_mm << ", \"nrms\": 0.0015, \"max_measured_displacement_mm\": 1.0, \"noise_floor_mm\": 0.0014}}\n";
+}
+
+class ResultsReportTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = fs::temp_directory_path() / ("tessera_report_test." + std::to_string(::getpid()));
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+  }
+  void TearDown() override { fs::remove_all(root_); }
+  // A calibration's folder for specimen `name` as `tessera calibrate`
+  // writes it (the keys the report reads), with or without its curves.
+  void WriteFit(const std::string& name, bool with_trials) {
+    const fs::path dir = root_ / "cal" / name;
+    fs::create_directories(dir);
+    std::ofstream(dir / "fit.json") << R"({"specimen": ")" << name << R"(", "termination": "converged",
+ "message": "Function tolerance reached", "iterations": 12, "simulations": 321, "wall_time_s": 40.5,
+ "seed": 18446744073709551557, "time_step_s": 0.02, "idisps": "fitted",
+ "initial_cost_mm2": 664.8, "final_cost_mm2": 0.004087,
+ "parameters": [{"name": "k_theta", "unit": "N/mm", "initial": 408, "optimized": 313.72,
+   "lower": 4.08, "upper": 12240, "frozen": false, "at_bound": false,
+   "relative_standard_error": 0.01, "ci95_low": 307.6, "ci95_high": 320.0},
+  {"name": "t_z", "unit": "N*mm/deg", "initial": 5, "optimized": 5, "lower": 0.05, "upper": 150,
+   "frozen": true, "at_bound": false, "relative_standard_error": null, "ci95_low": null, "ci95_high": null}],
+ "trials": [{"trial": "sine", "role": "fit", "ok": true, "rmse_mm": 0.00203, "nrms": 0.0013,
+   "max_measured_displacement_mm": 1.58, "max_simulated_displacement_mm": 1.58, "noise_floor_mm": 0.002},
+  {"trial": "ramp", "role": "validate", "ok": false, "rmse_mm": null}],
+ "identifiability": {"undetermined": ["k_rz", "t_theta"], "correlated_pairs": ["k_theta_z ~ k_z: +0.966"],
+   "flat_directions": [], "caveat": ""},
+ "k_theta_t_z_profile": {"k_theta_factor": [0.5, 1, 2], "t_z_factor": [2, 1, 0.5], "cost_mm2": [72.2, 0.0075, 145]}}
+)";
+    std::ofstream(dir / "history.tsv")
+        << "start\titeration\taccepted\tcost_mm2\trmse_mm\tsimulations\n"
+        << "1\t0\t1\t664.8\t0.82\t14\n1\t1\t0\tfailed\tfailed\t28\n1\t2\t1\t0.004\t0.002\t42\n"
+        << "2\t0\t1\t100\t0.5\t56\n";
+    if (with_trials) {
+      WriteTrial(dir / "trials", "sine", 0.00203);
+      WriteTrial(dir / "trials", "ramp", 0.0157);
+    }
+  }
+  fs::path root_;
+};
+
+TEST_F(ResultsReportTest, ReadsATrialCsvWithItsSyntheticLabel) {
+  WriteTrial(root_, "t", 0.002);
+  const TrialCurves c = ReadTrialCurvesCsv((root_ / "t.csv").string());
+  EXPECT_TRUE(c.synthetic);
+  ASSERT_EQ(c.columns.size(), 5u);
+  EXPECT_EQ(c.Column("time_s"), (std::vector<double>{0.0, 0.01, 0.02}));
+  EXPECT_EQ(c.Column("residual_mm"), (std::vector<double>{-0.001, 0.002, 0.0}));
+  EXPECT_TRUE(c.Column("no such column").empty());
+}
+
+TEST_F(ResultsReportTest, BadTrialCsvsNameTheFileLineAndColumn) {
+  auto error_of = [&](const std::string& text) {
+    std::ofstream(root_ / "bad.csv") << text;
+    try {
+      ReadTrialCurvesCsv((root_ / "bad.csv").string());
+    } catch (const ReportInputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string file = (root_ / "bad.csv").string();
+  EXPECT_EQ(error_of("# c\ntime_s,force_N,displacement_mm\n0,1,2\n0,1\n"),
+            file + ":4: 2 cells, the header has 3");
+  EXPECT_EQ(error_of("time_s,force_N,displacement_mm\n0,x,2\n"),
+            file + ":2: column 'force_N': 'x' is not a number");
+  EXPECT_EQ(error_of("time_s,displacement_mm\n0,2\n"), file + ": no column 'force_N'");
+  EXPECT_EQ(error_of("0,1,2\n"), file + ":1: a number where the header should be");
+  EXPECT_EQ(error_of("# only a comment\n"), file + ": no header");
+}
+
+TEST_F(ResultsReportTest, ATrialFigureHasAResidualPanelOnlyWithMeasuredData) {
+  WriteTrial(root_, "t", 0.002);
+  TrialCurves c = ReadTrialCurvesCsv((root_ / "t.csv").string());
+  const std::string frame = "fill=\"none\" stroke=\"black\"";
+  const std::string with = TrialFigureSvg(c, "title");
+  EXPECT_EQ(CountOf(with, frame), 3);  // force, displacement, residual
+  EXPECT_NE(with.find("(synthetic experiment)"), std::string::npos);
+  EXPECT_NE(with.find("measured (synthetic)"), std::string::npos);
+  c.columns.resize(3);
+  c.values.resize(3);
+  c.synthetic = false;
+  const std::string without = TrialFigureSvg(c, "title");
+  EXPECT_EQ(CountOf(without, frame), 2);  // force, displacement
+  EXPECT_EQ(without.find("synthetic"), std::string::npos);
+}
+
+TEST_F(ResultsReportTest, ReportsEachFitWithItsTablesAndFigures) {
+  WriteFit("11L", true);
+  WriteFit("14L", false);  // results from before the curves were written
+  ReportOptions o;
+  o.results_dir = (root_ / "cal").string();
+  const ReportSummary s = WriteResultsReport(o);
+  EXPECT_EQ(s.fits, 2);
+  EXPECT_EQ(s.trial_figures, 2);
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_NE(s.warnings[0].find("14L: no curves at the optimum"), std::string::npos) << s.warnings[0];
+  const fs::path report = root_ / "cal" / "report";
+  EXPECT_EQ(s.index_file, (report / "index.html").string());
+  for (const char* f : {"11L/sine.svg", "11L/ramp.svg", "11L/history.svg", "11L/profile.svg",
+                        "14L/history.svg", "14L/profile.svg"})
+    EXPECT_TRUE(fs::exists(report / f)) << f;
+  EXPECT_FALSE(fs::exists(report / "14L" / "sine.svg"));
+  const std::string html = ReadText(report / "index.html");
+  // The overview row: termination, costs, iterations, simulations, wall
+  // time, the seed in all its digits, and each role's RMSE (a failed trial
+  // says so).
+  EXPECT_NE(html.find("<td>converged</td><td>664.8</td><td>0.004087</td><td>12</td><td>321</td>"
+                      "<td>40.5</td><td>18446744073709551557</td><td>0.00203</td><td>failed</td>"),
+            std::string::npos)
+      << html;
+  // A parameter's row with its unit and interval; a frozen one says so and
+  // has no interval.
+  EXPECT_NE(html.find("<td>k_theta</td><td>N/mm</td><td>408</td><td>313.7</td><td>307.6 &ndash; 320</td>"),
+            std::string::npos);
+  EXPECT_NE(html.find("<td>t_z</td><td>N*mm/deg</td><td>5</td><td>5</td><td>&ndash; &ndash; &ndash;</td>"),
+            std::string::npos);
+  EXPECT_NE(html.find("frozen</td>"), std::string::npos);
+  EXPECT_NE(html.find("Undetermined: k_rz; t_theta"), std::string::npos);
+  EXPECT_NE(html.find("k_theta_z ~ k_z: +0.966"), std::string::npos);
+  EXPECT_NE(html.find("<img src=\"11L/sine.svg\""), std::string::npos);
+  EXPECT_NE(html.find("sine <span class=\"syn\">synthetic</span>"), std::string::npos);
+  // The history: accepted steps only (the failed candidate is not drawn),
+  // one series per start.
+  const std::string history = ReadText(report / "11L" / "history.svg");
+  EXPECT_NE(history.find(">start 1<"), std::string::npos);
+  EXPECT_NE(history.find(">start 2<"), std::string::npos);
+  EXPECT_EQ(history.find("failed"), std::string::npos);
+  // No temporaries are left.
+  for (const auto& e : fs::recursive_directory_iterator(report))
+    EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << e.path();
+}
+
+TEST_F(ResultsReportTest, ReportsASimulationsTrials) {
+  WriteTrial(root_ / "sim", "ramp", 0.01);
+  ReportOptions o;
+  o.results_dir = (root_ / "sim").string();
+  o.out_dir = (root_ / "elsewhere").string();
+  const ReportSummary s = WriteResultsReport(o);
+  EXPECT_EQ(s.fits, 0);
+  EXPECT_EQ(s.trial_figures, 1);
+  EXPECT_TRUE(fs::exists(root_ / "elsewhere" / "trials" / "ramp.svg"));
+  EXPECT_NE(ReadText(root_ / "elsewhere" / "index.html").find("<td>0.01</td>"), std::string::npos);
+}
+
+// A failed fit's fit.json has little beyond its termination; the report
+// says so instead of stopping on the keys it lacks.
+TEST_F(ResultsReportTest, AFailedFitWithoutItsSectionsIsStillReported) {
+  fs::create_directories(root_ / "cal" / "x");
+  std::ofstream(root_ / "cal" / "x" / "fit.json") << "{\"termination\": \"failed\", \"seed\": 1}\n";
+  ReportOptions o;
+  o.results_dir = (root_ / "cal").string();
+  EXPECT_EQ(WriteResultsReport(o).fits, 1);
+  const std::string html = ReadText(root_ / "cal" / "report" / "index.html");
+  EXPECT_NE(html.find("<td class=\"bad\">failed</td>"), std::string::npos) << html;
+  EXPECT_NE(html.find("Undetermined: none"), std::string::npos);
+}
+
+TEST_F(ResultsReportTest, NothingToReportOrABadFitIsBadInput) {
+  ReportOptions o;
+  o.results_dir = (root_ / "missing").string();
+  EXPECT_THROW(WriteResultsReport(o), ReportInputError);
+  fs::create_directories(root_ / "empty");
+  o.results_dir = (root_ / "empty").string();
+  EXPECT_THROW(WriteResultsReport(o), ReportInputError);
+  EXPECT_FALSE(fs::exists(root_ / "empty" / "report"));  // nothing written
+  fs::create_directories(root_ / "bad" / "x");
+  std::ofstream(root_ / "bad" / "x" / "fit.json") << "{\"specimen\": [1, 2\n";
+  o.results_dir = (root_ / "bad").string();
+  try {
+    WriteResultsReport(o);
+    ADD_FAILURE() << "no error";
+  } catch (const ReportInputError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind((root_ / "bad" / "x" / "fit.json").string() + ":", 0), 0u)
+        << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace tessera
