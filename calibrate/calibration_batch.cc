@@ -99,11 +99,12 @@ bool FinishedFit(const fs::path& fit_json) {
   }
 }
 
-// Every trial of the specimen simulated at the fit's optimum, as `tessera
-// simulate SPECIMEN --params optimized_set.yaml` writes it (the same
-// parameters and iDisps, read back from the file): <trials_dir>/<trial>.csv
-// and .json, for `tessera report`. The folder is replaced whole, so no
-// curve of an earlier fit stays beside this one's.
+// Every trial of the specimen simulated at the fit's optimum with the fit's
+// rig options, as `tessera simulate SPECIMEN --params optimized_set.yaml`
+// writes it when given the same --time-step, --rest, --fold-friction and
+// --effect (the same parameters and iDisps, read back from the file):
+// <trials_dir>/<trial>.csv and .json, for `tessera report`. The folder is
+// replaced whole, so no curve of an earlier fit stays beside this one's.
 void WriteOptimumTrials(const PreparedSpecimen& prepared, const std::string& optimized_set_file,
                         const RigOptions& rig, const std::string& trials_dir) {
   const SpecimenDescription& d = prepared.description;
@@ -220,6 +221,12 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
       try {
         MakeDirectories(dir.string());
         RemoveOrphanedTemporaries(dir.string());
+        // A refit (--force, or an earlier fit that failed) first removes
+        // the marker of a finished fit and the earlier fit's curves: a run
+        // killed or failing before the new fit.json leaves a folder that
+        // counts as unfinished, never the old fit.json beside new files.
+        fs::remove(dir / "fit.json");
+        fs::remove_all(dir / "trials");
         const PreparedSpecimen prepared = PrepareSpecimen(d);
         const Running counted(&running);
         FitOptions fo = o.fit;
@@ -249,9 +256,19 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
                                    " (the fit's end point; fit.json has its errors and intervals).\n"
                                    "Rerun it: tessera simulate " + d.source_file +
                                    " --params <this file> --out DIR"));
-        if (fit.IsSolutionUsable())
-          WriteOptimumTrials(prepared, (dir / "optimized_set.yaml").string(), fo.rig,
-                             (dir / "trials").string());
+        // The curves are a by-product: a failure to write them is logged
+        // and the finished fit is kept (fit.json below).
+        std::string curves_error;
+        if (fit.IsSolutionUsable()) {
+          try {
+            WriteOptimumTrials(prepared, (dir / "optimized_set.yaml").string(), fo.rig,
+                               (dir / "trials").string());
+          } catch (const std::exception& e) {
+            curves_error = e.what();
+            std::error_code ignored;
+            fs::remove_all(dir / "trials", ignored);
+          }
+        }
         WriteFileAtomically((dir / "history.tsv").string(), FitHistoryTsv(fit));
         WriteFileAtomically((dir / "fit.json").string(), FitSummaryToJson(d.name, fit).Dump());
         fs::remove(dir / "error.txt");
@@ -264,6 +281,12 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
         std::snprintf(buf, sizeof(buf), "[%zu/%zu] %s: %s, %s, %ld simulations, %.1f s", i + 1, n, d.name.c_str(),
                       FitTerminationName(fit.termination), cost.c_str(), fit.simulations, fit.wall_time);
         log(buf, false);
+        if (!curves_error.empty()) {
+          summary.messages.push_back(d.name + ": the curves at the optimum were not written: " + curves_error);
+          log("[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " + d.name +
+                  ": the curves at the optimum (trials/) were not written: " + curves_error,
+              false);
+        }
         // Each specimen is counted once: fitted, or failed (no usable solution).
         if (fit.IsSolutionUsable()) {
           ++summary.fitted;

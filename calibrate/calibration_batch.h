@@ -3,7 +3,12 @@
 // parallel up to `jobs`, each fit writes DIR/<specimen>/fit.json and its
 // table column atomically, a failure is isolated (written to
 // DIR/<specimen>/error.txt; the others finish), and a rerun resumes: a
-// specimen whose fit.json exists is skipped unless `force`. After the batch,
+// specimen whose fit.json exists is skipped unless `force` (a refit first
+// removes the old fit.json and trials/, so a refit killed midway leaves the
+// specimen unfinished, never an old fit.json beside new files). Each
+// usable fit also writes its trials' curves at the optimum to
+// DIR/<specimen>/trials/ (before fit.json; a failure to write them is a
+// message in the summary, and the fit is kept). After the batch,
 // DIR/summary.csv and DIR/summary.md hold the table of thesis Tables 4-8 over
 // every specimen with a fit (this run's and earlier ones'), unless the run
 // is one shard of several (BatchOptions::shard_count). Specimens without

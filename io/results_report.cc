@@ -1,6 +1,7 @@
 #include "io/results_report.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -30,6 +31,7 @@ constexpr const char* kForceColor = "#555555";
 constexpr const char* kStartColors[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd",
                                         "#8c564b", "#e377c2", "#7f7f7f", "#17becf"};
 
+
 std::vector<std::string> SplitCells(const std::string& line, char sep) {
   std::vector<std::string> cells;
   std::string cell;
@@ -39,6 +41,7 @@ std::vector<std::string> SplitCells(const std::string& line, char sep) {
   return cells;
 }
 
+// Spaces and tabs around a CSV cell or line; the '\r' of CRLF files.
 std::string Trim(std::string s) {
   while (!s.empty() && (s.back() == '\r' || s.back() == ' ' || s.back() == '\t')) s.pop_back();
   size_t i = 0;
@@ -46,7 +49,15 @@ std::string Trim(std::string s) {
   return s.substr(i);
 }
 
-// A number cell; false when it is not one (an empty cell is not).
+// A TSV line without its line end (its empty last cell is a cell).
+std::string WithoutLineEnd(std::string s) {
+  if (!s.empty() && s.back() == '\r') s.pop_back();
+  return s;
+}
+
+// A number cell; false when it is not one (an empty cell is not). A value
+// below the smallest normal double reads as what strtod gives (subnormal or
+// zero), not as an error.
 bool ParseNumber(const std::string& cell, double* v) {
   const std::string c = Trim(cell);
   if (c.empty()) return false;
@@ -57,7 +68,8 @@ bool ParseNumber(const std::string& cell, double* v) {
   errno = 0;
   char* end = nullptr;
   *v = std::strtod(c.c_str(), &end);
-  return end == c.c_str() + c.size() && errno != ERANGE;
+  if (end != c.c_str() + c.size()) return false;
+  return errno != ERANGE || std::abs(*v) < 1.0;  // underflow is a number, overflow is not
 }
 
 double Num(const YAML::Node& n) {
@@ -95,58 +107,119 @@ std::string Cell(double v, const char* format = "%.4g") {
 
 std::string Html(const std::string& s) { return EscapeXml(s); }
 
+// A relative path for an href or src: every byte but the unreserved ones
+// and '/' percent-encoded ('#', '%', spaces and quotes in a folder's name
+// would otherwise cut or change the URL).
+std::string UrlPath(const std::string& path) {
+  static const char kHex[] = "0123456789ABCDEF";
+  std::string out;
+  for (const char ch : path) {
+    const unsigned char c = static_cast<unsigned char>(ch);
+    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~' || c == '/') {
+      out += ch;
+    } else {
+      out += '%';
+      out += kHex[c >> 4];
+      out += kHex[c & 15];
+    }
+  }
+  return out;
+}
+
+// An HTML id for a specimen: its name's letters, digits, '-' and '_', the
+// others as _XX (hex), so distinct names keep distinct ids.
+std::string HtmlId(const std::string& name) {
+  static const char kHex[] = "0123456789ABCDEF";
+  std::string id = "fit-";
+  for (const char ch : name) {
+    const unsigned char c = static_cast<unsigned char>(ch);
+    if (std::isalnum(c) || c == '-') {
+      id += ch;
+    } else {
+      id += '_';
+      id += kHex[c >> 4];
+      id += kHex[c & 15];
+    }
+  }
+  return id;
+}
+
+// Filesystem calls on the results: their errors are bad input.
+template <typename F>
+auto Filesystem(const std::string& what, F f) {
+  try {
+    return f();
+  } catch (const fs::filesystem_error& e) {
+    throw ReportInputError(what + ": " + e.what());
+  }
+}
+
 YAML::Node LoadJson(const std::string& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw ReportInputError(path + ": not a readable file");
   try {
     return YAML::LoadFile(path);  // JSON is YAML
   } catch (const YAML::Exception& e) {
-    throw ReportInputError(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+    const std::string line = e.mark.line >= 0 ? ":" + std::to_string(e.mark.line + 1) : "";
+    throw ReportInputError(path + line + ": " + e.msg);
   }
 }
 
 // The trial files of a folder: <name>.csv with a <name>.json beside it
 // (what WriteTrialExport writes), sorted by name.
 std::vector<std::string> TrialNames(const fs::path& folder) {
-  std::vector<std::string> names;
-  std::error_code ec;
-  if (!fs::is_directory(folder, ec)) return names;
-  for (const auto& e : fs::directory_iterator(folder)) {
-    if (!e.is_regular_file() || e.path().extension() != ".csv") continue;
-    const fs::path json = fs::path(e.path()).replace_extension(".json");
-    if (fs::exists(json)) names.push_back(e.path().stem().string());
-  }
-  std::sort(names.begin(), names.end());
-  return names;
+  return Filesystem(folder.string(), [&] {
+    std::vector<std::string> names;
+    std::error_code ec;
+    if (!fs::is_directory(folder, ec)) return names;
+    for (const auto& e : fs::directory_iterator(folder)) {
+      if (!e.is_regular_file() || e.path().extension() != ".csv") continue;
+      const fs::path json = fs::path(e.path()).replace_extension(".json");
+      if (fs::is_regular_file(json)) names.push_back(e.path().stem().string());
+    }
+    std::sort(names.begin(), names.end());
+    return names;
+  });
+}
+
+// The style of start k (0-based): a colour, dashed in every second cycle.
+void StartStyle(size_t k, PlotSeries* s) {
+  constexpr size_t n = sizeof(kStartColors) / sizeof(kStartColors[0]);
+  s->color = kStartColors[k % n];
+  s->dashed = (k / n) % 2 == 1;
 }
 
 // Figure of the cost over the simulations spent, one series per start.
 std::string HistorySvg(const std::string& history_file, const std::string& title) {
   std::ifstream in(history_file);
   std::string line;
-  if (!std::getline(in, line)) throw ReportInputError(history_file + ":1: no header");
-  const std::vector<std::string> header = SplitCells(Trim(line), '\t');
-  auto column = [&](const char* name) -> int {
+  if (!in || !std::getline(in, line)) throw ReportInputError(history_file + ":1: no header");
+  const std::vector<std::string> header = SplitCells(WithoutLineEnd(line), '\t');
+  auto column = [&](const char* name) -> size_t {
     const auto it = std::find(header.begin(), header.end(), name);
     if (it == header.end())
       throw ReportInputError(history_file + ":1: no column '" + std::string(name) + "'");
-    return static_cast<int>(it - header.begin());
+    return static_cast<size_t>(it - header.begin());
   };
-  const int c_start = column("start"), c_accepted = column("accepted"), c_cost = column("cost_mm2"),
-            c_sims = column("simulations");
-  std::map<int, PlotSeries> starts;
+  const size_t c_start = column("start"), c_accepted = column("accepted"), c_cost = column("cost_mm2"),
+               c_sims = column("simulations");
+  std::map<long, PlotSeries> starts;
   for (int row = 2; std::getline(in, line); ++row) {
-    line = Trim(line);
-    if (line.empty()) continue;
+    line = WithoutLineEnd(line);
+    if (Trim(line).empty()) continue;
     const std::vector<std::string> cells = SplitCells(line, '\t');
+    const std::string where = history_file + ":" + std::to_string(row) + ": ";
     if (cells.size() != header.size())
-      throw ReportInputError(history_file + ":" + std::to_string(row) + ": " +
-                             std::to_string(cells.size()) + " cells, the header has " +
+      throw ReportInputError(where + std::to_string(cells.size()) + " cells, the header has " +
                              std::to_string(header.size()));
     double start = 0, accepted = 0, cost = 0, sims = 0;
     if (!ParseNumber(cells[c_start], &start) || !ParseNumber(cells[c_accepted], &accepted) ||
         !ParseNumber(cells[c_cost], &cost) || !ParseNumber(cells[c_sims], &sims))
-      throw ReportInputError(history_file + ":" + std::to_string(row) + ": not a number");
+      throw ReportInputError(where + "not a number");
+    if (!(start >= 1 && start <= 1e6 && start == std::floor(start)))
+      throw ReportInputError(where + "start '" + Trim(cells[c_start]) + "' is not a whole number >= 1");
     if (accepted != 1.0) continue;  // rejected steps and failed candidates
-    PlotSeries& s = starts[static_cast<int>(start)];
+    PlotSeries& s = starts[static_cast<long>(start)];
     s.x.push_back(sims);
     s.y.push_back(cost);
   }
@@ -158,7 +231,7 @@ std::string HistorySvg(const std::string& history_file, const std::string& title
   size_t k = 0;
   for (auto& [start, s] : starts) {
     s.label = "start " + std::to_string(start);
-    s.color = kStartColors[k++ % (sizeof(kStartColors) / sizeof(kStartColors[0]))];
+    StartStyle(k++, &s);
     s.markers = true;
     p.series.push_back(std::move(s));
   }
@@ -174,8 +247,9 @@ std::string ProfileSvg(const YAML::Node& profile, const std::string& title) {
   PlotSeries s;
   s.label = "cost";
   s.markers = true;
-  const YAML::Node k = Child(profile, "k_theta_factor"), c = Child(profile, "cost_mm2");
-  for (size_t i = 0; k && c && i < k.size() && i < c.size(); ++i) {
+  const std::vector<YAML::Node> k = Items(Child(profile, "k_theta_factor")),
+                                c = Items(Child(profile, "cost_mm2"));
+  for (size_t i = 0; i < k.size() && i < c.size(); ++i) {
     s.x.push_back(Num(k[i]));
     s.y.push_back(Num(c[i]));
   }
@@ -206,14 +280,15 @@ std::string TrialTable(const std::vector<TrialRow>& rows) {
 }
 
 std::string Figure(const std::string& relative, const std::string& caption) {
-  return "<figure><img src=\"" + Html(relative) + "\" alt=\"" + Html(caption) + "\"><figcaption>" +
-         Html(caption) + "</figcaption></figure>\n";
+  return "<figure><img src=\"" + Html(UrlPath(relative)) + "\" alt=\"" + Html(caption) +
+         "\"><figcaption>" + Html(caption) + "</figcaption></figure>\n";
 }
 
 std::string List(const YAML::Node& items) {
-  if (!items || !items.IsSequence() || items.size() == 0) return "none";
+  const std::vector<YAML::Node> list = Items(items);
+  if (list.empty()) return "none";
   std::string s;
-  for (size_t i = 0; i < items.size(); ++i) s += (i ? "; " : "") + Html(Str(items[i]));
+  for (size_t i = 0; i < list.size(); ++i) s += (i ? "; " : "") + Html(Str(list[i]));
   return s;
 }
 
@@ -225,6 +300,8 @@ const char kStyle[] =
     ".syn{background:#fff3c4;border:1px solid #d9b400;padding:0 4px;font-size:11px}"
     ".bad{color:#b00000}";
 
+const char kSyntheticBadge[] = " <span class=\"syn\">synthetic</span>";
+
 }  // namespace
 
 const std::vector<double>& TrialCurves::Column(const std::string& name) const {
@@ -234,14 +311,16 @@ const std::vector<double>& TrialCurves::Column(const std::string& name) const {
 }
 
 TrialCurves ReadTrialCurvesCsv(const std::string& path) {
+  std::error_code ec;
   std::ifstream in(path);
-  if (!in) throw ReportInputError(path + ": cannot read");
+  if (!fs::is_regular_file(path, ec) || !in) throw ReportInputError(path + ": cannot read");
   TrialCurves c;
   c.file = path;
   std::string line;
   int row = 0;
   while (std::getline(in, line)) {
     ++row;
+    if (row == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // a UTF-8 byte-order mark
     line = Trim(line);
     if (line.empty()) continue;
     if (line[0] == '#') {
@@ -311,18 +390,27 @@ std::string TrialFigureSvg(const TrialCurves& curves, const std::string& title) 
 }
 
 ReportSummary WriteResultsReport(const ReportOptions& options) {
-  const fs::path results(options.results_dir);
+  const fs::path results = fs::path(options.results_dir).lexically_normal();
   std::error_code ec;
   if (!fs::is_directory(results, ec))
     throw ReportInputError(options.results_dir + ": not a folder of results");
   const fs::path out = options.out_dir.empty() ? results / "report" : fs::path(options.out_dir);
+  if (fs::exists(out, ec) && !fs::is_directory(out, ec))
+    throw ReportInputError(out.string() + ": exists and is not a folder (give another --out)");
   // What the report is built from: fits in subfolders, trial exports at the top.
-  std::vector<std::string> fits;
-  for (const auto& e : fs::directory_iterator(results))
-    if (e.is_directory() && fs::exists(e.path() / "fit.json") &&
-        !fs::equivalent(e.path(), out, ec))
-      fits.push_back(e.path().filename().string());
-  std::sort(fits.begin(), fits.end());
+  const std::vector<std::string> fits = Filesystem(results.string(), [&] {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(results)) {
+      if (!e.is_directory() || !fs::exists(e.path() / "fit.json")) continue;
+      std::error_code same_ec;
+      if (fs::equivalent(e.path(), out, same_ec))
+        throw ReportInputError(out.string() + ": the report would overwrite the results of " +
+                               e.path().filename().string() + " (give another --out)");
+      names.push_back(e.path().filename().string());
+    }
+    std::sort(names.begin(), names.end());
+    return names;
+  });
   const std::vector<std::string> top_trials = TrialNames(results);
   if (fits.empty() && top_trials.empty())
     throw ReportInputError(options.results_dir +
@@ -330,11 +418,11 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
                            "calibrate` nor <trial>.csv and .json from `tessera simulate`)");
 
   ReportSummary summary;
-  MakeDirectories(out.string());
-  RemoveOrphanedTemporaries(out.string());
+  // Everything is read and drawn first, then written: bad input writes nothing.
+  std::vector<std::pair<std::string, std::string>> files;  // relative path, text
   std::string body, overview;
 
-  // Trial figures of one folder of exports into OUT/<sub>/, with their rows.
+  // Trial figures of one folder of exports as <sub>/<trial>.svg, with their rows.
   auto draw_trials = [&](const fs::path& folder, const std::string& sub) {
     std::vector<TrialRow> rows;
     for (const std::string& name : TrialNames(folder)) {
@@ -344,18 +432,18 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
       r.trial = name;
       r.synthetic = curves.synthetic || Bool(Child(j, "synthetic"));
       r.ok = Str(Child(j, "status")) == "completed";
-      r.rmse = Num(Child(Child(j, "errors"), "rmse_mm"));
-      r.nrms = Num(Child(Child(j, "errors"), "nrms"));
-      r.max_measured = Num(Child(Child(j, "errors"), "max_measured_displacement_mm"));
+      const YAML::Node errors = Child(j, "errors");
+      r.rmse = Num(Child(errors, "rmse_mm"));
+      r.nrms = Num(Child(errors, "nrms"));
+      r.max_measured = Num(Child(errors, "max_measured_displacement_mm"));
       r.max_simulated = Num(Child(j, "max_displacement_mm"));
-      r.floor = Num(Child(Child(j, "errors"), "noise_floor_mm"));
+      r.floor = Num(Child(errors, "noise_floor_mm"));
       const std::string specimen = Str(Child(j, "specimen"));
       // The set's name, or its file's name (a path would not fit the figure).
       const std::string set = fs::path(Str(Child(j, "parameter_set"))).filename().string();
       const std::string title = (specimen.empty() ? "" : specimen + " / ") + name + " (" + set + ")";
-      MakeDirectories((out / sub).string());
       r.figure = sub + "/" + name + ".svg";
-      WriteFileAtomically((out / r.figure).string(), TrialFigureSvg(curves, title));
+      files.emplace_back(r.figure, TrialFigureSvg(curves, title));
       ++summary.trial_figures;
       rows.push_back(r);
     }
@@ -372,23 +460,29 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
     const fs::path dir = results / specimen;
     const std::string fit_file = (dir / "fit.json").string();
     const YAML::Node fit = LoadJson(fit_file);
-    if (!fit.IsMap() || !Child(fit, "termination"))
+    const std::string termination = Str(Child(fit, "termination"));
+    if (termination.empty())
       throw ReportInputError(fit_file + ": not a fit.json of `tessera calibrate` (no 'termination')");
     ++summary.fits;
-    // Errors at the optimum from fit.json (the curves' files agree with them).
-    std::vector<TrialRow> rows;
+    // The curves at the optimum (trials/), drawn to <specimen>/trials/; the
+    // errors in the tables are fit.json's (the curves' files agree).
     std::map<std::string, std::string> figures;
-    std::map<std::string, bool> synthetic;
+    bool synthetic = false, any_curves = false;
     const fs::path trials_dir = dir / "trials";
     if (!TrialNames(trials_dir).empty()) {
-      for (const TrialRow& r : draw_trials(trials_dir, specimen)) {
+      any_curves = true;
+      for (const TrialRow& r : draw_trials(trials_dir, specimen + "/trials")) {
         figures[r.trial] = r.figure;
-        synthetic[r.trial] = r.synthetic;
+        synthetic |= r.synthetic;
       }
-    } else {
-      summary.warnings.push_back(specimen + ": no curves at the optimum (" + (dir / "trials").string() +
+    } else if (termination != "failed") {
+      summary.warnings.push_back(specimen + ": no curves at the optimum (" + trials_dir.string() +
                                  "; `tessera calibrate --force` writes them)");
     }
+    // Whether the experiments are synthetic is known from the curves' files
+    // only (fit.json does not say).
+    const std::string label = synthetic ? " (synthetic experiments)" : "";
+    std::vector<TrialRow> rows;
     std::string fit_rmse, validation_rmse;
     for (const YAML::Node& t : Items(Child(fit, "trials"))) {
       TrialRow r;
@@ -400,79 +494,96 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
       r.max_measured = Num(Child(t, "max_measured_displacement_mm"));
       r.max_simulated = Num(Child(t, "max_simulated_displacement_mm"));
       r.floor = Num(Child(t, "noise_floor_mm"));
-      r.synthetic = synthetic.count(r.trial) && synthetic[r.trial];
+      r.synthetic = synthetic;
       std::string& cell = r.role == "fit" ? fit_rmse : validation_rmse;
       cell += (cell.empty() ? "" : ", ") + (r.ok ? Cell(r.rmse) : std::string("failed"));
       rows.push_back(r);
     }
-    const std::string termination = Str(Child(fit, "termination"));
     const bool failed = termination == "failed";
-    overview += "<tr><td><a href=\"#" + Html(specimen) + "\">" + Html(specimen) + "</a></td><td" +
-                (failed ? " class=\"bad\"" : "") + ">" + Html(termination) + "</td><td>" +
-                Cell(Num(Child(fit, "initial_cost_mm2"))) + "</td><td>" + Cell(Num(Child(fit, "final_cost_mm2"))) +
-                "</td><td>" + Html(Str(Child(fit, "iterations"))) + "</td><td>" + Html(Str(Child(fit, "simulations"))) +
-                "</td><td>" + Cell(Num(Child(fit, "wall_time_s")), "%.1f") + "</td><td>" + Html(Str(Child(fit, "seed"))) +
-                "</td><td>" + (fit_rmse.empty() ? "&ndash;" : fit_rmse) + "</td><td>" +
-                (validation_rmse.empty() ? "&ndash;" : validation_rmse) + "</td></tr>\n";
+    const std::string id = HtmlId(specimen);
+    overview += "<tr><td><a href=\"#" + id + "\">" + Html(specimen) + "</a>" +
+                (synthetic ? kSyntheticBadge : "") + "</td><td" + (failed ? " class=\"bad\"" : "") +
+                ">" + Html(termination) + "</td><td>" + Cell(Num(Child(fit, "initial_cost_mm2"))) +
+                "</td><td>" + Cell(Num(Child(fit, "final_cost_mm2"))) + "</td><td>" +
+                Html(Str(Child(fit, "iterations"))) + "</td><td>" + Html(Str(Child(fit, "simulations"))) +
+                "</td><td>" + Cell(Num(Child(fit, "wall_time_s")), "%.1f") + "</td><td>" +
+                Html(Str(Child(fit, "seed"))) + "</td><td>" + (fit_rmse.empty() ? "&ndash;" : fit_rmse) +
+                "</td><td>" + (validation_rmse.empty() ? "&ndash;" : validation_rmse) + "</td></tr>\n";
 
-    body += "<h2 id=\"" + Html(specimen) + "\">" + Html(specimen) + "</h2>\n";
+    body += "<h2 id=\"" + id + "\">" + Html(specimen) + (synthetic ? kSyntheticBadge : "") + "</h2>\n";
+    if (!any_curves && !failed)
+      body += "<p class=\"bad\">No curves at the optimum: these results predate them; "
+              "<code>tessera calibrate --force</code> writes them.</p>\n";
     body += "<p>Termination: <b" + std::string(failed ? " class=\"bad\"" : "") + ">" + Html(termination) +
-            "</b> &mdash; " + Html(Str(Child(fit, "message"))) + "<br>Seed " + Html(Str(Child(fit, "seed"))) + ", " +
-            Html(Str(Child(fit, "simulations"))) + " simulations, " + Html(Str(Child(fit, "iterations"))) +
-            " iterations, time step " + Html(Str(Child(fit, "time_step_s"))) + " s, iDisps " +
-            Html(Str(Child(fit, "idisps"))) + ".</p>\n";
+            "</b> &mdash; " + Html(Str(Child(fit, "message"))) + "<br>Seed " + Html(Str(Child(fit, "seed"))) +
+            ", " + Html(Str(Child(fit, "simulations"))) + " simulations, " +
+            Html(Str(Child(fit, "iterations"))) + " iterations, time step " +
+            Html(Str(Child(fit, "time_step_s"))) + " s, iDisps " + Html(Str(Child(fit, "idisps"))) + ".</p>\n";
     body += "<table><tr><th>parameter</th><th>unit</th><th>initial</th><th>optimized</th><th>95 % "
             "interval</th><th>rel. std. error</th><th>bounds</th><th>note</th></tr>\n";
     for (const YAML::Node& p : Items(Child(fit, "parameters"))) {
-      std::string note = Bool(Child(p, "frozen")) ? "frozen" : (Bool(Child(p, "at_bound")) ? "at a bound" : "");
-      body += "<tr><td>" + Html(Str(Child(p, "name"))) + "</td><td>" + Html(Str(Child(p, "unit"))) + "</td><td>" +
-              Cell(Num(Child(p, "initial"))) + "</td><td>" + Cell(Num(Child(p, "optimized"))) + "</td><td>" +
-              Cell(Num(Child(p, "ci95_low"))) + " &ndash; " + Cell(Num(Child(p, "ci95_high"))) + "</td><td>" +
-              Cell(Num(Child(p, "relative_standard_error")), "%.3g") + "</td><td>" + Cell(Num(Child(p, "lower"))) +
-              " &ndash; " + Cell(Num(Child(p, "upper"))) + "</td><td>" + note + "</td></tr>\n";
+      const std::string note =
+          Bool(Child(p, "frozen")) ? "frozen" : (Bool(Child(p, "at_bound")) ? "at a bound" : "");
+      body += "<tr><td>" + Html(Str(Child(p, "name"))) + "</td><td>" + Html(Str(Child(p, "unit"))) +
+              "</td><td>" + Cell(Num(Child(p, "initial"))) + "</td><td>" + Cell(Num(Child(p, "optimized"))) +
+              "</td><td>" + Cell(Num(Child(p, "ci95_low"))) + " &ndash; " + Cell(Num(Child(p, "ci95_high"))) +
+              "</td><td>" + Cell(Num(Child(p, "relative_standard_error")), "%.3g") + "</td><td>" +
+              Cell(Num(Child(p, "lower"))) + " &ndash; " + Cell(Num(Child(p, "upper"))) + "</td><td>" + note +
+              "</td></tr>\n";
     }
     body += "</table>\n";
-    const YAML::Node id = Child(fit, "identifiability");
-    body += "<p>Undetermined: " + List(Child(id, "undetermined")) + "<br>Correlated pairs: " +
-            List(Child(id, "correlated_pairs")) + "<br>Flat directions: " + List(Child(id, "flat_directions")) +
-            (Str(Child(id, "caveat")).empty() ? "" : "<br>Caveat: " + Html(Str(Child(id, "caveat")))) + "</p>\n";
+    const YAML::Node identifiability = Child(fit, "identifiability");
+    const std::string caveat = Str(Child(identifiability, "caveat"));
+    body += "<p>Undetermined: " + List(Child(identifiability, "undetermined")) + "<br>Correlated pairs: " +
+            List(Child(identifiability, "correlated_pairs")) + "<br>Flat directions: " +
+            List(Child(identifiability, "flat_directions")) +
+            (caveat.empty() ? "" : "<br>Caveat: " + Html(caveat)) + "</p>\n";
     body += TrialTable(rows);
     for (const TrialRow& r : rows)
       if (figures.count(r.trial))
-        body += Figure(figures[r.trial], specimen + " / " + r.trial + " (" + r.role + ") at the optimum");
+        body += Figure(figures[r.trial], specimen + " / " + r.trial + " (" + r.role + ") at the optimum" + label);
     if (fs::exists(dir / "history.tsv")) {
       const std::string rel = specimen + "/history.svg";
-      MakeDirectories((out / specimen).string());
-      WriteFileAtomically((out / rel).string(),
-                          HistorySvg((dir / "history.tsv").string(),
-                                     specimen + ": cost of each accepted step over the simulations spent"));
-      body += Figure(rel, specimen + ": the cost over the simulations, per start");
+      files.emplace_back(rel, HistorySvg((dir / "history.tsv").string(),
+                                         specimen + ": cost of each accepted step" + label));
+      body += Figure(rel, specimen + ": the cost over the simulations spent, per start" + label);
     }
     const YAML::Node profile = Child(fit, "k_theta_t_z_profile");
-    if (profile && Child(profile, "cost_mm2") && Child(profile, "cost_mm2").size() > 0) {
+    if (!Items(Child(profile, "cost_mm2")).empty()) {
       const std::string rel = specimen + "/profile.svg";
-      MakeDirectories((out / specimen).string());
-      WriteFileAtomically((out / rel).string(),
-                          ProfileSvg(profile, specimen + ": cost along the K_theta-T_z trade-off"));
-      body += Figure(rel, specimen + ": the cost profile along the K_theta-T_z trade-off");
+      files.emplace_back(rel, ProfileSvg(profile, specimen + ": cost along the K_theta-T_z trade-off" + label));
+      body += Figure(rel, specimen + ": the cost profile along the K_theta-T_z trade-off" + label);
     }
   }
   if (!fits.empty()) overview += "</table>\n";
-  if (!top_trials.empty()) {
+  if (!top_trials.empty() && !fits.empty()) {
+    summary.warnings.push_back(options.results_dir +
+                               ": its trial files are not reported beside its fits (report a "
+                               "simulation's folder on its own)");
+  } else if (!top_trials.empty()) {
     const std::vector<TrialRow> rows = draw_trials(results, "trials");
     body += "<h2>Simulated trials</h2>\n" + TrialTable(rows);
-    for (const TrialRow& r : rows) body += Figure(r.figure, r.trial);
+    for (const TrialRow& r : rows)
+      body += Figure(r.figure, r.trial + (r.synthetic ? " (synthetic experiment)" : ""));
   }
+  const std::string name = results.filename().empty() ? results.string() : results.filename().string();
   std::string html = "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>Tessera report: " +
-                     Html(results.filename().string()) + "</title><style>" + kStyle +
+                     Html(name) + "</title><style>" + kStyle +
                      "</style></head><body>\n<h1>Tessera report</h1>\n<p>Results: " +
                      Html(options.results_dir) +
                      ". Figures: SVG beside this file. Errors in mm over each trial's compared "
                      "samples (thesis Table 8); costs 1/2 sum r^2 in mm^2.</p>\n";
   for (const std::string& w : summary.warnings) html += "<p class=\"bad\">" + Html(w) + "</p>\n";
   html += overview + body + "</body></html>\n";
+  files.emplace_back("index.html", html);
+
+  for (const auto& [relative, text] : files) {
+    const fs::path path = out / relative;
+    MakeDirectories(path.parent_path().string());
+    RemoveOrphanedTemporaries(path.parent_path().string());
+    WriteFileAtomically(path.string(), text);
+  }
   summary.index_file = (out / "index.html").string();
-  WriteFileAtomically(summary.index_file, html);
   return summary;
 }
 

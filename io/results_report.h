@@ -15,12 +15,16 @@
 // A trial figure stacks the applied force (N), the displacement (mm:
 // measured and model) and, with measured data, the residual (mm, model -
 // measured) over time (s). Synthetic experiments are labelled synthetic in
-// every figure and table that shows them.
+// every figure and table that shows them (a fit's from its curves' files:
+// fit.json does not say).
 //
-// Everything is written atomically under the report folder:
-//   OUT/index.html, OUT/<specimen>/<trial>.svg, OUT/<specimen>/history.svg,
-//   OUT/<specimen>/profile.svg (calibrations), OUT/trials/<trial>.svg
-//   (simulations).
+// Everything is read and drawn first, then written atomically under the
+// report folder, so bad input writes nothing:
+//   OUT/index.html, OUT/<specimen>/trials/<trial>.svg,
+//   OUT/<specimen>/history.svg, OUT/<specimen>/profile.svg (calibrations),
+//   OUT/trials/<trial>.svg (a simulation's folder; trial files beside fits
+//   are not reported, with a warning).
+// Names reach the HTML escaped, in URLs percent-encoded.
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -64,8 +68,9 @@ struct ReportSummary {
 };
 
 // @throws ReportInputError when results_dir holds neither a fit.json in a
-// subfolder nor a trial CSV, or when a file in it is malformed;
-// std::runtime_error when the report cannot be written.
+// subfolder nor a trial CSV, when a file in it is malformed (file and line),
+// or when the report folder is a file or a fit's folder; std::runtime_error
+// when the report cannot be written.
 ReportSummary WriteResultsReport(const ReportOptions& options);
 
 }  // namespace tessera

@@ -155,6 +155,15 @@ TEST_F(CalibrationBatchTest, WritesEachTrialsCurveAtTheOptimumAsTheFitScoredIt) 
   ASSERT_EQ(RunCalibrationBatch(files_, options_).fitted, 1);
   EXPECT_FALSE(fs::exists(trials / "stale.csv"));
   EXPECT_TRUE(fs::exists(trials / "quick-sine.csv"));
+
+  // A refit that fails (the vises hold with 1 mN: every simulation runs
+  // away) leaves no curve of the earlier fit beside its failed fit.json.
+  options_.fit.rig.effects =
+      EffectSet::FromEntries({EffectEntry{"grip_slip", {{"slip_force", 1e-3}, {"slip_damping", 0.0}}}});
+  EXPECT_EQ(RunCalibrationBatch(files_, options_).failed, 1);
+  EXPECT_FALSE(fs::exists(trials));
+  EXPECT_NE(ReadFileText((root_ / "out" / "a" / "fit.json").string()).find("\"termination\": \"failed\""),
+            std::string::npos);
 }
 
 // A cluster's array job: each shard fits its own specimens (position i

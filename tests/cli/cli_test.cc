@@ -236,13 +236,41 @@ TEST(CliTest, CalibrateAndDoeRejectBadInput) {
   const CliRun r = Tessera("calibrate " + good + " --out " + NoOut() + " --freeze nosuchparameter");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.output.find("nosuchparameter"), std::string::npos);
-  // --shard K/N: whole numbers with 1 <= K <= N.
-  for (const char* shard : {"0/2", "3/2", "1", "1/0", "a/2", "1/b", "/2", "1/"}) {
+  // --shard K/N: whole numbers with 1 <= K <= N (the messages, not the
+  // usage text printed after them, name the part that is wrong).
+  for (const auto& [shard, message] :
+       {std::pair{"0/2", "--shard K must be a whole number in [1, 2], got '0'"},
+        std::pair{"3/2", "--shard K must be a whole number in [1, 2], got '3'"},
+        std::pair{"1", "--shard must be K/N, got '1'"},
+        std::pair{"1/0", "--shard N must be a whole number in [1, 1000000], got '0'"},
+        std::pair{"a/2", "--shard K must be a whole number in [1, 2], got 'a'"},
+        std::pair{"1/b", "--shard N must be a whole number in [1, 1000000], got 'b'"},
+        std::pair{"/2", "--shard K must be a whole number in [1, 2], got ''"},
+        std::pair{"1/2/3", "--shard N must be a whole number in [1, 1000000], got '2/3'"}}) {
     const CliRun bad = Tessera("calibrate " + good + " --out " + NoOut() + " --shard " + shard);
     EXPECT_EQ(bad.status, 2) << shard << ": " << bad.output;
-    EXPECT_NE(bad.output.find("--shard"), std::string::npos) << shard << ": " << bad.output;
+    EXPECT_NE(bad.output.find(message), std::string::npos) << shard << ": " << bad.output;
   }
   ExpectNothingWritten("calibrate --shard");
+}
+
+// --shard K/N takes the specimens at 0-based positions i with i % N ==
+// K - 1: of one file (position 0), shard 1/2 has it (skipped: nothing to
+// fit) and shard 2/2 leaves it to the other shard; neither writes tables.
+TEST(CliTest, CalibrateShardsTakeTheirOwnSpecimens) {
+  const std::string good = TempYaml("shard.yaml", kGood);
+  const auto out = ScratchFolder() / "shard-out";
+  const CliRun first = Tessera("calibrate " + good + " --out " + out.string() + " --shard 1/2");
+  EXPECT_EQ(first.status, 0) << first.output;
+  EXPECT_NE(first.output.find("shard 1/2: 0 fitted, 1 skipped, 0 failed, 0 left to the other shards"),
+            std::string::npos)
+      << first.output;
+  const CliRun second = Tessera("calibrate " + good + " --out " + out.string() + " --shard 2/2");
+  EXPECT_EQ(second.status, 0) << second.output;
+  EXPECT_NE(second.output.find("shard 2/2: 0 fitted, 0 skipped, 0 failed, 1 left to the other shards"),
+            std::string::npos)
+      << second.output;
+  EXPECT_FALSE(std::filesystem::exists(out / "summary.md"));
 }
 
 TEST(CliTest, CalibrateSkipsSpecimensWithoutFitTrials) {

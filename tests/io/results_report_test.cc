@@ -138,10 +138,10 @@ TEST_F(ResultsReportTest, ReportsEachFitWithItsTablesAndFigures) {
   EXPECT_NE(s.warnings[0].find("14L: no curves at the optimum"), std::string::npos) << s.warnings[0];
   const fs::path report = root_ / "cal" / "report";
   EXPECT_EQ(s.index_file, (report / "index.html").string());
-  for (const char* f : {"11L/sine.svg", "11L/ramp.svg", "11L/history.svg", "11L/profile.svg",
+  for (const char* f : {"11L/trials/sine.svg", "11L/trials/ramp.svg", "11L/history.svg", "11L/profile.svg",
                         "14L/history.svg", "14L/profile.svg"})
     EXPECT_TRUE(fs::exists(report / f)) << f;
-  EXPECT_FALSE(fs::exists(report / "14L" / "sine.svg"));
+  EXPECT_FALSE(fs::exists(report / "14L" / "trials"));
   const std::string html = ReadText(report / "index.html");
   // The overview row: termination, costs, iterations, simulations, wall
   // time, the seed in all its digits, and each role's RMSE (a failed trial
@@ -159,14 +159,28 @@ TEST_F(ResultsReportTest, ReportsEachFitWithItsTablesAndFigures) {
   EXPECT_NE(html.find("frozen</td>"), std::string::npos);
   EXPECT_NE(html.find("Undetermined: k_rz; t_theta"), std::string::npos);
   EXPECT_NE(html.find("k_theta_z ~ k_z: +0.966"), std::string::npos);
-  EXPECT_NE(html.find("<img src=\"11L/sine.svg\""), std::string::npos);
+  EXPECT_NE(html.find("<img src=\"11L/trials/sine.svg\""), std::string::npos);
+  // The experiments are synthetic (the curves' files say so): the overview,
+  // the section and the cost figures are labelled too.
+  EXPECT_NE(html.find("<a href=\"#fit-11L\">11L</a> <span class=\"syn\">synthetic</span>"), std::string::npos);
+  EXPECT_NE(ReadText(report / "11L" / "history.svg").find("(synthetic experiments)"), std::string::npos);
+  EXPECT_NE(ReadText(report / "11L" / "profile.svg").find("(synthetic experiments)"), std::string::npos);
   EXPECT_NE(html.find("sine <span class=\"syn\">synthetic</span>"), std::string::npos);
-  // The history: accepted steps only (the failed candidate is not drawn),
-  // one series per start.
+  // The history: accepted steps only, one series per start: start 1 has 2
+  // of its 3 rows (the rejected one is not drawn), start 2 its one row.
   const std::string history = ReadText(report / "11L" / "history.svg");
   EXPECT_NE(history.find(">start 1<"), std::string::npos);
   EXPECT_NE(history.find(">start 2<"), std::string::npos);
-  EXPECT_EQ(history.find("failed"), std::string::npos);
+  std::vector<int> vertices;
+  for (size_t at = history.find("<path d=\"M"); at != std::string::npos; at = history.find("<path d=\"M", at + 1)) {
+    const std::string d = history.substr(at, history.find('"', at + 9) - at);
+    vertices.push_back(1 + CountOf(d, " L"));
+  }
+  EXPECT_EQ(vertices, (std::vector<int>{2, 1}));
+  // The profile: its three points, one line.
+  const std::string profile = ReadText(report / "11L" / "profile.svg");
+  EXPECT_EQ(CountOf(profile, "<path d=\"M"), 1);
+  EXPECT_EQ(CountOf(profile, "<circle"), 3);
   // No temporaries are left.
   for (const auto& e : fs::recursive_directory_iterator(report))
     EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << e.path();
@@ -182,6 +196,55 @@ TEST_F(ResultsReportTest, ReportsASimulationsTrials) {
   EXPECT_EQ(s.trial_figures, 1);
   EXPECT_TRUE(fs::exists(root_ / "elsewhere" / "trials" / "ramp.svg"));
   EXPECT_NE(ReadText(root_ / "elsewhere" / "index.html").find("<td>0.01</td>"), std::string::npos);
+}
+
+// Names that need escaping reach the HTML percent-encoded in URLs and as
+// valid ids; a trial named like a cost figure does not replace it.
+TEST_F(ResultsReportTest, NamesAreEncodedAndFiguresNeverCollide) {
+  WriteFit("sp #1%20x", true);
+  WriteTrial(root_ / "cal" / "sp #1%20x" / "trials", "history", 0.002);
+  ReportOptions o;
+  o.results_dir = (root_ / "cal").string();
+  WriteResultsReport(o);
+  const fs::path report = root_ / "cal" / "report";
+  const std::string html = ReadText(report / "index.html");
+  EXPECT_NE(html.find("<img src=\"sp%20%231%2520x/trials/sine.svg\""), std::string::npos) << html;
+  EXPECT_NE(html.find("<a href=\"#fit-sp_20_231_2520x\">"), std::string::npos);
+  EXPECT_NE(html.find("<h2 id=\"fit-sp_20_231_2520x\">"), std::string::npos);
+  EXPECT_TRUE(fs::exists(report / "sp #1%20x" / "trials" / "history.svg"));
+  EXPECT_NE(ReadText(report / "sp #1%20x" / "history.svg").find("cost of each accepted step"), std::string::npos);
+}
+
+// Bad input anywhere in the results writes nothing, not a part report.
+TEST_F(ResultsReportTest, ABadFileWritesNothing) {
+  WriteFit("a", true);
+  fs::create_directories(root_ / "cal" / "b");
+  std::ofstream(root_ / "cal" / "b" / "fit.json") << "{\"termination\": null}\n";
+  ReportOptions o;
+  o.results_dir = (root_ / "cal").string();
+  try {
+    WriteResultsReport(o);
+    ADD_FAILURE() << "no error";
+  } catch (const ReportInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("b/fit.json: not a fit.json"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(root_ / "cal" / "report"));
+  // A history whose start is not a whole number names its file and line.
+  fs::remove_all(root_ / "cal" / "b");
+  std::ofstream(root_ / "cal" / "a" / "history.tsv")
+      << "start\titeration\taccepted\tcost_mm2\tsimulations\n1\t0\t1\t5\t14\nnan\t1\t1\t4\t28\n";
+  try {
+    WriteResultsReport(o);
+    ADD_FAILURE() << "no error";
+  } catch (const ReportInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("history.tsv:3: start 'nan' is not a whole number"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(fs::exists(root_ / "cal" / "report"));
+  // A report folder that is a file is refused.
+  fs::remove(root_ / "cal" / "a" / "history.tsv");
+  std::ofstream(root_ / "cal" / "report") << "not a folder\n";
+  EXPECT_THROW(WriteResultsReport(o), ReportInputError);
 }
 
 // A failed fit's fit.json has little beyond its termination; the report

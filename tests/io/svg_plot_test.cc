@@ -78,24 +78,40 @@ TEST(NiceTicksTest, RejectsBadRanges) {
 }
 
 TEST(LogTicksTest, DecadesCoverTheRange) {
-  // A fit's costs, 0.0075 to 145 mm^2: 10^-3 to 10^3.
-  const std::vector<double> t = LogTicks(0.0075, 145.0);
+  // A fit's costs, 0.0075 to 145 mm^2: 10^-3 to 10^3, 7 ticks (<= 8).
+  const std::vector<double> t = LogTicks(0.0075, 145.0, 8);
   ASSERT_EQ(t.size(), 7u);
   EXPECT_DOUBLE_EQ(t.front(), 1e-3);
   EXPECT_DOUBLE_EQ(t.back(), 1e3);
-  EXPECT_EQ(LogTicks(2.0, 3.0), (std::vector<double>{1, 10}));
-  EXPECT_THROW(LogTicks(0.0, 1.0), std::invalid_argument);
+  EXPECT_EQ(LogTicks(2.0, 3.0, 8), (std::vector<double>{1, 10}));
+  EXPECT_THROW(LogTicks(0.0, 1.0, 8), std::invalid_argument);
+  EXPECT_THROW(LogTicks(1.0, 10.0, 1), std::invalid_argument);
 }
 
-TEST(FormatTickTest, AsManyDecimalsAsTheStepNeeds) {
-  EXPECT_EQ(FormatTick(15.0, 5.0), "15");
-  EXPECT_EQ(FormatTick(0.25, 0.25), "0.25");
-  EXPECT_EQ(FormatTick(0.3, 0.1), "0.3");
-  EXPECT_EQ(FormatTick(2.5, 0.5), "2.5");
-  EXPECT_EQ(FormatTick(-0.02, 0.01), "-0.02");
-  EXPECT_EQ(FormatTick(0.0, 0.01), "0");
-  EXPECT_EQ(FormatTick(1e-5, 1e-5), "1e-05");
-  EXPECT_EQ(FormatTick(2e5, 1e5), "2e+05");
+TEST(LogTicksTest, WideRangesLabelEveryFewDecades) {
+  // 1e-25 to 664.8 spans decades -25..3, 29 of them: stride 4 (multiples
+  // of 4 from -28 to 4: 9 ticks) is too many for 8; stride 5 (-25..5: 7)
+  // fits.
+  const std::vector<double> t = LogTicks(1e-25, 664.8, 8);
+  ASSERT_EQ(t.size(), 7u);
+  EXPECT_DOUBLE_EQ(t.front(), 1e-25);
+  EXPECT_DOUBLE_EQ(t[1], 1e-20);
+  EXPECT_DOUBLE_EQ(t.back(), 1e5);
+}
+
+TEST(FormatTicksTest, OneFormatPerAxisWithTheStepsDecimals) {
+  EXPECT_EQ(FormatTicks({0, 5, 10, 15}, false), (std::vector<std::string>{"0", "5", "10", "15"}));
+  EXPECT_EQ(FormatTicks({0, 0.25, 0.5}, false), (std::vector<std::string>{"0.00", "0.25", "0.50"}));
+  EXPECT_EQ(FormatTicks({-0.02, -0.01, 0, 0.01}, false),
+            (std::vector<std::string>{"-0.02", "-0.01", "0.00", "0.01"}));
+  // Large ticks keep fixed notation below 1e7: no mix of forms on one axis.
+  EXPECT_EQ(FormatTicks({99000, 99500, 100000, 100500}, false),
+            (std::vector<std::string>{"99000", "99500", "100000", "100500"}));
+  // Exponent notation with the digits that tell the step's ticks apart.
+  EXPECT_EQ(FormatTicks({1.0001e-4, 1.0002e-4}, false),
+            (std::vector<std::string>{"1.0001e-04", "1.0002e-04"}));
+  EXPECT_EQ(FormatTicks({0, 2e8, 4e8}, false), (std::vector<std::string>{"0", "2e+08", "4e+08"}));
+  EXPECT_EQ(FormatTicks({1e-3, 1, 1e6}, true), (std::vector<std::string>{"0.001", "1", "1e+06"}));
 }
 
 TEST(DecimateMinMaxTest, KeepsEachColumnsExtremesInOrder) {
@@ -135,6 +151,24 @@ TEST(DecimateMinMaxTest, ARunOfNonFinitePointsIsOneGap) {
   // Few points come back unchanged.
   DecimateMinMax({0, 1, 2}, {3, kNan, 5}, 20, &xo, &yo);
   EXPECT_EQ(xo, (std::vector<double>{0, 1, 2}));
+  EXPECT_EQ(yo[0], 3);
+  EXPECT_TRUE(std::isnan(yo[1]));
+}
+
+TEST(DecimateMinMaxTest, ManyGapsStayWithinSixPointsPerBucket) {
+  // Every other point missing: 10000 points into 10 buckets come back as at
+  // most 6 per bucket (extremes before and after the first gap, the gaps).
+  std::vector<double> x(10000), y(10000);
+  for (size_t i = 0; i < x.size(); ++i) {
+    x[i] = i;
+    y[i] = i % 2 ? kNan : std::sin(0.01 * i);
+  }
+  std::vector<double> xo, yo;
+  DecimateMinMax(x, y, 10, &xo, &yo);
+  EXPECT_LE(xo.size(), 60u);
+  EXPECT_GT(xo.size(), 10u);
+  for (size_t i = 1; i < yo.size(); ++i)
+    EXPECT_FALSE(std::isnan(yo[i]) && std::isnan(yo[i - 1])) << "two gaps in a row at " << i;
 }
 
 TEST(PlotToSvgTest, MapsDataToPixelsLinearly) {
@@ -171,6 +205,38 @@ TEST(PlotToSvgTest, GapsBreakTheLineAndNoNonFiniteNumberIsWritten) {
   EXPECT_EQ(CountOf(svg, "d=\"M"), 2);
   EXPECT_EQ(CountOf(svg, " M"), 2);  // each path has a second subpath
   for (const char* bad : {"nan", "inf", "NaN"}) EXPECT_EQ(svg.find(bad), std::string::npos) << bad;
+}
+
+TEST(PlotToSvgTest, ExtremeMagnitudesNeverWriteANonFiniteNumber) {
+  // Ranges whose difference or outer tick would overflow, and a log axis
+  // reaching below the smallest normal double: the points beyond
+  // kMaxPlotMagnitude or below kMinLogValue are gaps, the rest is drawn.
+  PlotPanel wide;
+  wide.series.push_back({"a", {0, 1, 2, 3}, {-1e308, 1e308, 1e300, 1.7e308}});
+  PlotPanel log;
+  log.log_y = true;
+  log.series.push_back({"b", {0, 1, 2}, {5e-324, 1.0, 1.5e308}});
+  for (const PlotPanel& p : {wide, log}) {
+    const std::string svg = PlotToSvg({p});
+    for (const char* bad : {"nan", "inf", "NaN"}) EXPECT_EQ(svg.find(bad), std::string::npos) << bad << svg;
+  }
+}
+
+TEST(PlotToSvgTest, ALongLegendWrapsInsideTheFigure) {
+  // Ten starts: every legend entry's x stays within the figure.
+  PlotPanel p;
+  p.title = "a fit's cost over the simulations spent";
+  for (int k = 1; k <= 10; ++k) p.series.push_back({"start " + std::to_string(k), {0, 1}, {1, 2}});
+  const std::string svg = PlotToSvg({p});
+  for (size_t at = svg.find("<text x=\""); at != std::string::npos; at = svg.find("<text x=\"", at + 1))
+    EXPECT_GE(std::stod(svg.substr(at + 9)), 0.0) << svg.substr(at, 60);
+  EXPECT_EQ(CountOf(svg, ">start "), 10);
+}
+
+TEST(EscapeXmlTest, ControlCharactersAndBrokenUtf8BecomeQuestionMarks) {
+  EXPECT_EQ(EscapeXml("a\x01" "b\tc"), "a?b\tc");
+  EXPECT_EQ(EscapeXml("caf\xc3\xa9"), "caf\xc3\xa9");  // valid UTF-8 stays
+  EXPECT_EQ(EscapeXml("x\xff\xc3y"), "x??y");            // broken sequences do not
 }
 
 TEST(PlotToSvgTest, TextIsEscapedAndEmptyPanelsSaySo) {
