@@ -8,7 +8,7 @@
 # so only these translation units are instrumented:
 #   io/trial_csv.cc, io/specimen_yaml.cc, io/indentation_yaml.cc,
 #   io/yaml_map_reader.cc, io/yaml_file.cc,
-#   io/atomic_file.cc,
+#   io/atomic_file.cc, io/results_report.cc, io/svg_plot.cc,
 #   engine/field_element_parameters.cc
 # yaml-cpp comes from the system (not instrumented) unless
 # TESSERA_FUZZ_YAML_CPP_SOURCE_DIR names a yaml-cpp source tree, which is then
@@ -64,11 +64,21 @@ target_compile_definitions(tessera_fuzz_readers PUBLIC dDOUBLE)
 target_compile_options(tessera_fuzz_readers PRIVATE ${TESSERA_FUZZ_COMPILE_FLAGS})
 target_link_libraries(tessera_fuzz_readers PUBLIC Eigen3::Eigen ${TESSERA_FUZZ_YAML})
 
-foreach(t trial_csv specimen_yaml indentation_yaml)
+# The report's readers and its figures (fuzz_results_report only).
+add_library(tessera_fuzz_report OBJECT
+  ${PROJECT_SOURCE_DIR}/io/results_report.cc
+  ${PROJECT_SOURCE_DIR}/io/svg_plot.cc)
+target_include_directories(tessera_fuzz_report PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_options(tessera_fuzz_report PRIVATE ${TESSERA_FUZZ_COMPILE_FLAGS})
+target_link_libraries(tessera_fuzz_report PUBLIC ${TESSERA_FUZZ_YAML})
+
+foreach(t trial_csv specimen_yaml indentation_yaml results_report)
   add_executable(fuzz_${t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${t}.cc)
   target_compile_options(fuzz_${t} PRIVATE ${TESSERA_FUZZ_COMPILE_FLAGS})
   target_link_libraries(fuzz_${t} PRIVATE tessera_fuzz_readers)
   target_link_options(fuzz_${t} PRIVATE ${TESSERA_FUZZ_LINK_FLAGS})
 endforeach()
+target_link_libraries(fuzz_results_report PRIVATE tessera_fuzz_report)
 
-add_custom_target(fuzz_targets DEPENDS fuzz_trial_csv fuzz_specimen_yaml fuzz_indentation_yaml)
+add_custom_target(fuzz_targets DEPENDS fuzz_trial_csv fuzz_specimen_yaml fuzz_indentation_yaml
+                                       fuzz_results_report)

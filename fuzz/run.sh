@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Configure, build and run the libFuzzer targets. See docs/fuzzing.md.
 #
-#   fuzz/run.sh SECONDS [TARGET...]     TARGET: trial_csv, specimen_yaml, indentation_yaml (default: all)
+#   fuzz/run.sh SECONDS [TARGET...]     TARGET: trial_csv, specimen_yaml, indentation_yaml, results_report (default: all)
 #
 # Environment (all optional):
 #   BUILD_DIR   build directory (default: <repo>/build-fuzz)
@@ -19,14 +19,14 @@
 # go to $BUILD_DIR/fuzz-corpus/<target>/ (the seeds in fuzz/corpus/ are only read).
 set -u -o pipefail
 
-usage() { echo "usage: $0 SECONDS [trial_csv|specimen_yaml|indentation_yaml ...]" >&2; exit 2; }
+usage() { echo "usage: $0 SECONDS [trial_csv|specimen_yaml|indentation_yaml|results_report ...]" >&2; exit 2; }
 [ $# -ge 1 ] || usage
 SECONDS_PER_TARGET=$1; shift
 [[ "$SECONDS_PER_TARGET" =~ ^[0-9]+$ ]] && [ "$SECONDS_PER_TARGET" -gt 0 ] || usage
 TARGETS=("$@")
-[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(trial_csv specimen_yaml indentation_yaml)
+[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(trial_csv specimen_yaml indentation_yaml results_report)
 for t in "${TARGETS[@]}"; do
-  case "$t" in trial_csv|specimen_yaml|indentation_yaml) ;; *) echo "unknown target '$t'" >&2; usage ;; esac
+  case "$t" in trial_csv|specimen_yaml|indentation_yaml|results_report) ;; *) echo "unknown target '$t'" >&2; usage ;; esac
 done
 
 FUZZ_DIR=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)

@@ -310,10 +310,15 @@ const std::vector<double>& TrialCurves::Column(const std::string& name) const {
   return it == columns.end() ? kEmpty : values[it - columns.begin()];
 }
 
-TrialCurves ReadTrialCurvesCsv(const std::string& path) {
+TrialCurves ReadTrialCurvesCsv(const std::string& path, const std::vector<std::string>& required) {
   std::error_code ec;
   std::ifstream in(path);
   if (!fs::is_regular_file(path, ec) || !in) throw ReportInputError(path + ": cannot read");
+  return ParseTrialCurvesCsv(in, path, required);
+}
+
+TrialCurves ParseTrialCurvesCsv(std::istream& in, const std::string& path,
+                                const std::vector<std::string>& required) {
   TrialCurves c;
   c.file = path;
   std::string line;
@@ -352,9 +357,9 @@ TrialCurves ReadTrialCurvesCsv(const std::string& path) {
     }
   }
   if (c.columns.empty()) throw ReportInputError(path + ": no header");
-  for (const char* required : {"time_s", "force_N", "displacement_mm"})
-    if (std::find(c.columns.begin(), c.columns.end(), required) == c.columns.end())
-      throw ReportInputError(path + ": no column '" + std::string(required) + "'");
+  for (const std::string& name : required)
+    if (std::find(c.columns.begin(), c.columns.end(), name) == c.columns.end())
+      throw ReportInputError(path + ": no column '" + name + "'");
   return c;
 }
 
@@ -389,6 +394,71 @@ std::string TrialFigureSvg(const TrialCurves& curves, const std::string& title) 
   return PlotToSvg(panels, layout);
 }
 
+namespace {
+
+// The indentation trials of the sites' folders (`tessera indent --out DIR`:
+// DIR/<site>/<trial>.{csv,json}, the JSON naming its "site"): a figure of
+// each (the load over the depth, the thesis's measured point beside it;
+// the depth over time) and a table of the runs, their moduli and fitted
+// stiffness. Figures go to files as <site>/<trial>.svg.
+std::string IndentationSection(const fs::path& results, const std::vector<std::string>& sites,
+                               std::vector<std::pair<std::string, std::string>>* files,
+                               ReportSummary* summary) {
+  std::string table =
+      "<h2>Indentation</h2>\n<table><tr><th>site</th><th>trial</th><th>status</th><th>R (mm)</th><th>h "
+      "(mm)</th><th>final depth (mm)</th><th>thesis depth (mm)</th><th>Hertz model / thesis (MPa)</th>"
+      "<th>Waters model / thesis (MPa)</th><th>k (N/mm^e)</th><th>e</th><th>k fitted</th></tr>\n";
+  std::string figures;
+  for (const std::string& site : sites) {
+    const fs::path folder = results / site;
+    for (const std::string& trial : TrialNames(folder)) {
+      const std::string json_file = (folder / (trial + ".json")).string();
+      const YAML::Node j = LoadJson(json_file);
+      const std::string csv_file = (folder / (trial + ".csv")).string();
+      const TrialCurves c = ReadTrialCurvesCsv(csv_file, {"time_s", "force_N", "depth_mm"});
+      const YAML::Node moduli = Child(j, "moduli"), fit = Child(j, "stiffness_fit");
+      const YAML::Node model = Child(moduli, "model"), thesis = Child(moduli, "thesis");
+      const std::string status = Str(Child(j, "status"));
+      const std::string fit_status = Str(Child(fit, "status"));
+      table += "<tr><td>" + Html(site) + "</td><td>" + Html(trial) + "</td><td" +
+               (status == "completed" ? "" : " class=\"bad\"") + ">" + Html(status) + "</td><td>" +
+               Cell(Num(Child(j, "indenter_radius_mm"))) + "</td><td>" +
+               Cell(Num(Child(Child(j, "layer"), "thickness_mm"))) + "</td><td>" +
+               Cell(Num(Child(j, "final_depth_mm"))) + "</td><td>" + Cell(Num(Child(thesis, "depth_mm"))) +
+               "</td><td>" + Cell(Num(Child(model, "hertz_MPa"))) + " / " + Cell(Num(Child(thesis, "hertz_MPa"))) +
+               "</td><td>" + Cell(Num(Child(model, "waters_MPa"))) + " / " +
+               Cell(Num(Child(thesis, "waters_MPa"))) + "</td><td>" +
+               Cell(Num(Child(Child(j, "contact"), "stiffness_N_per_mm_pow"))) + "</td><td>" +
+               Cell(Num(Child(Child(j, "contact"), "exponent"))) + "</td><td>" +
+               (fit_status.empty() ? "no" : Html(fit_status)) + "</td></tr>\n";
+      PlotPanel load;
+      load.title = site + " / " + trial + ": load over depth";
+      load.x_label = "depth (mm)";
+      load.y_label = "force (N)";
+      load.series.push_back({"model", c.Column("depth_mm"), c.Column("force_N"), kModelColor});
+      const double depth = Num(Child(thesis, "depth_mm")), force = Num(Child(thesis, "load_N"));
+      if (std::isfinite(depth) && std::isfinite(force)) {
+        PlotSeries measured{"thesis (Table 11)", {depth}, {force}, kMeasuredColor};
+        measured.markers = true;
+        load.series.push_back(measured);
+      }
+      PlotPanel over_time;
+      over_time.title = "depth";
+      over_time.x_label = "time (s)";
+      over_time.y_label = "depth (mm)";
+      over_time.series.push_back({"", c.Column("time_s"), c.Column("depth_mm"), kModelColor});
+      const std::string rel = site + "/" + trial + ".svg";
+      files->emplace_back(rel, PlotToSvg({load, over_time}));
+      figures += Figure(rel, site + " / " + trial + ": the indenter's load over its depth, and the depth over time");
+      ++summary->trial_figures;
+      ++summary->indentation_trials;
+    }
+  }
+  return table + "</table>\n" + figures;
+}
+
+}  // namespace
+
 ReportSummary WriteResultsReport(const ReportOptions& options) {
   const fs::path results = fs::path(options.results_dir).lexically_normal();
   std::error_code ec;
@@ -412,10 +482,24 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
     return names;
   });
   const std::vector<std::string> top_trials = TrialNames(results);
-  if (fits.empty() && top_trials.empty())
+  // Indentation sites: subfolders without a fit whose trial files name a site.
+  const std::vector<std::string> sites = Filesystem(results.string(), [&] {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(results)) {
+      if (!e.is_directory() || fs::exists(e.path() / "fit.json")) continue;
+      const std::vector<std::string> trials = TrialNames(e.path());
+      if (trials.empty()) continue;
+      if (!Str(Child(LoadJson((e.path() / (trials.front() + ".json")).string()), "site")).empty())
+        names.push_back(e.path().filename().string());
+    }
+    std::sort(names.begin(), names.end());
+    return names;
+  });
+  if (fits.empty() && top_trials.empty() && sites.empty())
     throw ReportInputError(options.results_dir +
                            ": no results to report (neither <specimen>/fit.json from `tessera "
-                           "calibrate` nor <trial>.csv and .json from `tessera simulate`)");
+                           "calibrate`, <trial>.csv and .json from `tessera simulate`, nor "
+                           "<site>/<trial>.csv and .json from `tessera indent`)");
 
   ReportSummary summary;
   // Everything is read and drawn first, then written: bad input writes nothing.
@@ -426,7 +510,8 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
   auto draw_trials = [&](const fs::path& folder, const std::string& sub) {
     std::vector<TrialRow> rows;
     for (const std::string& name : TrialNames(folder)) {
-      const TrialCurves curves = ReadTrialCurvesCsv((folder / (name + ".csv")).string());
+      const TrialCurves curves =
+          ReadTrialCurvesCsv((folder / (name + ".csv")).string(), {"time_s", "force_N", "displacement_mm"});
       const YAML::Node j = LoadJson((folder / (name + ".json")).string());
       TrialRow r;
       r.trial = name;
@@ -566,6 +651,7 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
     for (const TrialRow& r : rows)
       body += Figure(r.figure, r.trial + (r.synthetic ? " (synthetic experiment)" : ""));
   }
+  if (!sites.empty()) body += IndentationSection(results, sites, &files, &summary);
   const std::string name = results.filename().empty() ? results.string() : results.filename().string();
   std::string html = "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>Tessera report: " +
                      Html(name) + "</title><style>" + kStyle +

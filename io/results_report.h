@@ -11,7 +11,12 @@
 //    at the optimum), the cost over the simulations spent per start
 //    (history.tsv) and the cost along the K_theta-T_z trade-off;
 //  - a simulation's outputs (`tessera simulate --out DIR`): a figure per
-//    DIR/<trial>.csv with its errors from <trial>.json.
+//    DIR/<trial>.csv with its errors from <trial>.json;
+//  - indentation runs (`tessera indent --out DIR`): for every
+//    DIR/<site>/<trial>.csv, the indenter's load over its depth beside the
+//    thesis's measured point (Table 11) and the depth over time, and a table
+//    of the runs (status, depths, Hertz and Waters moduli of the model and
+//    the thesis, the contact law's k and exponent, whether k was fitted).
 // A trial figure stacks the applied force (N), the displacement (mm:
 // measured and model) and, with measured data, the residual (mm, model -
 // measured) over time (s). Synthetic experiments are labelled synthetic in
@@ -23,8 +28,9 @@
 //   OUT/index.html, OUT/<specimen>/trials/<trial>.svg,
 //   OUT/<specimen>/history.svg, OUT/<specimen>/profile.svg (calibrations),
 //   OUT/trials/<trial>.svg (a simulation's folder; trial files beside fits
-//   are not reported, with a warning).
+//   are not reported, with a warning), OUT/<site>/<trial>.svg (indentation).
 // Names reach the HTML escaped, in URLs percent-encoded.
+#include <istream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -48,9 +54,16 @@ struct TrialCurves {
   const std::vector<double>& Column(const std::string& name) const;
 };
 
-// @throws ReportInputError (file:line) for a missing header, a row whose
-// cell count differs from the header's, or a cell that is not a number.
-TrialCurves ReadTrialCurvesCsv(const std::string& path);
+// @throws ReportInputError (file:line) for a missing header or a required
+// column missing from it, a row whose cell count differs from the
+// header's, or a cell that is not a number.
+TrialCurves ReadTrialCurvesCsv(const std::string& path,
+                               const std::vector<std::string>& required = {"time_s", "force_N",
+                                                                           "displacement_mm"});
+// The same from a stream; `path` names it in messages.
+TrialCurves ParseTrialCurvesCsv(std::istream& in, const std::string& path,
+                                const std::vector<std::string>& required = {"time_s", "force_N",
+                                                                            "displacement_mm"});
 
 // The trial figure (see above); title at the top.
 std::string TrialFigureSvg(const TrialCurves& curves, const std::string& title);
@@ -62,7 +75,8 @@ struct ReportOptions {
 
 struct ReportSummary {
   int fits = 0;               // specimens with a fit.json
-  int trial_figures = 0;      // trial figures drawn
+  int trial_figures = 0;      // trial figures drawn (indentation's included)
+  int indentation_trials = 0; // of which indentation runs
   std::vector<std::string> warnings;  // e.g. a fit without its curves
   std::string index_file;     // OUT/index.html
 };

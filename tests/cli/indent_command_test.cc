@@ -84,6 +84,20 @@ TEST_F(IndentCommandTest, FitsTheStiffnessToTheThesisDepth) {
   const std::string md = ReadAll(out / "stiffness_fit.md");
   EXPECT_NE(md.find("| table11-lateral-1mm-b | ramp | 1 | 2.34 | 0.129 |"), std::string::npos) << md;
   EXPECT_NE(md.find("mean"), std::string::npos) << md;
+
+  // `tessera report` draws the run: the load over the depth with the
+  // thesis's point, and a table row with the fitted k's status.
+  const CliRun report = Tessera("report " + out.string());
+  ASSERT_EQ(report.status, 0) << report.output;
+  EXPECT_NE(report.output.find("report: 0 fit(s), 1 trial figure(s)"), std::string::npos) << report.output;
+  const std::string svg = ReadAll(out / "report" / "table11-lateral-1mm-b" / "ramp.svg");
+  EXPECT_NE(svg.find("load over depth"), std::string::npos);
+  EXPECT_NE(svg.find("thesis (Table 11)"), std::string::npos);
+  const std::string html = ReadAll(out / "report" / "index.html");
+  EXPECT_NE(html.find("<td>table11-lateral-1mm-b</td><td>ramp</td><td>completed</td><td>1</td><td>2.34</td>"),
+            std::string::npos)
+      << html;
+  EXPECT_NE(html.find("<td>converged</td></tr>"), std::string::npos) << html;
 }
 
 TEST_F(IndentCommandTest, BadInputExitsTwo) {
