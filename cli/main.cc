@@ -131,8 +131,8 @@ const char kUsage[] =
     "      truth's manifest (DIR/manifests/).\n"
     "  calibrate SPECIMEN.yaml [...] --out DIR [--jobs N] [--force] [--shard K/N]\n"
     "           (--shard: one task of a cluster's array job fits the K-th of every N\n"
-    "           specimens and writes no tables; rerun without it to tabulate:\n"
-    "           docs/cluster.md)\n"
+    "           specimens and, for N > 1, writes no tables; rerun without it to\n"
+    "           tabulate: docs/cluster.md)\n"
     "           [--freeze NAME,NAME] [--start SET] [--multistart N] [--seed S] [--fit-ramps]\n"
     "           [--extra-starts N] [--extra-start-ratio R] [--validation-ratio R]\n"
     "           [--confirming-starts N] [--linearity-factor F]\n"
@@ -667,8 +667,7 @@ int RunReport(int argc, char** argv) {
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--out") {
-      if (i + 1 >= argc) throw UsageError("report: --out needs a folder");
-      o.out_dir = argv[++i];
+      o.out_dir = OptionValue(argc, argv, &i);
     } else if (!a.empty() && a[0] == '-') {
       throw UsageError("report: unknown option '" + a + "'");
     } else if (o.results_dir.empty()) {

@@ -9,17 +9,20 @@
 //   1: a fit.json, in a results folder with a valid history.tsv and curves
 //      (WriteResultsReport, the whole report written to a scratch folder);
 //   2: a history.tsv beside a valid fit.json (the same);
-//   3: an indentation run's JSON beside a valid CSV (the same).
+//   3: an indentation run's JSON beside a valid CSV (the same);
+//   4: an indentation run's CSV beside a valid JSON (the same).
 //
 // Strict mode (TESSERA_FUZZ_STRICT=1) additionally aborts on any other
-// exception than ReportInputError or std::bad_alloc, and when a trial
-// figure holds "nan" or "inf" (svg_plot.h: no non-finite number reaches a
-// file; the figure's fixed texts contain neither).
+// exception than ReportInputError or std::bad_alloc, and when a figure
+// holds "nan" or "inf" (svg_plot.h: no non-finite number reaches a file;
+// the figures' fixed texts contain neither; in modes 1-4 the titles hold
+// only the scratch folder's fixed names).
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <unistd.h>
@@ -44,6 +47,9 @@ const char kCurves[] =
     "0,4,0.8,0.81,-0.01\n0.01,5,0.9,0.9,0\n";
 const char kTrialJson[] = "{\"trial\": \"t\", \"status\": \"completed\", \"synthetic\": true}\n";
 const char kIndentCsv[] = "time_s,force_N,depth_mm,reaction_N,contacts\n0,0,0,0,0\n0.01,1,0.1,1,3\n";
+const char kIndentJson[] =
+    "{\"site\": \"s\", \"trial\": \"ramp\", \"status\": \"completed\", \"moduli\": {\"thesis\": "
+    "{\"load_N\": 1, \"depth_mm\": 0.1}}}\n";
 
 void Write(const fs::path& p, const std::string& text) {
   fs::create_directories(p.parent_path());
@@ -59,7 +65,7 @@ void Touch(const tessera::ReportInputError& e) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
-  const int mode = data[0] % 4;
+  const int mode = data[0] % 5;
   const std::string text(reinterpret_cast<const char*>(data) + 1, size - 1);
   if (mode == 0) {
     std::istringstream in(text);
@@ -76,15 +82,21 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     return 0;
   }
   // A results folder of one fit (or one indentation site) in a scratch
-  // folder of this process, replaced for every input.
-  static const fs::path root =
-      fs::temp_directory_path() / ("tessera_fuzz_report." + std::to_string(::getpid()));
+  // folder of this process, replaced for every input and removed at exit.
+  static const fs::path root = [] {
+    const fs::path r = fs::temp_directory_path() / ("tessera_fuzz_report." + std::to_string(::getpid()));
+    std::atexit([] {
+      std::error_code ec;
+      fs::remove_all(fs::temp_directory_path() / ("tessera_fuzz_report." + std::to_string(::getpid())), ec);
+    });
+    return r;
+  }();
   fs::remove_all(root);
-  if (mode == 3) {
-    Write(root / "results" / "s" / "ramp.csv", kIndentCsv);
-    Write(root / "results" / "s" / "ramp.json", text);
+  if (mode == 3 || mode == 4) {
     // The site is found by its trial's JSON naming one: a JSON that does
     // not makes "nothing to report", the documented error.
+    Write(root / "results" / "s" / "ramp.csv", mode == 4 ? text : std::string(kIndentCsv));
+    Write(root / "results" / "s" / "ramp.json", mode == 3 ? text : std::string(kIndentJson));
   } else {
     Write(root / "results" / "f" / "fit.json", mode == 1 ? text : std::string(kFitJson));
     Write(root / "results" / "f" / "history.tsv", mode == 2 ? text : std::string(kHistory));
@@ -95,6 +107,19 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   o.results_dir = (root / "results").string();
   o.out_dir = (root / "report").string();
   tessera::fuzz::WithinContract<tessera::ReportInputError>(
-      kTarget, [&] { tessera::WriteResultsReport(o); }, Touch);
+      kTarget,
+      [&] {
+        tessera::WriteResultsReport(o);
+        if (!tessera::fuzz::Strict()) return;
+        // Every figure written (fixed texts hold neither word).
+        for (const auto& e : fs::recursive_directory_iterator(root / "report")) {
+          if (e.path().extension() != ".svg") continue;
+          std::ifstream in(e.path());
+          const std::string svg((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+          if (svg.find("nan") != std::string::npos || svg.find("inf") != std::string::npos)
+            tessera::fuzz::Violation(kTarget, "a non-finite number in a figure");
+        }
+      },
+      Touch);
   return 0;
 }

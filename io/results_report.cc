@@ -194,6 +194,7 @@ std::string HistorySvg(const std::string& history_file, const std::string& title
   std::ifstream in(history_file);
   std::string line;
   if (!in || !std::getline(in, line)) throw ReportInputError(history_file + ":1: no header");
+  if (line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // a UTF-8 byte-order mark
   const std::vector<std::string> header = SplitCells(WithoutLineEnd(line), '\t');
   auto column = [&](const char* name) -> size_t {
     const auto it = std::find(header.begin(), header.end(), name);
@@ -401,19 +402,25 @@ namespace {
 // each (the load over the depth, the thesis's measured point beside it;
 // the depth over time) and a table of the runs, their moduli and fitted
 // stiffness. Figures go to files as <site>/<trial>.svg.
-std::string IndentationSection(const fs::path& results, const std::vector<std::string>& sites,
+std::string IndentationSection(const fs::path& results, const fs::path& out,
+                               const std::vector<std::string>& sites,
                                std::vector<std::pair<std::string, std::string>>* files,
                                ReportSummary* summary) {
   std::string table =
       "<h2>Indentation</h2>\n<table><tr><th>site</th><th>trial</th><th>status</th><th>R (mm)</th><th>h "
       "(mm)</th><th>final depth (mm)</th><th>thesis depth (mm)</th><th>Hertz model / thesis (MPa)</th>"
-      "<th>Waters model / thesis (MPa)</th><th>k (N/mm^e)</th><th>e</th><th>k fitted</th></tr>\n";
+      "<th>Waters model / thesis (MPa)</th><th>k of the run (N/mm^e)</th><th>e</th><th>k fit: status, "
+      "k (N/mm^e)</th></tr>\n";
   std::string figures;
   for (const std::string& site : sites) {
     const fs::path folder = results / site;
     for (const std::string& trial : TrialNames(folder)) {
       const std::string json_file = (folder / (trial + ".json")).string();
       const YAML::Node j = LoadJson(json_file);
+      if (Str(Child(j, "site")).empty()) {
+        summary->warnings.push_back(json_file + ": not an indentation run (no 'site'), not reported");
+        continue;
+      }
       const std::string csv_file = (folder / (trial + ".csv")).string();
       const TrialCurves c = ReadTrialCurvesCsv(csv_file, {"time_s", "force_N", "depth_mm"});
       const YAML::Node moduli = Child(j, "moduli"), fit = Child(j, "stiffness_fit");
@@ -430,7 +437,9 @@ std::string IndentationSection(const fs::path& results, const std::vector<std::s
                Cell(Num(Child(thesis, "waters_MPa"))) + "</td><td>" +
                Cell(Num(Child(Child(j, "contact"), "stiffness_N_per_mm_pow"))) + "</td><td>" +
                Cell(Num(Child(Child(j, "contact"), "exponent"))) + "</td><td>" +
-               (fit_status.empty() ? "no" : Html(fit_status)) + "</td></tr>\n";
+               (fit_status.empty() ? "not fitted"
+                                   : Html(fit_status) + ", " + Cell(Num(Child(fit, "stiffness_N_per_mm_pow")))) +
+               "</td></tr>\n";
       PlotPanel load;
       load.title = site + " / " + trial + ": load over depth";
       load.x_label = "depth (mm)";
@@ -454,7 +463,16 @@ std::string IndentationSection(const fs::path& results, const std::vector<std::s
       ++summary->indentation_trials;
     }
   }
-  return table + "</table>\n" + figures;
+  table += "</table>\n";
+  if (fs::exists(results / "stiffness_fit.md")) {
+    // Relative to the report's index.html, wherever --out put it.
+    std::error_code ec;
+    const fs::path link = fs::relative(fs::absolute(results / "stiffness_fit.md"), fs::absolute(out), ec);
+    table += "<p>The stiffness fits over the sites, with their mean and median: <a href=\"" +
+             Html(UrlPath(ec ? (results / "stiffness_fit.md").generic_string() : link.generic_string())) +
+             "\">stiffness_fit.md</a>.</p>\n";
+  }
+  return table + figures;
 }
 
 }  // namespace
@@ -483,14 +501,33 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
   });
   const std::vector<std::string> top_trials = TrialNames(results);
   // Indentation sites: subfolders without a fit whose trial files name a site.
+  // A folder of trial files that names no site is left out with a warning
+  // (a simulation's --out inside DIR, say), as is one whose JSON is not
+  // readable: they are not this report's.
+  std::vector<std::string> discovery_warnings;
   const std::vector<std::string> sites = Filesystem(results.string(), [&] {
     std::vector<std::string> names;
     for (const auto& e : fs::directory_iterator(results)) {
       if (!e.is_directory() || fs::exists(e.path() / "fit.json")) continue;
       const std::vector<std::string> trials = TrialNames(e.path());
       if (trials.empty()) continue;
-      if (!Str(Child(LoadJson((e.path() / (trials.front() + ".json")).string()), "site")).empty())
-        names.push_back(e.path().filename().string());
+      bool site = false;
+      for (const std::string& t : trials) {
+        try {
+          site = site || !Str(Child(LoadJson((e.path() / (t + ".json")).string()), "site")).empty();
+        } catch (const ReportInputError&) {
+        }
+      }
+      if (!site) {
+        discovery_warnings.push_back(e.path().string() +
+                                     ": trial files of neither a fit nor an indentation site, not reported");
+        continue;
+      }
+      std::error_code same_ec;
+      if (fs::equivalent(e.path(), out, same_ec))
+        throw ReportInputError(out.string() + ": the report would overwrite the runs of " +
+                               e.path().filename().string() + " (give another --out)");
+      names.push_back(e.path().filename().string());
     }
     std::sort(names.begin(), names.end());
     return names;
@@ -502,6 +539,7 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
                            "<site>/<trial>.csv and .json from `tessera indent`)");
 
   ReportSummary summary;
+  summary.warnings = discovery_warnings;
   // Everything is read and drawn first, then written: bad input writes nothing.
   std::vector<std::pair<std::string, std::string>> files;  // relative path, text
   std::string body, overview;
@@ -562,7 +600,7 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
       }
     } else if (termination != "failed") {
       summary.warnings.push_back(specimen + ": no curves at the optimum (" + trials_dir.string() +
-                                 "; `tessera calibrate --force` writes them)");
+                                 "; `tessera simulate` with its optimized_set.yaml writes them)");
     }
     // Whether the experiments are synthetic is known from the curves' files
     // only (fit.json does not say).
@@ -597,8 +635,11 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
 
     body += "<h2 id=\"" + id + "\">" + Html(specimen) + (synthetic ? kSyntheticBadge : "") + "</h2>\n";
     if (!any_curves && !failed)
-      body += "<p class=\"bad\">No curves at the optimum: these results predate them; "
-              "<code>tessera calibrate --force</code> writes them.</p>\n";
+      body += "<p class=\"bad\">No curves at the optimum (no " + Html(specimen) +
+              "/trials/). <code>tessera simulate SPECIMEN.yaml --params " + Html(specimen) +
+              "/optimized_set.yaml --out " + Html(specimen) +
+              "/trials</code>, with the fit's <code>--time-step</code>, <code>--rest</code>, "
+              "<code>--fold-friction</code> and <code>--effect</code>, writes them.</p>\n";
     body += "<p>Termination: <b" + std::string(failed ? " class=\"bad\"" : "") + ">" + Html(termination) +
             "</b> &mdash; " + Html(Str(Child(fit, "message"))) + "<br>Seed " + Html(Str(Child(fit, "seed"))) +
             ", " + Html(Str(Child(fit, "simulations"))) + " simulations, " +
@@ -651,7 +692,7 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
     for (const TrialRow& r : rows)
       body += Figure(r.figure, r.trial + (r.synthetic ? " (synthetic experiment)" : ""));
   }
-  if (!sites.empty()) body += IndentationSection(results, sites, &files, &summary);
+  if (!sites.empty()) body += IndentationSection(results, out, sites, &files, &summary);
   const std::string name = results.filename().empty() ? results.string() : results.filename().string();
   std::string html = "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>Tessera report: " +
                      Html(name) + "</title><style>" + kStyle +

@@ -82,9 +82,11 @@ struct ReportSummary {
 };
 
 // @throws ReportInputError when results_dir holds neither a fit.json in a
-// subfolder nor a trial CSV, when a file in it is malformed (file and line),
-// or when the report folder is a file or a fit's folder; std::runtime_error
-// when the report cannot be written.
+// subfolder, nor a trial CSV, nor an indentation site's folder, when a file
+// in it is malformed (file and line), or when the report folder is a file
+// or a fit's or site's folder; std::runtime_error when the report cannot
+// be written. Folders of trial files that are neither a fit's nor a site's
+// are left out with a warning.
 ReportSummary WriteResultsReport(const ReportOptions& options);
 
 }  // namespace tessera

@@ -370,10 +370,10 @@ std::string PlotToSvg(const std::vector<PlotPanel>& panels, const PlotLayout& la
       }
       svg += dots;
     }
-    // Legend in the top margin, right-aligned, so it never hides data; a
-    // legend wider than the room beside the title wraps into further rows
-    // inside the frame's top (entry widths estimated at 7 px per character
-    // of 12 px text).
+    // Legend in the top margin, right-aligned, clear of the data; a legend
+    // wider than the room beside the title wraps into further rows inside
+    // the frame's top, where they may cover data (entry widths estimated at
+    // 7 px per character of 12 px text).
     {
       auto width_of = [](const std::string& label) { return 42.0 + 7.0 * static_cast<double>(label.size()); };
       const double title_end = left + 8.0 * static_cast<double>(panel.title.size());

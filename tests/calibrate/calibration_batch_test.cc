@@ -126,7 +126,9 @@ TEST_F(CalibrationBatchTest, WritesEachTrialsCurveAtTheOptimumAsTheFitScoredIt) 
   const YAML::Node exported = YAML::LoadFile((trials / "quick-sine.json").string());
   const double fit_rmse = fit["trials"][0]["rmse_mm"].as<double>();
   const double initial_rmse = fit["trials_initial"][0]["rmse_mm"].as<double>();
-  ASSERT_GT(std::abs(initial_rmse - fit_rmse), 1e-3 * fit_rmse);  // the fit moved it
+  // The fit moved the RMSE by far more than the tolerances below.
+  constexpr double kMovedRelative = 1e-3;
+  ASSERT_GT(std::abs(initial_rmse - fit_rmse), kMovedRelative * fit_rmse);
   EXPECT_NEAR(exported["errors"]["rmse_mm"].as<double>(), fit_rmse, kJsonRelative * fit_rmse);
   EXPECT_EQ(exported["status"].as<std::string>(), "completed");
 

@@ -256,7 +256,8 @@ TEST(CliTest, CalibrateAndDoeRejectBadInput) {
 
 // --shard K/N takes the specimens at 0-based positions i with i % N ==
 // K - 1: of one file (position 0), shard 1/2 has it (skipped: nothing to
-// fit) and shard 2/2 leaves it to the other shard; neither writes tables.
+// fit) and shard 2/2 leaves it to the other shard (the tables:
+// CalibrationBatchTest.ShardsSplitTheSpecimensAndLeaveTheTablesToTheRunWithout).
 TEST(CliTest, CalibrateShardsTakeTheirOwnSpecimens) {
   const std::string good = TempYaml("shard.yaml", kGood);
   const auto out = ScratchFolder() / "shard-out";
@@ -270,7 +271,6 @@ TEST(CliTest, CalibrateShardsTakeTheirOwnSpecimens) {
   EXPECT_NE(second.output.find("shard 2/2: 0 fitted, 0 skipped, 0 failed, 1 left to the other shards"),
             std::string::npos)
       << second.output;
-  EXPECT_FALSE(std::filesystem::exists(out / "summary.md"));
 }
 
 TEST(CliTest, CalibrateSkipsSpecimensWithoutFitTrials) {

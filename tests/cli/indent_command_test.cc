@@ -97,7 +97,8 @@ TEST_F(IndentCommandTest, FitsTheStiffnessToTheThesisDepth) {
   EXPECT_NE(html.find("<td>table11-lateral-1mm-b</td><td>ramp</td><td>completed</td><td>1</td><td>2.34</td>"),
             std::string::npos)
       << html;
-  EXPECT_NE(html.find("<td>converged</td></tr>"), std::string::npos) << html;
+  EXPECT_NE(html.find("<td>converged, 66.8"), std::string::npos) << html;  // k above: 66.84
+  EXPECT_NE(html.find("<a href=\"../stiffness_fit.md\">"), std::string::npos) << html;
 }
 
 TEST_F(IndentCommandTest, BadInputExitsTwo) {

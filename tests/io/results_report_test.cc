@@ -247,6 +247,71 @@ TEST_F(ResultsReportTest, ABadFileWritesNothing) {
   EXPECT_THROW(WriteResultsReport(o), ReportInputError);
 }
 
+// An indentation site's folder (tessera indent): a row per run, a failed
+// run's missing moduli as dashes, a trial file pair that names no site
+// left out with a warning, and a folder of a simulation's trials inside
+// the results left out with a warning too.
+TEST_F(ResultsReportTest, ReportsIndentationRunsAndLeavesOutOtherTrialFolders) {
+  const fs::path site = root_ / "ind" / "site-a";
+  fs::create_directories(site);
+  const char csv[] = "time_s,force_N,depth_mm,reaction_N,contacts\n0,0,0,0,0\n0.5,1,0.1,1,3\n1,2,0.15,2,5\n";
+  std::ofstream(site / "ramp.csv") << csv;
+  std::ofstream(site / "ramp.json")
+      << R"({"site": "site-a", "trial": "ramp", "status": "completed", "indenter_radius_mm": 1,
+ "layer": {"thickness_mm": 2.54}, "final_depth_mm": 0.15, "contact": {"stiffness_N_per_mm_pow": 6.5, "exponent": 2.25},
+ "moduli": {"model": {"hertz_MPa": 8.0, "waters_MPa": 5.5}, "thesis": {"load_N": 2, "depth_mm": 0.15, "hertz_MPa": 8.1, "waters_MPa": 5.4}},
+ "stiffness_fit": {"status": "converged", "stiffness_N_per_mm_pow": 6.5}})";
+  std::ofstream(site / "hold.csv") << csv;
+  std::ofstream(site / "hold.json") << R"({"site": "site-a", "trial": "hold", "status": "unstable", "moduli": null})";
+  std::ofstream(site / "other.csv") << csv;
+  std::ofstream(site / "other.json") << R"({"trial": "other"})";
+  WriteTrial(root_ / "ind" / "a-simulation", "t", 0.002);  // neither a fit nor a site
+  ReportOptions o;
+  o.results_dir = (root_ / "ind").string();
+  const ReportSummary s = WriteResultsReport(o);
+  EXPECT_EQ(s.indentation_trials, 2);
+  EXPECT_EQ(s.trial_figures, 2);
+  ASSERT_EQ(s.warnings.size(), 2u);
+  EXPECT_NE(s.warnings[0].find("a-simulation: trial files of neither a fit nor an indentation site"),
+            std::string::npos)
+      << s.warnings[0];
+  EXPECT_NE(s.warnings[1].find("other.json: not an indentation run"), std::string::npos) << s.warnings[1];
+  const std::string html = ReadText(root_ / "ind" / "report" / "index.html");
+  EXPECT_NE(html.find("<td>site-a</td><td>ramp</td><td>completed</td><td>1</td><td>2.54</td><td>0.15</td>"
+                      "<td>0.15</td><td>8 / 8.1</td><td>5.5 / 5.4</td><td>6.5</td><td>2.25</td>"
+                      "<td>converged, 6.5</td></tr>"),
+            std::string::npos)
+      << html;
+  EXPECT_NE(html.find("<td>site-a</td><td>hold</td><td class=\"bad\">unstable</td>"), std::string::npos);
+  EXPECT_NE(html.find("<td>not fitted</td>"), std::string::npos);
+  const std::string svg = ReadText(root_ / "ind" / "report" / "site-a" / "ramp.svg");
+  EXPECT_NE(svg.find("thesis (Table 11)"), std::string::npos);
+  EXPECT_EQ(ReadText(root_ / "ind" / "report" / "site-a" / "hold.svg").find("thesis (Table 11)"),
+            std::string::npos);  // no thesis point without moduli
+}
+
+// A report onto a fit's folder is refused; trial files beside fits are
+// left out with a warning; a BOM, a subnormal cell and an empty last TSV
+// cell are read.
+TEST_F(ResultsReportTest, RefusesAFitsFolderAsOutAndReadsOddButValidFiles) {
+  WriteFit("11L", true);
+  ReportOptions o;
+  o.results_dir = (root_ / "cal").string();
+  o.out_dir = (root_ / "cal" / "11L").string();
+  EXPECT_THROW(WriteResultsReport(o), ReportInputError);
+  o.out_dir.clear();
+  WriteTrial(root_ / "cal", "stray", 0.01);
+  std::ofstream(root_ / "cal" / "11L" / "history.tsv")
+      << "\xEF\xBB\xBFstart\titeration\taccepted\tcost_mm2\tsimulations\tnote\n1\t0\t1\t5\t14\t\n";
+  std::ofstream(root_ / "cal" / "11L" / "trials" / "sine.csv")
+      << "\xEF\xBB\xBFtime_s,force_N,displacement_mm\n0,1e-320,1\n0.01,2,1.5\n";
+  const ReportSummary s = WriteResultsReport(o);
+  EXPECT_EQ(s.fits, 1);
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_NE(s.warnings[0].find("its trial files are not reported beside its fits"), std::string::npos);
+  EXPECT_FALSE(fs::exists(root_ / "cal" / "report" / "trials" / "stray.svg"));
+}
+
 // A failed fit's fit.json has little beyond its termination; the report
 // says so instead of stopping on the keys it lacks.
 TEST_F(ResultsReportTest, AFailedFitWithoutItsSectionsIsStillReported) {
