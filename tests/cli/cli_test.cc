@@ -148,6 +148,9 @@ TEST(CliTest, ReportDrawsASimulationAndRefusesBadInput) {
   EXPECT_EQ(Tessera("report " + NoOut()).status, 2);
   ExpectNothingWritten("report " + NoOut());
   EXPECT_EQ(Tessera("report " + out.string() + " --bogus").status, 2);
+  const CliRun empty_out = Tessera("report " + out.string() + " --out ''");
+  EXPECT_EQ(empty_out.status, 2);
+  EXPECT_NE(empty_out.output.find("--out needs a non-empty value"), std::string::npos) << empty_out.output;
   EXPECT_EQ(Tessera("report " + out.string() + " " + out.string()).status, 2);
   const CliRun empty = Tessera("report " + ScratchFolder().string() + "/report-sim/report");
   EXPECT_EQ(empty.status, 2) << empty.output;
