@@ -126,6 +126,14 @@ std::string UrlPath(const std::string& path) {
   return out;
 }
 
+// `target` relative to the folder `from` (the report's index.html), or
+// its whole path where no relative one exists.
+std::string Relative(const fs::path& target, const fs::path& from) {
+  std::error_code ec;
+  const fs::path r = fs::relative(fs::absolute(target), fs::absolute(from), ec);
+  return ec || r.empty() ? target.generic_string() : r.generic_string();
+}
+
 // An HTML id for a specimen: its name's letters, digits, '-' and '_', the
 // others as _XX (hex), so distinct names keep distinct ids.
 std::string HtmlId(const std::string& name) {
@@ -466,11 +474,8 @@ std::string IndentationSection(const fs::path& results, const fs::path& out,
   table += "</table>\n";
   if (fs::exists(results / "stiffness_fit.md")) {
     // Relative to the report's index.html, wherever --out put it.
-    std::error_code ec;
-    const fs::path link = fs::relative(fs::absolute(results / "stiffness_fit.md"), fs::absolute(out), ec);
     table += "<p>The stiffness fits over the sites, with their mean and median: <a href=\"" +
-             Html(UrlPath(ec ? (results / "stiffness_fit.md").generic_string() : link.generic_string())) +
-             "\">stiffness_fit.md</a>.</p>\n";
+             Html(UrlPath(Relative(results / "stiffness_fit.md", out))) + "\">stiffness_fit.md</a>.</p>\n";
   }
   return table + figures;
 }
@@ -665,6 +670,13 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
             List(Child(identifiability, "flat_directions")) +
             (caveat.empty() ? "" : "<br>Caveat: " + Html(caveat)) + "</p>\n";
     body += TrialTable(rows);
+    // The specimen's other files beside its fit, linked where they exist.
+    std::string links;
+    for (const char* file : {"fit.json", "optimized_set.yaml", "history.tsv", "diagnosis.md", "doe.json"})
+      if (fs::exists(dir / file))
+        links += std::string(links.empty() ? "" : ", ") + "<a href=\"" +
+                 Html(UrlPath(Relative(dir / file, out))) + "\">" + file + "</a>";
+    if (!links.empty()) body += "<p>Files: " + links + ".</p>\n";
     for (const TrialRow& r : rows)
       if (figures.count(r.trial))
         body += Figure(figures[r.trial], specimen + " / " + r.trial + " (" + r.role + ") at the optimum" + label);
@@ -681,7 +693,16 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
       body += Figure(rel, specimen + ": the cost profile along the K_theta-T_z trade-off" + label);
     }
   }
-  if (!fits.empty()) overview += "</table>\n";
+  if (!fits.empty()) {
+    overview += "</table>\n";
+    std::string links;
+    for (const char* file : {"summary.md", "summary.csv", "nominal.md", "nominal.csv", "doe_vs_ceres.md"})
+      if (fs::exists(results / file))
+        links += std::string(links.empty() ? "" : ", ") + "<a href=\"" +
+                 Html(UrlPath(Relative(results / file, out))) + "\">" + file + "</a>";
+    if (!links.empty())
+      overview += "<p>Tables over the batch (thesis Tables 4-10; the DOE against Ceres): " + links + ".</p>\n";
+  }
   if (!top_trials.empty() && !fits.empty()) {
     summary.warnings.push_back(options.results_dir +
                                ": its trial files are not reported beside its fits (report a "

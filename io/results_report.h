@@ -9,7 +9,9 @@
 //    unit, 95 % interval, bound and freeze; the identifiability findings),
 //    a figure per trial from DIR/<specimen>/trials/<trial>.csv (the curves
 //    at the optimum), the cost over the simulations spent per start
-//    (history.tsv) and the cost along the K_theta-T_z trade-off;
+//    (history.tsv) and the cost along the K_theta-T_z trade-off; links to
+//    the fit's files and the batch's tables (summary, nominal sets, the
+//    DOE against Ceres) where they exist;
 //  - a simulation's outputs (`tessera simulate --out DIR`): a figure per
 //    DIR/<trial>.csv with its errors from <trial>.json;
 //  - indentation runs (`tessera indent --out DIR`): for every

@@ -129,6 +129,7 @@ TEST_F(ResultsReportTest, ATrialFigureHasAResidualPanelOnlyWithMeasuredData) {
 TEST_F(ResultsReportTest, ReportsEachFitWithItsTablesAndFigures) {
   WriteFit("11L", true);
   WriteFit("14L", false);  // results from before the curves were written
+  std::ofstream(root_ / "cal" / "summary.md") << "| Parameters |\n";
   ReportOptions o;
   o.results_dir = (root_ / "cal").string();
   const ReportSummary s = WriteResultsReport(o);
@@ -160,6 +161,14 @@ TEST_F(ResultsReportTest, ReportsEachFitWithItsTablesAndFigures) {
   EXPECT_NE(html.find("Undetermined: k_rz; t_theta"), std::string::npos);
   EXPECT_NE(html.find("k_theta_z ~ k_z: +0.966"), std::string::npos);
   EXPECT_NE(html.find("<img src=\"11L/trials/sine.svg\""), std::string::npos);
+  // The fit's own files and the batch's tables, linked relative to the
+  // report (which is DIR/report here); absent ones are not linked.
+  EXPECT_NE(html.find("Files: <a href=\"../11L/fit.json\">fit.json</a>, <a href=\"../11L/history.tsv\">"
+                      "history.tsv</a>.</p>"),
+            std::string::npos)
+      << html;
+  EXPECT_NE(html.find("<a href=\"../summary.md\">summary.md</a>.</p>"), std::string::npos);
+  EXPECT_EQ(html.find("nominal.md"), std::string::npos);
   // The experiments are synthetic (the curves' files say so): the overview,
   // the section and the cost figures are labelled too.
   EXPECT_NE(html.find("<a href=\"#fit-11L\">11L</a> <span class=\"syn\">synthetic</span>"), std::string::npos);
