@@ -107,23 +107,32 @@ std::string Cell(double v, const char* format = "%.4g") {
 
 std::string Html(const std::string& s) { return EscapeXml(s); }
 
-// A relative path for an href or src: every byte but the unreserved ones
-// and '/' percent-encoded ('#', '%', spaces and quotes in a folder's name
-// would otherwise cut or change the URL).
-std::string UrlPath(const std::string& path) {
+// `text` with every byte that `keep` refuses written as `mark` and its two
+// hex digits.
+template <typename Keep>
+std::string HexEscaped(const std::string& text, char mark, Keep keep) {
   static const char kHex[] = "0123456789ABCDEF";
   std::string out;
-  for (const char ch : path) {
+  for (const char ch : text) {
     const unsigned char c = static_cast<unsigned char>(ch);
-    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~' || c == '/') {
+    if (keep(c)) {
       out += ch;
     } else {
-      out += '%';
+      out += mark;
       out += kHex[c >> 4];
       out += kHex[c & 15];
     }
   }
   return out;
+}
+
+// A relative path for an href or src: every byte but the unreserved ones
+// and '/' percent-encoded ('#', '%', spaces and quotes in a folder's name
+// would otherwise cut or change the URL).
+std::string UrlPath(const std::string& path) {
+  return HexEscaped(path, '%', [](unsigned char c) {
+    return std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~' || c == '/';
+  });
 }
 
 // `target` relative to the folder `from` (the report's index.html), or
@@ -134,22 +143,11 @@ std::string Relative(const fs::path& target, const fs::path& from) {
   return ec || r.empty() ? target.generic_string() : r.generic_string();
 }
 
-// An HTML id for a specimen: its name's letters, digits, '-' and '_', the
-// others as _XX (hex), so distinct names keep distinct ids.
+// An HTML id for a specimen: "fit-" and its name's letters, digits and
+// '-', every other byte as _XX (hex; '_' itself too), so distinct names
+// keep distinct ids.
 std::string HtmlId(const std::string& name) {
-  static const char kHex[] = "0123456789ABCDEF";
-  std::string id = "fit-";
-  for (const char ch : name) {
-    const unsigned char c = static_cast<unsigned char>(ch);
-    if (std::isalnum(c) || c == '-') {
-      id += ch;
-    } else {
-      id += '_';
-      id += kHex[c >> 4];
-      id += kHex[c & 15];
-    }
-  }
-  return id;
+  return "fit-" + HexEscaped(name, '_', [](unsigned char c) { return std::isalnum(c) || c == '-'; });
 }
 
 // Filesystem calls on the results: their errors are bad input.
