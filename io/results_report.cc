@@ -15,7 +15,9 @@
 #include <yaml-cpp/yaml.h>
 
 #include "io/atomic_file.h"
+#include "io/specimen_yaml.h"
 #include "io/svg_plot.h"
+#include "io/yaml_file.h"
 
 namespace tessera {
 namespace fs = std::filesystem;
@@ -160,14 +162,14 @@ auto Filesystem(const std::string& what, F f) {
   }
 }
 
+// A JSON file (JSON is YAML) through the loaders' reader (io/yaml_file.h:
+// a folder is not a file, a key given twice is refused), its failures as
+// this report's bad input, file and line in the message.
 YAML::Node LoadJson(const std::string& path) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) throw ReportInputError(path + ": not a readable file");
   try {
-    return YAML::LoadFile(path);  // JSON is YAML
-  } catch (const YAML::Exception& e) {
-    const std::string line = e.mark.line >= 0 ? ":" + std::to_string(e.mark.line + 1) : "";
-    throw ReportInputError(path + line + ": " + e.msg);
+    return LoadYamlFile(path);
+  } catch (const SpecimenYamlError& e) {
+    throw ReportInputError(e.what());
   }
 }
 
