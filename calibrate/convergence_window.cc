@@ -1,28 +1,38 @@
 #include "calibrate/convergence_window.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <stdexcept>
 
 namespace tessera {
 
 WindowVerdict CheckConvergenceWindow(const std::vector<double>& lowest, const ConvergenceWindow& rule) {
-  if (rule.window < 1 || !(rule.relative >= 0) || !(rule.variances >= 0) || rule.dof < 1)
-    throw std::invalid_argument("CheckConvergenceWindow: needs window >= 1, relative >= 0, variances >= 0, dof >= 1");
+  if (rule.window < 1 || !(rule.relative >= 0) || !(rule.variances >= 0) || rule.dof < 1 ||
+      !(rule.inflation >= 1.0) || !std::isfinite(rule.inflation))
+    throw std::invalid_argument(
+        "CheckConvergenceWindow: needs window >= 1, relative >= 0, variances >= 0, dof >= 1, 1 <= inflation < inf");
   WindowVerdict v;
   const size_t k = lowest.size();
   if (k <= static_cast<size_t>(rule.window)) return v;
   const double before = lowest[k - 1 - rule.window], now = lowest[k - 1];
-  const double variance = 2.0 * now / rule.dof;
+  const double variance = rule.inflation * 2.0 * now / rule.dof;  // rho s^2
   v.gain = before - now;
   v.allowed = std::max(rule.relative * before, rule.variances * variance);
   v.converged = v.gain <= v.allowed;
   if (v.converged) {
-    char buf[300];
-    std::snprintf(buf, sizeof(buf),
-                  "Function tolerance reached over the last %d accepted steps: lowest cost %.6g -> %.6g, "
-                  "gain %.3g <= max(%.2g x cost, %.3g x s^2 = %.3g)",
-                  rule.window, before, now, v.gain, rule.relative, rule.variances, rule.variances * variance);
+    char buf[340];
+    if (rule.inflation == 1.0)
+      std::snprintf(buf, sizeof(buf),
+                    "Function tolerance reached over the last %d accepted steps: lowest cost %.6g -> %.6g, "
+                    "gain %.3g <= max(%.2g x cost, %.3g x s^2 = %.3g)",
+                    rule.window, before, now, v.gain, rule.relative, rule.variances, rule.variances * variance);
+    else
+      std::snprintf(buf, sizeof(buf),
+                    "Function tolerance reached over the last %d accepted steps: lowest cost %.6g -> %.6g, "
+                    "gain %.3g <= max(%.2g x cost, %.3g x rho s^2 = %.3g, rho %.3g)",
+                    rule.window, before, now, v.gain, rule.relative, rule.variances, rule.variances * variance,
+                    rule.inflation);
     v.message = buf;
   }
   return v;

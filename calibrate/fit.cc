@@ -28,6 +28,32 @@
 namespace tessera {
 namespace {
 
+double HalfSumOfSquares(const std::vector<double>& r) {
+  double s = 0.0;
+  for (double v : r) s += v * v;
+  return 0.5 * s;
+}
+
+// 1 + 2 sum_{k=1..K} (1 - k/(K+1)) rho_k of the residuals, each trial's
+// series on its own, rho pooled; at least 1.
+constexpr int kMaxLag = 20;
+double ResidualVarianceInflation(const std::vector<double>& r, const SpecimenObjective& fit) {
+  std::vector<double> num(kMaxLag + 1, 0.0);
+  for (const ObjectiveTrial& t : fit.trials()) {
+    const double* x = r.data() + t.residual_offset;
+    const int len = t.residual_count;
+    double mean = 0.0;
+    for (int i = 0; i < len; ++i) mean += x[i];
+    mean /= std::max(1, len);
+    for (int k = 0; k <= kMaxLag && k < len; ++k)
+      for (int i = 0; i + k < len; ++i) num[k] += (x[i] - mean) * (x[i + k] - mean);
+  }
+  if (!(num[0] > 0.0)) return 1.0;
+  double f = 1.0;
+  for (int k = 1; k <= kMaxLag; ++k) f += 2.0 * (1.0 - k / (kMaxLag + 1.0)) * num[k] / num[0];
+  return std::max(1.0, f);
+}
+
 // The specimen's residuals as one Ceres cost function of the free unknowns.
 // Jacobian by forward differences, every (probe, trial) pair in parallel,
 // a probe of one trial's iDisp simulating that trial only
@@ -90,6 +116,18 @@ class SpecimenCost : public ceres::CostFunction {
     if (it == projected_.end()) return false;
     *idisp_mm = it->second;
     return true;
+  }
+
+  // The residuals' autocorrelation factor (ResidualVarianceInflation) at
+  // the point of the last evaluation with a Jacobian, if Ceres's `cost`
+  // (1/2 sum r^2) is that point's (to 1e-9 relative); else 0: unknown. Ceres
+  // evaluates an accepted point's Jacobian before its iteration callback.
+  double InflationAtCost(double cost) const {
+    std::lock_guard<std::mutex> lock(cache_mutex_);
+    if (!cached_ || !std::isfinite(cost)) return 0.0;
+    const double own = HalfSumOfSquares(cached_r_);
+    if (!(std::abs(own - cost) <= 1e-9 * std::max(cost, 1e-300))) return 0.0;
+    return ResidualVarianceInflation(cached_r_, objective_);
   }
 
   // Secant updates on (true) or every Jacobian by finite differences.
@@ -604,9 +642,18 @@ class ProgressCallback : public ceres::IterationCallback {
     pass_start_ = objective_.simulations();
   }
   // The pass converges (Ceres's USER_SUCCESS, converged() true) once its
-  // lowest accepted cost stops falling (CheckConvergenceWindow).
-  void ConvergeOnWindow(const ConvergenceWindow& rule) {
+  // lowest accepted cost stops falling (CheckConvergenceWindow). With
+  // `inflation_from` (the pass's cost function; FitOptions::
+  // function_tolerance_autocorrelation), the variance term counts effective
+  // variances, rho s^2, rho that cost's residuals' autocorrelation factor at
+  // the lowest accepted point, once that point's cost is at most
+  // `at_noise_cost` (mm^2; above it, and where rho cannot be told, the
+  // uncorrected law).
+  void ConvergeOnWindow(const ConvergenceWindow& rule, const SpecimenCost* inflation_from = nullptr,
+                        double at_noise_cost = -INFINITY) {
     rule_ = rule;
+    inflation_from_ = inflation_from;
+    at_noise_cost_ = at_noise_cost;
   }
   // The pass converges (converged() true) on the first accepted step at or
   // below `cost` (mm^2).
@@ -630,6 +677,10 @@ class ProgressCallback : public ceres::IterationCallback {
     record_->history_coarse_simulations.push_back(coarse_sims);
     record_->history_coarse.push_back(in_coarse_ ? 1 : 0);
     if (f_) f_(start_, offset_ + s.iteration, s.cost, sims + coarse_sims);
+    if (accepted && rule_ && inflation_from_ != nullptr && s.cost < lowest_accepted()) {
+      const double rho = s.cost <= at_noise_cost_ ? inflation_from_->InflationAtCost(s.cost) : 1.0;
+      rule_->inflation = rho >= 1.0 ? rho : 1.0;
+    }
     if (accepted) lowest_.push_back(std::min(lowest_accepted(), s.cost));
     if (accepted && s.cost <= end_cost_) {
       message_ = end_message_;
@@ -656,6 +707,8 @@ class ProgressCallback : public ceres::IterationCallback {
 
  private:
   std::optional<ConvergenceWindow> rule_;  // none: Ceres's own tolerances
+  const SpecimenCost* inflation_from_ = nullptr;
+  double at_noise_cost_ = -INFINITY;  // mm^2
   std::vector<double> lowest_;  // the lowest accepted cost after each accepted step
   std::string message_;         // why the window ended the pass
   double end_cost_ = -INFINITY;  // EndAtOrBelow's
@@ -672,32 +725,6 @@ class ProgressCallback : public ceres::IterationCallback {
   int offset_;
   StartResult* record_;
 };
-
-// 1 + 2 sum_{k=1..K} (1 - k/(K+1)) rho_k of the residuals, each trial's
-// series on its own, rho pooled; at least 1.
-constexpr int kMaxLag = 20;
-double ResidualVarianceInflation(const std::vector<double>& r, const SpecimenObjective& fit) {
-  std::vector<double> num(kMaxLag + 1, 0.0);
-  for (const ObjectiveTrial& t : fit.trials()) {
-    const double* x = r.data() + t.residual_offset;
-    const int len = t.residual_count;
-    double mean = 0.0;
-    for (int i = 0; i < len; ++i) mean += x[i];
-    mean /= std::max(1, len);
-    for (int k = 0; k <= kMaxLag && k < len; ++k)
-      for (int i = 0; i + k < len; ++i) num[k] += (x[i] - mean) * (x[i + k] - mean);
-  }
-  if (!(num[0] > 0.0)) return 1.0;
-  double f = 1.0;
-  for (int k = 1; k <= kMaxLag; ++k) f += 2.0 * (1.0 - k / (kMaxLag + 1.0)) * num[k] / num[0];
-  return std::max(1.0, f);
-}
-
-double HalfSumOfSquares(const std::vector<double>& r) {
-  double s = 0.0;
-  for (double v : r) s += v * v;
-  return 0.5 * s;
-}
 
 }  // namespace
 
@@ -914,6 +941,12 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   // extra_start_noise_ratio, one more start (at most extra_starts).
   // The fit trials' RMSE (m) at a cost (mm^2).
   auto FitRmse = [&](double cost) { return units::MmToM(std::sqrt(2.0 * cost / fit.num_residuals())); };
+  // The cost (mm^2) of a fit RMSE of extra_start_noise_ratio x the noise
+  // floor: at or below it only noise is left to fit (-inf: no floor).
+  const double at_noise_rmse_mm = units::MToMm(options.extra_start_noise_ratio * summary.noise_floor);
+  const double at_noise_cost = std::isfinite(summary.noise_floor)
+                                   ? 0.5 * fit.num_residuals() * at_noise_rmse_mm * at_noise_rmse_mm
+                                   : -INFINITY;
   auto wants_extra_start = [&]() {
     if (summary.extra_starts >= options.extra_starts || !std::isfinite(summary.noise_floor)) return false;
     if (best < 0) return true;
@@ -1008,11 +1041,13 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     int fd_passes = 0;
     // Every pass (the coarse one too) converges on the window of its
     // accepted steps, unless that rule is off (Ceres's own tolerances).
-    auto converge_on_window = [&](ProgressCallback* callback) {
+    auto converge_on_window = [&](ProgressCallback* callback, const SpecimenCost* pass_cost_function) {
       if (options.function_tolerance_window > 0)
         callback->ConvergeOnWindow({options.function_tolerance_window, options.function_tolerance,
                                     options.function_tolerance_variance,
-                                    std::max(1, fit.num_residuals() - n)});
+                                    std::max(1, fit.num_residuals() - n)},
+                                   options.function_tolerance_autocorrelation ? pass_cost_function : nullptr,
+                                   at_noise_cost);
     };
     // A pass before the full ones (the iDisp pass, the coarse pass), with
     // its own callback: its iterations and steps count with the start's.
@@ -1050,7 +1085,8 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       // minimum to 1e-5 of the cost on the shipped specimens).
       if (options.function_tolerance_window > 0)
         callback.ConvergeOnWindow({1, options.function_tolerance, options.function_tolerance_variance,
-                                   std::max(1, fit.num_residuals() - offsets.num_free())});
+                                   std::max(1, fit.num_residuals() - offsets.num_free())},
+                                  options.function_tolerance_autocorrelation ? &offset_cost : nullptr, at_noise_cost);
       const long offset_before = fit.simulations();
       ceres::Solver::Summary offset_summary;
       r.offset_iterations = solve_first_pass(oo, &offset_problem, &callback, &offset_summary);
@@ -1085,7 +1121,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       coarse_cost->RequireFiniteDifferenceJacobian();
       so.line_search_interpolation_type = interpolation;
       ProgressCallback callback(options.progress, s, fit, 0, &r, coarse_fit.get(), true);
-      converge_on_window(&callback);
+      converge_on_window(&callback, coarse_cost);
       ceres::Solver::Summary coarse_summary;
       r.coarse_iterations = solve_first_pass(so, &coarse_problem, &callback, &coarse_summary);
       r.coarse_simulations = coarse_fit->simulations() - coarse_before;
@@ -1123,7 +1159,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
           jacobian_simulations += i < FieldElementParameters::kCount ? fit.num_trials() : 1;
         callback.EndOnStall(jacobian_simulations, options.secant_min_gain);
       }
-      converge_on_window(&callback);
+      converge_on_window(&callback, cost);
       // A tangent pass hands over once its fit RMSE is within
       // tangent_handover_ratio x the noise floor.
       if (tangent_phase && options.tangent_handover_ratio > 0 && std::isfinite(summary.noise_floor)) {

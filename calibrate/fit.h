@@ -19,9 +19,11 @@
 // along the line: one simulation instead of n), the points it accepts full
 // ones; a pass converges when its lowest accepted cost gains less than
 // function_tolerance (relative) or function_tolerance_variance residual
-// variances over the last function_tolerance_window accepted steps
-// (calibrate/convergence_window.h; Ceres's own tolerances, which it applies
-// to rejected candidates too, are off); one restart from the end point
+// variances (effective ones, rho s^2, once the pass is at the noise:
+// function_tolerance_autocorrelation) over the last
+// function_tolerance_window accepted steps (calibrate/convergence_window.h;
+// Ceres's own tolerances, which it applies to rejected candidates too, are
+// off); one restart from the end point
 // (fresh trust region) unless the pass ended at the noise floor. A failed or
 // unstable simulation makes the evaluation fail, which Ceres treats as an
 // unsuccessful step (it shrinks the trust region): a clean cost signal.
@@ -140,12 +142,27 @@ struct FitOptions {
   // With the window: a pass also converges when its lowest accepted cost
   // gained less than this many residual variances s^2 = 2 cost / (m - n)
   // over the window (0: off). A cost change of s^2 is a chi-square change
-  // of 2 (before the residuals' autocorrelation, which shrinks it further),
+  // of 2 (before the residuals' autocorrelation, which shrinks it further:
+  // function_tolerance_autocorrelation),
   // against chi2_n(0.95) ~ 21 for the 95 % confidence region of n = 12
   // parameters: no parameter value that matters moves. Session 8, alone on
   // four shipped specimens: 0-24 % fewer simulations, each at its previous
   // cost to within 0.05 % (docs/benchmarks.md).
   double function_tolerance_variance = 1.0;
+  // Once a pass is at the noise (the fit RMSE at its lowest accepted point
+  // at most extra_start_noise_ratio x the noise floor: only noise left to
+  // fit), count those variances as effective ones, rho s^2, rho the
+  // residuals' autocorrelation factor at that point (the factor the
+  // covariance is scaled by: the preprocessing filter correlates the
+  // residuals, rho ~ 5-12 on the shipped fits), so the window's allowance
+  // is a chi-square change of 2 kappa in the samples the reported intervals
+  // count (calibrate/convergence_window.h). Above the noise s^2 stays
+  // uncorrected: a slow stretch there can be a valley the pass would still
+  // leave (session 30: without that gate 2R lateral wide's first pass ended
+  // on such a stretch at 2.6 x its final cost). false: s^2 uncorrected
+  // throughout (before session 30; a fit.json without this key is read as
+  // false).
+  bool function_tolerance_autocorrelation = true;
   // Ceres's gradient tolerance: it stops when max_i |x - Project(x - g(x))|
   // falls to this (scaled unknowns, cost in mm^2).
   double gradient_tolerance = 1e-10;

@@ -54,6 +54,7 @@ void ForEachOption(Options& o, Visitor& v) {
   v("function_tolerance_window", o.function_tolerance_window);
   v("function_tolerance", o.function_tolerance);
   v("function_tolerance_variance", o.function_tolerance_variance);
+  v("function_tolerance_autocorrelation", o.function_tolerance_autocorrelation);
   v("gradient_tolerance", o.gradient_tolerance);
   v("parameter_tolerance", o.parameter_tolerance);
   v("finite_difference_step", o.finite_difference_step);
@@ -243,6 +244,9 @@ FitOptions ReadFitOptionsJson(const std::string& path, const FitOptions& base) {
   const YAML::Node options = root["options"];
   if (!options) r.Fail(root, "options", "no \"options\" object (a fit.json written by tessera calibrate has one)");
   FitOptions o = base;
+  // Written since session 30; the fits before it counted uncorrected
+  // variances, so a fit.json without it reruns that way.
+  if (!options["function_tolerance_autocorrelation"]) o.function_tolerance_autocorrelation = false;
   r.Enter(options, "options");
   ForEachOption(o, r);
   r.Leave();

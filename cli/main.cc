@@ -139,6 +139,8 @@ const char kUsage[] =
     "           [--max-iterations N] [--threads N] [--time-step S] [--rest S] [--fold-friction on|off]\n"
     "           [--fd-step U] [--covariance-step U] [--function-tolerance F]\n"
     "           [--tolerance-window N] [--tolerance-variance K]\n"
+    "           [--tolerance-autocorrelation on|off] (K in effective variances, rho s^2,\n"
+    "           rho the residuals' autocorrelation factor; default on)\n"
     "           [--line-search cubic|quadratic|bisection] [--line-search-steps N]\n"
     "           [--restarts N] [--restart-at-noise] [--multistart-from initial|best]\n"
     "           [--multistart-spread U] (later starts drawn uniformly within +-U of the\n"
@@ -459,6 +461,8 @@ int RunCalibrate(int argc, char** argv) {
       o.fit.function_tolerance = ParseNumber(arg, value(), 1e-12, 0.1);
     else if (arg == "--tolerance-variance")
       o.fit.function_tolerance_variance = ParseNumber(arg, value(), 0, 1e6);
+    else if (arg == "--tolerance-autocorrelation")
+      o.fit.function_tolerance_autocorrelation = ParseOnOff(arg, value());
     else if (arg == "--tolerance-window")
       o.fit.function_tolerance_window = static_cast<int>(ParseInteger(arg, value(), 0, 100));
     else if (arg == "--line-search-steps")

@@ -1,5 +1,6 @@
 #include "calibrate/convergence_window.h"
 
+#include <cmath>
 #include <stdexcept>
 
 #include <gtest/gtest.h>
@@ -45,6 +46,26 @@ TEST(ConvergenceWindowTest, ResidualVariances) {
   EXPECT_TRUE(CheckConvergenceWindow(kSlowing, {3, 1e-4, 2.0, 10000}).converged);
 }
 
+TEST(ConvergenceWindowTest, EffectiveVariancesScaleWithTheAutocorrelationFactor) {
+  // dof = 10000 left the pass unconverged above (s^2 = 0.0017995 < gain
+  // 0.0025). Residuals correlated with rho = 2 count half as many
+  // independent samples: one effective variance is rho s^2 = 0.003599 >
+  // 0.0025, converged; rho = 1.3 gives 0.00233935 < 0.0025, not.
+  ConvergenceWindow rule{3, 1e-4, 1.0, 10000};
+  rule.inflation = 2.0;
+  const WindowVerdict a = CheckConvergenceWindow(kSlowing, rule);
+  EXPECT_TRUE(a.converged);
+  EXPECT_NEAR(a.allowed, 2.0 * 2.0 * 8.9975 / 10000.0, 1e-15);
+  EXPECT_NE(a.message.find("rho s^2"), std::string::npos) << a.message;
+  EXPECT_NE(a.message.find("rho 2"), std::string::npos) << a.message;
+  rule.inflation = 1.3;
+  EXPECT_FALSE(CheckConvergenceWindow(kSlowing, rule).converged);
+  // The relative tolerance is not scaled: kappa = 0 leaves tau L_{k-3}.
+  rule.variances = 0.0;
+  rule.inflation = 10.0;
+  EXPECT_NEAR(CheckConvergenceWindow(kSlowing, rule).allowed, 9e-4, 1e-15);
+}
+
 TEST(ConvergenceWindowTest, AWindowOfOneComparesConsecutiveSteps) {
   // w = 1: L_3 - L_4 = 0.0005 <= 1e-4 x 8.998 = 8.998e-4.
   EXPECT_TRUE(CheckConvergenceWindow(kSlowing, {1, 1e-4, 0.0, 1000}).converged);
@@ -57,6 +78,9 @@ TEST(ConvergenceWindowTest, RejectsBadRules) {
   EXPECT_THROW(CheckConvergenceWindow(kSlowing, {3, -1.0, 1.0, 10}), std::invalid_argument);
   EXPECT_THROW(CheckConvergenceWindow(kSlowing, {3, 1e-4, -1.0, 10}), std::invalid_argument);
   EXPECT_THROW(CheckConvergenceWindow(kSlowing, {3, 1e-4, 1.0, 0}), std::invalid_argument);
+  EXPECT_THROW(CheckConvergenceWindow(kSlowing, {3, 1e-4, 1.0, 10, 0.5}), std::invalid_argument);
+  EXPECT_THROW(CheckConvergenceWindow(kSlowing, {3, 1e-4, 1.0, 10, NAN}), std::invalid_argument);
+  EXPECT_THROW(CheckConvergenceWindow(kSlowing, {3, 1e-4, 1.0, 10, INFINITY}), std::invalid_argument);
 }
 
 }  // namespace

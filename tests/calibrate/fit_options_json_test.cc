@@ -50,6 +50,7 @@ FitOptions EveryOptionChanged() {
   o.function_tolerance_window = 4;
   o.function_tolerance = 2.5e-5;
   o.function_tolerance_variance = 0.5;
+  o.function_tolerance_autocorrelation = false;
   o.gradient_tolerance = 1e-9;
   o.parameter_tolerance = 1e-7;
   o.finite_difference_step = 0.02;
@@ -116,7 +117,7 @@ TEST_F(FitOptionsJsonTest, EveryLeafOfTheTestSetDiffersFromTheDefaults) {
   // The premise of the round trip below: each key's value changed.
   const auto defaults = Leaves(FitOptionsToJson(FitOptions{}).Dump());
   const auto changed = Leaves(FitOptionsToJson(EveryOptionChanged()).Dump());
-  EXPECT_EQ(defaults.size(), 52u);  // 54 options less the two lists (frozen, effects)
+  EXPECT_EQ(defaults.size(), 53u);  // 55 options less the two lists (frozen, effects)
   for (const auto& [key, value] : defaults) {
     ASSERT_TRUE(changed.count(key)) << key;
     EXPECT_NE(changed.at(key), value) << key;
@@ -146,6 +147,19 @@ TEST_F(FitOptionsJsonTest, AbsentKeysKeepTheBasesValues) {
   EXPECT_EQ(r.rig.time_step, 0.01);
   EXPECT_EQ(r.multistart, 3);
   EXPECT_EQ(r.rig.rest_duration, 2);
+}
+
+TEST_F(FitOptionsJsonTest, AFitJsonFromBeforeTheEffectiveVariancesRerunsWithout) {
+  // Fits before session 30 counted the window's variances uncorrected and
+  // wrote no function_tolerance_autocorrelation: rerunning one keeps that
+  // law whatever the base says; a fit.json that has the key keeps its value.
+  FitOptions base;
+  ASSERT_TRUE(base.function_tolerance_autocorrelation);
+  EXPECT_FALSE(ReadFitOptionsJson(Write("old.json", "{\"options\": {\"seed\": 1}}"), base)
+                   .function_tolerance_autocorrelation);
+  EXPECT_TRUE(ReadFitOptionsJson(
+                  Write("new.json", "{\"options\": {\"function_tolerance_autocorrelation\": true}}"), base)
+                  .function_tolerance_autocorrelation);
 }
 
 TEST_F(FitOptionsJsonTest, BadFilesNameTheFileTheLineAndTheKey) {

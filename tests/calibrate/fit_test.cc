@@ -248,6 +248,36 @@ void CheckRunStatistics(const FitSummary* summary_) {
     }
     // Ceres counts its iteration 0 among the successful steps.
     EXPECT_EQ(r.successful_steps + r.unsuccessful_steps, r.iterations);
+    // The window counts effective variances (function_tolerance_
+    // autocorrelation) once a pass is at the noise: every pass it ended at
+    // a lowest cost L with sqrt(2 L / m) <= extra_start_noise_ratio x the
+    // floor found the residuals' autocorrelation factor rho there, which
+    // the message then gives; one that it ended above gives none (the
+    // uncorrected law, rho = 1). The twins' filtered noise gives rho ~ 5;
+    // rho = 1 + 2 sum_{k=1..20} (1 - k/21) rho_k is at most 1 + 2 x 10 = 21.
+    if (summary_->options.function_tolerance_autocorrelation && std::isfinite(summary_->noise_floor)) {
+      const double at_noise_mm = 1e3 * summary_->options.extra_start_noise_ratio * summary_->noise_floor;
+      const double at_noise_cost = 0.5 * summary_->fit_residuals * at_noise_mm * at_noise_mm;
+      for (size_t at = r.message.find("Function tolerance reached"); at != std::string::npos;
+           at = r.message.find("Function tolerance reached", at + 1)) {
+        const std::string pass = r.message.substr(at, r.message.find(';', at) - at);
+        const size_t arrow = pass.find(" -> ");
+        ASSERT_NE(arrow, std::string::npos) << pass;
+        const double lowest = std::stod(pass.substr(arrow + 4));
+        const size_t rho_at = pass.find(", rho ");
+        // (The message rounds L to 6 digits: a pass that close to the
+        // threshold is not judged.)
+        if (std::abs(lowest - at_noise_cost) < 1e-5 * at_noise_cost) continue;
+        if (lowest > at_noise_cost) {
+          EXPECT_EQ(rho_at, std::string::npos) << pass << " (above the noise: " << at_noise_cost << ")";
+          continue;
+        }
+        ASSERT_NE(rho_at, std::string::npos) << pass << " (at the noise: " << at_noise_cost << ")";
+        const double rho = std::stod(pass.substr(rho_at + 6));
+        EXPECT_GT(rho, 1.0) << pass;
+        EXPECT_LE(rho, 21.0) << pass;
+      }
+    }
     // A secant Jacobian simulates its secant_columns (2) columns, a
     // directional one its line (1), plus the point unless its residuals
     // are known.

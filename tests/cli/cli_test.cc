@@ -207,6 +207,7 @@ TEST(CliTest, BadRestAndNewFitOptionsAreBadInput) {
         "calibrate " + good + " --out " + NoOut() + " --linearity-factor 0.5",
         "calibrate " + good + " --out " + NoOut() + " --linearity-factor -1",
         "calibrate " + good + " --out " + NoOut() + " --tolerance-window -1",
+        "calibrate " + good + " --out " + NoOut() + " --tolerance-autocorrelation maybe",
         "calibrate " + good + " --out " + NoOut() + " --tangent-handover -1",
         "calibrate " + good + " --out " + NoOut() + " --tangent-handover x",
         "calibrate " + good + " --out " + NoOut() + " --multistart-spread -0.1",
