@@ -244,10 +244,13 @@ FitOptions ReadFitOptionsJson(const std::string& path, const FitOptions& base) {
   const YAML::Node options = root["options"];
   if (!options) r.Fail(root, "options", "no \"options\" object (a fit.json written by tessera calibrate has one)");
   FitOptions o = base;
-  // Written since session 30; the fits before it counted uncorrected
-  // variances, so a fit.json without it reruns that way.
-  if (!options["function_tolerance_autocorrelation"]) o.function_tolerance_autocorrelation = false;
   r.Enter(options, "options");
+  // function_tolerance_autocorrelation is written since session 30; the
+  // fits before it counted uncorrected variances. An options object that
+  // tessera wrote then (it has the window's other keys) without it reruns
+  // that way; a hand-written one that names none of them keeps base's.
+  if (options["function_tolerance_window"] && !options["function_tolerance_autocorrelation"])
+    o.function_tolerance_autocorrelation = false;
   ForEachOption(o, r);
   r.Leave();
   std::string error;

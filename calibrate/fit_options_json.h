@@ -28,7 +28,10 @@ JsonValue FitOptionsToJson(const FitOptions& o);
 
 // The "options" object of the JSON file `path` (a fit.json, or any file
 // whose top-level object has "options"), over `base`: a key absent from the
-// file keeps base's value, so a hand-written file may give only some.
+// file keeps base's value, so a hand-written file may give only some. One
+// exception: an options object with "function_tolerance_window" but no
+// "function_tolerance_autocorrelation" (a fit.json from before session 30)
+// reads the latter as false, the law those fits ran with.
 // Read back, FitOptionsToJson of the result equals the object written.
 // @throws SpecimenYamlError (file, line, key: "options.rig.time_step_s")
 // for an unreadable or malformed file, no "options", an unknown key, a

@@ -151,15 +151,23 @@ TEST_F(FitOptionsJsonTest, AbsentKeysKeepTheBasesValues) {
 
 TEST_F(FitOptionsJsonTest, AFitJsonFromBeforeTheEffectiveVariancesRerunsWithout) {
   // Fits before session 30 counted the window's variances uncorrected and
-  // wrote no function_tolerance_autocorrelation: rerunning one keeps that
-  // law whatever the base says; a fit.json that has the key keeps its value.
+  // wrote every option but function_tolerance_autocorrelation: rerunning
+  // one keeps that law whatever the base says. A file that has the key
+  // keeps its value; a hand-written one naming neither keeps the base's.
   FitOptions base;
   ASSERT_TRUE(base.function_tolerance_autocorrelation);
-  EXPECT_FALSE(ReadFitOptionsJson(Write("old.json", "{\"options\": {\"seed\": 1}}"), base)
+  EXPECT_FALSE(ReadFitOptionsJson(Write("old.json", "{\"options\": {\"seed\": 1, \"function_tolerance_window\": 3}}"),
+                                  base)
                    .function_tolerance_autocorrelation);
-  EXPECT_TRUE(ReadFitOptionsJson(
-                  Write("new.json", "{\"options\": {\"function_tolerance_autocorrelation\": true}}"), base)
+  EXPECT_TRUE(ReadFitOptionsJson(Write("new.json", "{\"options\": {\"function_tolerance_window\": 3, "
+                                                   "\"function_tolerance_autocorrelation\": true}}"),
+                                 base)
                   .function_tolerance_autocorrelation);
+  EXPECT_TRUE(ReadFitOptionsJson(Write("hand.json", "{\"options\": {\"seed\": 7}}"), base)
+                  .function_tolerance_autocorrelation);
+  // "options" not an object: refused with its key, as before the check.
+  EXPECT_EQ(ErrorFor("{\"options\": 3}").key(), "options");
+  EXPECT_EQ(ErrorFor("{\"options\": \"x\"}").key(), "options");
 }
 
 TEST_F(FitOptionsJsonTest, BadFilesNameTheFileTheLineAndTheKey) {

@@ -258,8 +258,10 @@ void CheckRunStatistics(const FitSummary* summary_) {
     if (summary_->options.function_tolerance_autocorrelation && std::isfinite(summary_->noise_floor)) {
       const double at_noise_mm = 1e3 * summary_->options.extra_start_noise_ratio * summary_->noise_floor;
       const double at_noise_cost = 0.5 * summary_->fit_residuals * at_noise_mm * at_noise_mm;
-      for (size_t at = r.message.find("Function tolerance reached"); at != std::string::npos;
-           at = r.message.find("Function tolerance reached", at + 1)) {
+      // (The window's messages; Ceres's own "Function tolerance reached."
+      // has no figures to check.)
+      const std::string window = "Function tolerance reached over the last";
+      for (size_t at = r.message.find(window); at != std::string::npos; at = r.message.find(window, at + 1)) {
         const std::string pass = r.message.substr(at, r.message.find(';', at) - at);
         const size_t arrow = pass.find(" -> ");
         ASSERT_NE(arrow, std::string::npos) << pass;

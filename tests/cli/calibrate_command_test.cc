@@ -252,7 +252,7 @@ TEST_F(CalibrateCommandTest, TheOptionsGivenReachFitJson) {
   std::vector<std::string> a = args_;
   a.erase(a.begin() + 2);  // quick only
   for (const char* option : {"--multistart-spread", "1.25", "--seed", "9", "--max-iterations", "7",
-                             "--restarts", "0", "--force"})
+                             "--restarts", "0", "--tolerance-autocorrelation", "off", "--force"})
     a.push_back(option);
   std::string log;
   bool killed = false;
@@ -264,7 +264,8 @@ TEST_F(CalibrateCommandTest, TheOptionsGivenReachFitJson) {
   const std::string options = json.substr(at);
   for (const char* expected : {"\"multistart_spread\": 1.25", "\"seed\": 9", "\"max_iterations\": 7",
                                "\"restarts\": 0", "\"multistart_from\": \"initial\"",
-                               "\"function_tolerance\": 0.0001", "\"time_step_s\": 0.02"})
+                               "\"function_tolerance\": 0.0001", "\"time_step_s\": 0.02",
+                               "\"function_tolerance_autocorrelation\": false"})
     EXPECT_NE(options.find(expected), std::string::npos) << expected << " in " << options;
 }
 

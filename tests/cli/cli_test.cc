@@ -195,6 +195,18 @@ TEST(CliTest, SimulateReadsAParameterSetFile) {
   EXPECT_FALSE(std::filesystem::exists(dir / "p_bad" / "cli-ramp.csv"));
 }
 
+TEST(CliTest, TheWindowsAutocorrelationIsOnOrOff) {
+  // Anything else is bad input naming the flag and the values it takes,
+  // before anything is written.
+  const std::string good = TempYaml("good.yaml", kGood);
+  const std::string bad = "calibrate " + good + " --out " + NoOut() + " --tolerance-autocorrelation maybe";
+  const CliRun r = Tessera(bad);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("--tolerance-autocorrelation must be on or off, got 'maybe'"), std::string::npos)
+      << r.output;
+  ExpectNothingWritten(bad);
+}
+
 TEST(CliTest, BadRestAndNewFitOptionsAreBadInput) {
   const std::string good = TempYaml("good.yaml", kGood);
   for (const std::string& bad :
@@ -207,7 +219,6 @@ TEST(CliTest, BadRestAndNewFitOptionsAreBadInput) {
         "calibrate " + good + " --out " + NoOut() + " --linearity-factor 0.5",
         "calibrate " + good + " --out " + NoOut() + " --linearity-factor -1",
         "calibrate " + good + " --out " + NoOut() + " --tolerance-window -1",
-        "calibrate " + good + " --out " + NoOut() + " --tolerance-autocorrelation maybe",
         "calibrate " + good + " --out " + NoOut() + " --tangent-handover -1",
         "calibrate " + good + " --out " + NoOut() + " --tangent-handover x",
         "calibrate " + good + " --out " + NoOut() + " --multistart-spread -0.1",
