@@ -941,12 +941,15 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
   // extra_start_noise_ratio, one more start (at most extra_starts).
   // The fit trials' RMSE (m) at a cost (mm^2).
   auto FitRmse = [&](double cost) { return units::MmToM(std::sqrt(2.0 * cost / fit.num_residuals())); };
-  // The cost (mm^2) of a fit RMSE of extra_start_noise_ratio x the noise
-  // floor: at or below it only noise is left to fit (-inf: no floor).
-  const double at_noise_rmse_mm = units::MToMm(options.extra_start_noise_ratio * summary.noise_floor);
-  const double at_noise_cost = std::isfinite(summary.noise_floor)
-                                   ? 0.5 * fit.num_residuals() * at_noise_rmse_mm * at_noise_rmse_mm
-                                   : -INFINITY;
+  // The cost (mm^2) of a fit RMSE of `ratio` x the noise floor (FitRmse's
+  // inverse), -inf without a floor.
+  auto CostAtFloorRatio = [&](double ratio) -> double {
+    if (!std::isfinite(summary.noise_floor)) return -INFINITY;
+    const double rmse_mm = units::MToMm(ratio * summary.noise_floor);
+    return 0.5 * fit.num_residuals() * rmse_mm * rmse_mm;
+  };
+  // At or below it only noise is left to fit.
+  const double at_noise_cost = CostAtFloorRatio(options.extra_start_noise_ratio);
   auto wants_extra_start = [&]() {
     if (summary.extra_starts >= options.extra_starts || !std::isfinite(summary.noise_floor)) return false;
     if (best < 0) return true;
@@ -1163,11 +1166,11 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       // A tangent pass hands over once its fit RMSE is within
       // tangent_handover_ratio x the noise floor.
       if (tangent_phase && options.tangent_handover_ratio > 0 && std::isfinite(summary.noise_floor)) {
-        const double rmse_mm = units::MToMm(options.tangent_handover_ratio * summary.noise_floor);
         char why[128];
         std::snprintf(why, sizeof(why), "fit RMSE within %.3g x the noise floor (%.3g mm)",
-                      options.tangent_handover_ratio, rmse_mm);
-        callback.EndAtOrBelow(0.5 * fit.num_residuals() * rmse_mm * rmse_mm, why);
+                      options.tangent_handover_ratio,
+                      units::MToMm(options.tangent_handover_ratio * summary.noise_floor));
+        callback.EndAtOrBelow(CostAtFloorRatio(options.tangent_handover_ratio), why);
       }
       so.callbacks.clear();
       so.callbacks.push_back(&callback);
