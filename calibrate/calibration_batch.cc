@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -10,6 +11,7 @@
 #include <optional>
 #include <thread>
 
+#include "calibrate/fit_options_json.h"
 #include "calibrate/fit_report.h"
 #include "calibrate/nominal_sets.h"
 #include "calibrate/specimen_objective.h"
@@ -85,19 +87,63 @@ void WriteNominalTables(const std::vector<SpecimenDescription>& specimens, const
   WriteFileAtomically(o.out_dir + "/nominal.csv", csv);
 }
 
+// What a fit.json says about a resumed batch's specimen.
+enum class EarlierFit {
+  kNone,          // no fit.json, unreadable, or failed: fit (again)
+  kFinished,      // finished with these inputs: skip
+  kUnfingerprinted,  // finished, written before fingerprints: skip, said so
+  kStale,         // finished with other inputs: fit again
+};
+
 // Whether `fit_json` holds a finished fit for a resumed batch: written (last
-// and atomically, so whole) and not failed. A failed fit (an unusable
+// and atomically, so whole), not failed, and made from the same inputs
+// (its inputs_fingerprint, InputsFingerprint). A failed fit (an unusable
 // solution: termination "failed") is fitted again, as a specimen whose fit
 // threw (error.txt, no fit.json) is.
-bool FinishedFit(const fs::path& fit_json) {
-  if (!fs::exists(fit_json)) return false;
+EarlierFit FinishedFit(const fs::path& fit_json, const std::string& fingerprint) {
+  if (!fs::exists(fit_json)) return EarlierFit::kNone;
   try {
     const YAML::Node root = LoadYamlFile(fit_json.string());  // JSON is YAML
-    return root["termination"] && root["termination"].as<std::string>() != FitTerminationName(FitTermination::kFailed);
+    if (!root["termination"] || root["termination"].as<std::string>() == FitTerminationName(FitTermination::kFailed))
+      return EarlierFit::kNone;
+    const YAML::Node f = root["inputs_fingerprint"];
+    if (!f) return EarlierFit::kUnfingerprinted;
+    return f.as<std::string>() == fingerprint ? EarlierFit::kFinished : EarlierFit::kStale;
   } catch (const std::exception&) {
-    return false;  // unreadable: fit again
+    return EarlierFit::kNone;  // unreadable: fit again
   }
 }
+
+// FNV-1a (64 bit) of bytes, continued from h.
+std::uint64_t Fnv1a(std::uint64_t h, const std::string& bytes) {
+  for (unsigned char c : bytes) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+}  // namespace
+
+std::string InputsFingerprint(const SpecimenDescription& d, const FitOptions& options) {
+  // Each part's length before its bytes, so no two different inputs
+  // concatenate to the same stream.
+  std::uint64_t h = 14695981039346656037ull;
+  auto add = [&](const std::string& bytes) {
+    h = Fnv1a(h, std::to_string(bytes.size()) + ":");
+    h = Fnv1a(h, bytes);
+  };
+  add(ReadFileText(d.source_file));
+  if (d.stl) add(ReadFileText(d.stl->path));
+  for (const TrialDescription& t : d.trials)
+    if (t.data) add(ReadFileText(t.data->file));
+  add(FitOptionsToJson(options).Dump());
+  char text[32];
+  std::snprintf(text, sizeof(text), "fnv1a64:%016llx", static_cast<unsigned long long>(h));
+  return text;
+}
+
+namespace {
 
 // Every trial of the specimen simulated at the fit's optimum with the fit's
 // rig options, as `tessera simulate SPECIMEN --params optimized_set.yaml`
@@ -153,13 +199,8 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
   }
   // Every data file is read and preprocessed now, so a bad file is bad input
   // (file, row and column in the message) before any fit starts.
-  for (const SpecimenDescription& d : specimens)
-    for (const TrialDescription& t : d.trials)
-      if (t.data) {
-        const MeasuredTrial m = LoadMeasuredTrial(*t.data);
-        if (!m.trial.summary.ok())
-          throw std::invalid_argument(t.data->file + ": " + m.trial.summary.message);
-      }
+  // So is the geometry (segmentation, v-block) each specimen's fit builds.
+  for (const SpecimenDescription& d : specimens) CheckSpecimenInputs(d);
   for (size_t i = 0; i < specimens.size(); ++i)
     for (size_t j = i + 1; j < specimens.size(); ++j)
       if (specimens[i].name == specimens[j].name)
@@ -210,13 +251,26 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
             false);
         continue;
       }
-      if (!o.force && FinishedFit(dir / "fit.json")) {
+      const std::string fingerprint = InputsFingerprint(d, o.fit);
+      const EarlierFit earlier = o.force ? EarlierFit::kNone : FinishedFit(dir / "fit.json", fingerprint);
+      if (earlier == EarlierFit::kFinished || earlier == EarlierFit::kUnfingerprinted) {
         std::lock_guard<std::mutex> lock(mutex);
         ++summary.skipped;
         log("[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " + d.name +
-                ": fit.json exists, skipped (--force refits; a failed fit is fitted again)",
+                (earlier == EarlierFit::kFinished
+                     ? ": fit.json exists, skipped (--force refits; a failed fit is fitted again)"
+                     : ": fit.json exists (written before inputs were fingerprinted, so not checked "
+                       "against the inputs), skipped (--force refits)"),
             false);
         continue;
+      }
+      if (earlier == EarlierFit::kStale) {
+        std::lock_guard<std::mutex> lock(mutex);
+        ++summary.refitted_stale;
+        log("[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " + d.name +
+                ": fit.json was made from other inputs (the specimen file, its data or geometry, or the "
+                "fit options changed): fitted again",
+            false);
       }
       try {
         MakeDirectories(dir.string());
@@ -270,7 +324,9 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
           }
         }
         WriteFileAtomically((dir / "history.tsv").string(), FitHistoryTsv(fit));
-        WriteFileAtomically((dir / "fit.json").string(), FitSummaryToJson(d.name, fit).Dump());
+        JsonValue fit_json = FitSummaryToJson(d.name, fit);
+        fit_json.Set("inputs_fingerprint", fingerprint);
+        WriteFileAtomically((dir / "fit.json").string(), fit_json.Dump());
         fs::remove(dir / "error.txt");
         std::lock_guard<std::mutex> lock(mutex);
         char buf[256];
@@ -295,13 +351,20 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
           summary.failed_specimens.push_back(d.name);
         }
       } catch (const std::exception& e) {
-        WriteFileAtomically((dir / "error.txt").string(), std::string(e.what()) + "\n");
+        // The fit's error is what the summary reports; a folder where even
+        // error.txt cannot be written (a file in its place, a full disk)
+        // adds to it, and the other specimens go on.
+        std::string message = e.what();
+        try {
+          WriteFileAtomically((dir / "error.txt").string(), message + "\n");
+        } catch (const std::exception& w) {
+          message += " (and error.txt was not written: " + std::string(w.what()) + ")";
+        }
         std::lock_guard<std::mutex> lock(mutex);
         ++summary.failed;
         summary.failed_specimens.push_back(d.name);
-        summary.messages.push_back(d.name + ": " + e.what());
-        log("[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " + d.name +
-                ": FAILED: " + e.what(),
+        summary.messages.push_back(d.name + ": " + message);
+        log("[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " + d.name + ": FAILED: " + message,
             false);
       }
     }

@@ -52,9 +52,23 @@ struct BatchSummary {
   // found no usable solution; fit.json of the latter says "failed").
   int fitted = 0, skipped = 0, failed = 0;
   int other_shards = 0;         // specimens left to the other shards
+  // Of the fitted or failed: those whose earlier fit.json had been made
+  // from other inputs (InputsFingerprint), so were fitted again.
+  int refitted_stale = 0;
   std::vector<std::string> failed_specimens;
   std::vector<std::string> messages;
 };
+
+// What a finished fit was made from, written into its fit.json
+// ("inputs_fingerprint") so that a resumed batch refits a specimen whose
+// inputs changed instead of keeping a stale result: FNV-1a (64 bit) over
+// the specimen file's bytes, its STL's, each trial's data file's (in trial
+// order) and the fit options as fit.json writes them (FitOptionsToJson; no
+// thread count). Any byte counts, a comment in the YAML too. A fit.json
+// without the key (written before session 31) is kept, and the log says
+// it was not checked. "fnv1a64:" and 16 hex digits. @throws what reading
+// the files throws.
+std::string InputsFingerprint(const SpecimenDescription& description, const FitOptions& options);
 
 // Loads every file first (bad input throws SpecimenYamlError / TrialFileError
 // / std::invalid_argument before any fit starts), then runs the batch.

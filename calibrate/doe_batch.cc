@@ -52,6 +52,8 @@ DoeBatchSummary RunDoeBatch(const std::vector<std::string>& files, const DoeBatc
   if (!o.rig.IsValid(&error)) throw std::invalid_argument("DOE options: rig: " + error);
   std::vector<SpecimenDescription> specimens;
   for (const std::string& f : files) specimens.push_back(LoadSpecimenYaml(f));
+  // Bad data or geometry is bad input before the first design runs.
+  for (const SpecimenDescription& d : specimens) CheckSpecimenInputs(d);
   MakeDirectories(o.out_dir);
   RemoveOrphanedTemporaries(o.out_dir);
   DoeBatchSummary summary;

@@ -212,11 +212,14 @@ const char kUsage[] =
     "      profile's initial force after iDisp, before the profile (default 8;\n"
     "      0: the thesis's sequence, the profile right after iDisp).\n"
     "  --effect SPEC (simulate, calibrate, doe, diagnose; repeatable): an unmodelled effect\n"
-    "      switched on in the model (docs/effects.md), SPEC = NAME or\n"
+    "      switched on in the model (docs/effects.md), SPEC =\n"
     "      NAME:KEY=VALUE,... with the keys of a truth file, units in the key:\n"
     "      viscoelastic_relaxation:stiffness_ratio=0.3,relaxation_time_s=2,\n"
     "      grip_slip:slip_force_N=20,slip_damping_N_s_per_m=1e5,\n"
-    "      tester_control_error:time_constant_s=0.45,dead_time_s=0.\n"
+    "      tester_control_error:time_constant_s=0.45,dead_time_s=0. Keys not\n"
+    "      given take their defaults; a SPEC that leaves the effect doing nothing\n"
+    "      (no stiffness_ratio, no time_constant_s or dead_time_s, no\n"
+    "      slip_force_N) is bad input.\n"
     "  help     this text (also: tessera <command> --help)\n";
 
 struct SimulateArgs {
@@ -337,8 +340,14 @@ int RunSimulate(const SimulateArgs& args) {
   std::vector<SpecimenDescription> descriptions;
   for (const std::string& path : args.specimens) descriptions.push_back(LoadSpecimenYaml(path));
   std::map<const TrialDescription*, MeasuredTrial> measured_trials;
+  // The geometry too (segmentation, v-block): a specimen it rejects is bad
+  // input before any other specimen's outputs are written.
+  std::vector<PreparedSpecimen> prepared_specimens;
+  prepared_specimens.reserve(descriptions.size());
+  bool any_found = args.trial.empty();
   for (const SpecimenDescription& d : descriptions) {
     ChooseParameterSet(d, args.params);
+    prepared_specimens.push_back(PrepareSpecimen(d));
     bool found = args.trial.empty();
     for (const TrialDescription& t : d.trials) {
       if (!args.trial.empty() && t.name != args.trial) continue;
@@ -347,11 +356,14 @@ int RunSimulate(const SimulateArgs& args) {
       MeasuredTrial m = LoadMeasuredTrial(*t.data);
       if (!m.trial.summary.ok())
         throw std::invalid_argument(t.data->file + ": " + m.trial.summary.message);
+      if (t.data->drive_with_measured_load) MeasuredLoadProfile(m);  // throws what the run would
       measured_trials.emplace(&t, std::move(m));
     }
     if (!found && descriptions.size() == 1)
       throw std::invalid_argument(d.source_file + ": no trial '" + args.trial + "'");
+    any_found = any_found || found;
   }
+  if (!any_found) throw std::invalid_argument("simulate: no specimen has a trial '" + args.trial + "'");
   // Every trial writes DIR/<trial>.csv, .json (and .poses.json).
   {
     OutputPlan plan(args.out);
@@ -375,8 +387,9 @@ int RunSimulate(const SimulateArgs& args) {
   options.fold_contact_friction = args.fold_friction;
   options.effects = args.effects;
   int failures = 0, runs = 0;
-  for (const SpecimenDescription& d : descriptions) {
-    const PreparedSpecimen prepared = PrepareSpecimen(d);
+  for (size_t k = 0; k < descriptions.size(); ++k) {
+    const SpecimenDescription& d = descriptions[k];
+    const PreparedSpecimen& prepared = prepared_specimens[k];
     const ParameterSet initial = SelectParameterSet(d, "initial");
     const ParameterSetFile chosen = ChooseParameterSet(d, args.params);
     const AlignmentSummary aligned = AlignInVBlock(prepared.rig, initial.tissue, options);

@@ -10,6 +10,7 @@
 #include <iterator>
 #include <stdexcept>
 
+#include <fcntl.h>
 #include <unistd.h>
 
 namespace tessera {
@@ -54,17 +55,29 @@ int RemoveOrphanedTemporaries(const std::string& dir) {
 
 void WriteFileAtomically(const std::string& path, const std::string& contents) {
   const std::string tmp = AtomicTemporaryPath(path);
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot open for writing");
-    out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
-    out.flush();
-    if (!out) {
-      // A full disk, say: no partial temporary is left behind either.
-      out.close();
-      std::remove(tmp.c_str());
-      throw std::runtime_error(path + ": write failed");
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error(path + ": cannot open for writing");
+  // The bytes, then fsync: the rename below must not reach the disk before
+  // the data it names (a power cut would leave an empty file under the
+  // final name on some file systems).
+  const char* p = contents.data();
+  size_t left = contents.size();
+  bool ok = true;
+  while (left > 0 && ok) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    ok = n > 0;
+    if (ok) {
+      p += n;
+      left -= static_cast<size_t>(n);
     }
+  }
+  ok = ok && ::fsync(fd) == 0;
+  ok = ::close(fd) == 0 && ok;
+  if (!ok) {
+    // A full disk, say: no partial temporary is left behind either.
+    std::remove(tmp.c_str());
+    throw std::runtime_error(path + ": write failed");
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     std::remove(tmp.c_str());

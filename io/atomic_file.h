@@ -1,7 +1,9 @@
 #pragma once
 // Atomic output: the text is written to "<path>.tmp.<host>.<pid>" and
 // renamed over <path>, so a reader (or a batch resumed after kill -9) sees
-// either the old file or the whole new one, never a partial file.
+// either the old file or the whole new one, never a partial file. The
+// temporary is fsync'ed before the rename, so after a crash of the machine
+// too the name holds the old bytes or the new ones.
 #include <string>
 
 namespace tessera {

@@ -5,6 +5,7 @@
 
 #include "engine/parametric_meniscus.h"
 #include "io/stl_reader.h"
+#include "io/trial_data.h"
 
 namespace tessera {
 
@@ -55,6 +56,15 @@ ParameterSet SelectParameterSet(const SpecimenDescription& d, const std::string&
                                 "' (known: " + known + ")");
   }
   return it->second;
+}
+
+void CheckSpecimenInputs(const SpecimenDescription& d) {
+  for (const TrialDescription& t : d.trials)
+    if (t.data) {
+      const MeasuredTrial m = LoadMeasuredTrial(*t.data);
+      if (!m.trial.summary.ok()) throw std::invalid_argument(t.data->file + ": " + m.trial.summary.message);
+    }
+  PrepareSpecimen(d);
 }
 
 }  // namespace tessera

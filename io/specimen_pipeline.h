@@ -23,6 +23,13 @@ struct PreparedSpecimen {
 // file: StlFileError), with the specimen's file name in the message.
 PreparedSpecimen PrepareSpecimen(const SpecimenDescription& description);
 
+// Everything a batch's run of the specimen would reject as bad input,
+// checked before any run starts: every trial's data read and preprocessed
+// (a trigger that never fires included) and the geometry built
+// (PrepareSpecimen). @throws std::invalid_argument (TrialFileError for a
+// bad data file) naming the file.
+void CheckSpecimenInputs(const SpecimenDescription& description);
+
 // The named parameter set of the specimen, or, when `name` is a path to a
 // YAML file, the set it holds. @throws std::invalid_argument when unknown.
 ParameterSet SelectParameterSet(const SpecimenDescription& description,

@@ -307,8 +307,8 @@ TrialDataDescription ReadTrialData(const Context& c, const MapReader& trial) {
   }
   if (r.Has("columns")) {
     const MapReader col(c, r.Value("columns"), r.KeyMark("columns"), r.PathOf("columns"),
-                        {"time", "time_unit", "displacement", "displacement_unit", "load", "load_unit",
-                         "command", "command_unit"});
+                        {"time", "time_unit", "displacement", "displacement_unit", "displacement_sign",
+                         "load", "load_unit", "load_sign", "command", "command_unit"});
     auto str = [&](const char* k, std::string* v) {
       if (col.Has(k)) *v = col.String(k);
     };
@@ -321,6 +321,14 @@ TrialDataDescription ReadTrialData(const Context& c, const MapReader& trial) {
     unit("displacement_unit", {"mm", "m", "um"}, &d.displacement_unit);
     str("load", &d.load_column);
     unit("load_unit", {"N", "kN", "lbf"}, &d.load_unit);
+    auto sign = [&](const char* k, double* v) {
+      if (!col.Has(k)) return;
+      const int x = col.Integer(k, 1, -1, 1);
+      if (x == 0) col.OutOfRange(k, "must be 1 or -1, got 0");
+      *v = x;
+    };
+    sign("displacement_sign", &d.displacement_sign);
+    sign("load_sign", &d.load_sign);
     str("command", &d.command_column);
     unit("command_unit", {"N", "kN", "lbf", "mm", "m", "um"}, &d.command_unit);
     if (!d.command_column.empty() && d.command_unit.empty())

@@ -34,11 +34,17 @@ struct Reader {
     const bool null = m.is_null() || m.line < 0;
     throw SpecimenYamlError(file, null ? 1 : m.line + 1, null ? 1 : m.column + 1, key, what);
   }
+  // A mapping's key: a plain scalar (a key that is a list or a mapping,
+  // `[x]: 1`, is an error at it, not yaml-cpp's "bad conversion").
+  std::string Key(const YAML::Node& key, const std::string& path) const {
+    if (!key.IsScalar()) Fail(key, path.empty() ? "(root)" : path, "wrong type: a key must be a plain name");
+    return key.Scalar();
+  }
   void CheckKeys(const YAML::Node& map, const std::string& path,
                  const std::set<std::string>& allowed) const {
     if (!map.IsMap()) Fail(map, path, "wrong type: expected a mapping");
     for (auto it = map.begin(); it != map.end(); ++it) {
-      const std::string k = it->first.as<std::string>();
+      const std::string k = Key(it->first, path);
       if (!allowed.count(k)) Fail(it->first, path.empty() ? k : path + "." + k, "unknown key");
     }
   }
@@ -91,9 +97,8 @@ TruthDescription LoadTruthYaml(const std::string& path) {
   if (root["parameter_set"]) t.parameter_set = r.String(root, "parameter_set", "");
   if (root["seed"]) {
     const YAML::Node n = root["seed"];
-    unsigned long long v;
-    if (!n.IsScalar() || !YAML::convert<unsigned long long>::decode(n, v))
-      r.Fail(n, "seed", "wrong type: expected a non-negative integer");
+    unsigned long long v = 0;
+    if (!DecodeDecimalInteger(n, &v)) r.Fail(n, "seed", "wrong type: expected a non-negative integer");
     t.seed = v;
   }
   t.time_step = r.Number(root, "time_step_s", "", t.time_step, RigOptions::kMinTimeStep, false,
@@ -105,7 +110,12 @@ TruthDescription LoadTruthYaml(const std::string& path) {
   }
   if (const YAML::Node n = root["trials"]) {
     if (!n.IsSequence()) r.Fail(n, "trials", "wrong type: expected a list of trial names");
-    for (const YAML::Node& item : n) t.trials.push_back(item.as<std::string>());
+    for (size_t i = 0; i < n.size(); ++i) {
+      const YAML::Node item = n[i];
+      if (!item.IsScalar() || item.Scalar().empty())
+        r.Fail(item, "trials[" + std::to_string(i) + "]", "wrong type: expected a trial name");
+      t.trials.push_back(item.Scalar());
+    }
   }
   if (const YAML::Node n = root["recording"]) {
     r.CheckKeys(n, "recording", {"sample_rate_Hz", "pre_s", "post_s", "takeup_mm", "takeup_s"});
@@ -138,14 +148,14 @@ TruthDescription LoadTruthYaml(const std::string& path) {
       const std::string p = "effects[" + std::to_string(i) + "]";
       if (!item.IsMap() || item.size() != 1) r.Fail(item, p, "expected one mapping 'name: {parameters}'");
       EffectEntry e;
-      e.name = item.begin()->first.as<std::string>();
+      e.name = r.Key(item.begin()->first, p);
       const YAML::Node params = item.begin()->second;
       if (!params.IsNull()) {
         if (!params.IsMap()) r.Fail(params, p + "." + e.name, "wrong type: expected a mapping");
         for (auto it = params.begin(); it != params.end(); ++it) {
-          std::string key = it->first.as<std::string>();
+          std::string key = r.Key(it->first, p + "." + e.name);
           double v;
-          if (!YAML::convert<double>::decode(it->second, v))
+          if (!it->second.IsScalar() || IsStringScalar(it->second) || !YAML::convert<double>::decode(it->second, v))
             r.Fail(it->second, p + "." + e.name + "." + key, "wrong type: expected a number");
           // Keys carry units (time_constant_s; dimensionless ones bare,
           // stiffness_ratio), all SI already: the catalogue's key table.

@@ -71,21 +71,50 @@ std::string Trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
-std::vector<std::string> SplitCells(const std::string& line, char delim) {
-  std::vector<std::string> cells;
-  std::string cell;
-  std::size_t start = 0;
+// A row's cells: split at the delimiters outside double quotes; a cell
+// that starts with a quote (after blanks) runs to its closing quote, with ""
+// inside for a literal quote, so "time, s" or "0,5" is one cell. Cells are
+// trimmed of blanks, inside their quotes too. False for a quote left open.
+bool SplitCells(const std::string& line, char delim, std::vector<std::string>* cells) {
+  cells->clear();
+  std::size_t i = 0;
+  const std::size_t n = line.size();
+  auto is_blank = [](char ch) { return ch == ' ' || ch == '\t' || ch == '\r' || ch == '\n'; };
   while (true) {
-    const auto pos = line.find(delim, start);
-    cell = Trim(line.substr(start, pos == std::string::npos ? std::string::npos : pos - start));
-    if (cell.size() >= 2 && cell.front() == '"' && cell.back() == '"') {
-      cell = Trim(cell.substr(1, cell.size() - 2));
+    std::size_t j = i;
+    while (j < n && line[j] != delim && is_blank(line[j])) ++j;
+    std::string cell;
+    if (j < n && line[j] == '"') {
+      // Quoted: up to the closing quote, then blanks up to the delimiter.
+      bool closed = false;
+      for (++j; j < n; ++j) {
+        if (line[j] != '"') {
+          cell += line[j];
+        } else if (j + 1 < n && line[j + 1] == '"') {
+          cell += '"';
+          ++j;
+        } else {
+          closed = true;
+          ++j;
+          break;
+        }
+      }
+      if (!closed) return false;
+      std::string rest;
+      while (j < n && line[j] != delim) rest += line[j++];
+      cell = Trim(cell);
+      // Text after the closing quote belongs to the cell (as before quotes
+      // were split on): "a"b reads as the cell 'a"b' would, kept visible.
+      if (!Trim(rest).empty()) cell = Trim(line.substr(i, j - i));
+    } else {
+      while (j < n && line[j] != delim) ++j;
+      cell = Trim(line.substr(i, j - i));
     }
-    cells.push_back(cell);
-    if (pos == std::string::npos) break;
-    start = pos + 1;
+    cells->push_back(cell);
+    if (j >= n) break;
+    i = j + 1;  // past the delimiter
   }
-  return cells;
+  return true;
 }
 
 std::string Message(const std::string& file, std::size_t row, std::size_t line,
@@ -109,7 +138,10 @@ std::errc ParseCell(const std::string& cell, char decimal, double* v) {
   const std::string& number = decimal == ',' ? dotted : cell;
   const char* first = number.data();
   const char* last = number.data() + number.size();
-  if (first != last && *first == '+') ++first;
+  if (first != last && *first == '+') {
+    ++first;
+    if (first != last && (*first == '+' || *first == '-')) return std::errc::invalid_argument;  // "+-1"
+  }
   const auto res = std::from_chars(first, last, *v);
   if (res.ec != std::errc()) return res.ec;
   return res.ptr == last ? std::errc() : std::errc::invalid_argument;
@@ -174,7 +206,8 @@ TrialCsv ParseTrialCsv(std::istream& in, const std::string& name, const TrialCol
       continue;
     }
     header_line = line_no;
-    result.header = SplitCells(line, columns.delimiter);
+    if (!SplitCells(line, columns.delimiter, &result.header))
+      throw TrialFileError(name, 1, header_line, columns.time, "a double quote left open in the header");
     break;
   }
   if (header_line == 0) {
@@ -209,6 +242,12 @@ TrialCsv ParseTrialCsv(std::istream& in, const std::string& name, const TrialCol
       throw TrialFileError(name, 1, header_line, s.name, "column name appears more than once");
     }
     s.index = static_cast<std::size_t>(it - result.header.begin());
+    // One column for two quantities (e.g. load and displacement both
+    // 'displacement_mm') is a mistake in the column mapping.
+    for (std::size_t q = 0; q < k; ++q)
+      if (sel[q].index == s.index)
+        throw TrialFileError(name, 1, header_line, s.name,
+                             "column selected for both " + sel[q].quantity + " and " + s.quantity);
   }
 
   // Data rows.
@@ -222,7 +261,12 @@ TrialCsv ParseTrialCsv(std::istream& in, const std::string& name, const TrialCol
       throw TrialFileError(name, row, line_no, sel[0].name,
                            "comment line after the header (comments must precede it)");
     }
-    const std::vector<std::string> cells = SplitCells(line, columns.delimiter);
+    std::vector<std::string> cells;
+    if (!SplitCells(line, columns.delimiter, &cells))
+      throw TrialFileError(name, row, line_no, sel[0].name, "a double quote left open in the row");
+    // A row of empty cells only (",,,": spreadsheets end exports so) is a
+    // blank line.
+    if (std::all_of(cells.begin(), cells.end(), [](const std::string& c) { return c.empty(); })) continue;
     for (std::size_t c = result.header.size(); c < cells.size(); ++c) {
       if (!cells[c].empty()) {
         throw TrialFileError(name, row, line_no, "#" + std::to_string(c + 1),

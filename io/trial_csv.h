@@ -9,13 +9,16 @@
 //     files carry '# synthetic: true' there); returned as metadata lines with
 //     the '#' and one following space removed;
 //   - a header row naming the columns (row 1), delimiter ',' by default (';'
-//     and tab too); cells may be wrapped in double quotes and are trimmed of
-//     blanks; CRLF is fine;
+//     and tab too); cells may be wrapped in double quotes, which may hold
+//     the delimiter ("time, s"; "" inside is a literal quote), and are
+//     trimmed of blanks; CRLF is fine;
 //   - numbers with the decimal point '.' by default, or a decimal comma
 //     (decimal ',', with a delimiter other than ','), as European exports
 //     write them;
-//   - one row per sample (rows 2, 3, ...); blank lines are skipped but still
-//     counted, so "row k" is the k-th line from the header on;
+//   - one row per sample (rows 2, 3, ...); blank lines and rows of empty
+//     cells only (",,,") are skipped but still counted, so "row k" is the
+//     k-th line from the header on;
+//   - each quantity its own column (one column for two is an error);
 //   - '#' lines after the header are errors (no silent data skipping).
 // Columns are chosen by name with TrialColumns; other columns are ignored.
 //

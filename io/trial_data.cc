@@ -21,7 +21,11 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
   columns.delimiter = d.delimiter;
   columns.decimal = d.decimal;
   columns.preamble_lines = static_cast<std::size_t>(d.preamble_lines);
-  const TrialCsv csv = ReadTrialCsv(d.file, columns);
+  TrialCsv csv = ReadTrialCsv(d.file, columns);
+  if (!(d.displacement_sign == 1.0 || d.displacement_sign == -1.0) || !(d.load_sign == 1.0 || d.load_sign == -1.0))
+    throw std::invalid_argument(d.file + ": columns.displacement_sign and load_sign must be 1 or -1");
+  for (double& x : csv.trial.displacement_m) x *= d.displacement_sign;
+  for (double& f : csv.trial.load_N) f *= d.load_sign;
   PreprocessingOptions o;
   o.filter_enabled = d.filter;
   o.cutoff_hz = d.cutoff;
@@ -43,6 +47,31 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
                                 e.what());
   }
   m.compare_from = d.skip_after_trigger;
+  if (m.trial.summary.ok()) {
+    // What the preprocessing kept must leave samples to compare: a window
+    // or skip that leaves none would score any model as a perfect fit.
+    const std::vector<double>& t = m.trial.time_s;
+    if (t.size() < 2)
+      throw std::invalid_argument(d.file + ": preprocessing.window_s (" + std::to_string(d.window) +
+                                  " s) keeps fewer than 2 samples");
+    if (!(t.back() >= m.compare_from - 1e-12))
+      throw std::invalid_argument(d.file + ": preprocessing.skip_after_trigger_s (" +
+                                  std::to_string(d.skip_after_trigger) +
+                                  " s) leaves no sample to compare (the kept data span " +
+                                  std::to_string(t.back()) + " s)");
+    // The load must push the way the model's does (positive in the loading
+    // direction, io/trial_preprocessing.h). An export whose load is signed
+    // the other way (tension negative) drives the model backwards, so the
+    // run fails on a lost contact; say so here, with the column.
+    double max_load = -INFINITY;
+    for (double f : m.trial.load_N) max_load = std::max(max_load, f);
+    if (!(max_load > 0.0))
+      throw std::invalid_argument(d.file + ": column '" + d.load_column +
+                                  "': the load is never positive after preprocessing (max " +
+                                  std::to_string(max_load) +
+                                  " N); the model needs it positive in the loading direction "
+                                  "(an export that signs it the other way: columns.load_sign: -1)");
+  }
   return m;
 }
 
@@ -104,7 +133,9 @@ ErrorMeasures CompareWithMeasured(const TrialSeries& sim, const MeasuredTrial& m
     e.max_simulated = std::max(e.max_simulated, s);
   }
   e.samples = static_cast<int>(e.time.size());
-  if (e.samples > 0) e.rmse = std::sqrt(sum / e.samples);
+  // No compared sample: no error measure (LoadMeasuredTrial rejects data
+  // that leave none; a run that ended early may).
+  e.rmse = e.samples > 0 ? std::sqrt(sum / e.samples) : NAN;
   e.nrms = e.max_measured > 0.0 ? e.rmse / e.max_measured : NAN;
   return e;
 }

@@ -1,5 +1,7 @@
 #include "io/yaml_file.h"
 
+#include <charconv>
+
 #include <filesystem>
 #include <fstream>
 #include <ios>
@@ -106,5 +108,30 @@ YAML::Node LoadYamlFile(const std::string& path) {
 bool IsStringScalar(const YAML::Node& n) {
   return n.IsScalar() && (n.Tag() == "!" || n.Tag() == "tag:yaml.org,2002:str");
 }
+
+namespace {
+
+template <typename Int>
+bool DecodeDecimal(const YAML::Node& n, Int* v) {
+  if (!n.IsScalar() || IsStringScalar(n)) return false;
+  const std::string& text = n.Scalar();
+  const char* first = text.data();
+  const char* last = text.data() + text.size();
+  if (first != last && *first == '+') {
+    ++first;
+    if (first != last && (*first == '+' || *first == '-')) return false;
+  }
+  if (first == last) return false;
+  Int x = 0;
+  const auto res = std::from_chars(first, last, x, 10);
+  if (res.ec != std::errc() || res.ptr != last) return false;
+  *v = x;
+  return true;
+}
+
+}  // namespace
+
+bool DecodeDecimalInteger(const YAML::Node& n, long long* v) { return DecodeDecimal(n, v); }
+bool DecodeDecimalInteger(const YAML::Node& n, unsigned long long* v) { return DecodeDecimal(n, v); }
 
 }  // namespace tessera

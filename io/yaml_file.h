@@ -26,4 +26,12 @@ std::vector<YAML::Node> LoadAllDocuments(const std::string& text);
 // number or a truth value, whatever its text.
 bool IsStringScalar(const YAML::Node& n);
 
+// An integer scalar read in base 10 (YAML 1.2's core schema: an optional
+// sign and digits, so 0100 is one hundred; yaml-cpp's own conversion reads
+// it as octal 64, and 0x10 as hex): false for anything else, a string
+// scalar (quoted or !!str) or a value outside long long.
+bool DecodeDecimalInteger(const YAML::Node& n, long long* v);
+// The same for a non-negative one up to 2^64 - 1 (a seed): no sign but '+'.
+bool DecodeDecimalInteger(const YAML::Node& n, unsigned long long* v);
+
 }  // namespace tessera

@@ -138,14 +138,14 @@ class MapReader {
   int Integer(const std::string& k, int def, int lo, int hi) const {
     if (!Has(k)) return def;
     const YAML::Node n = Value(k);
-    int v = 0;
-    if (!n.IsScalar() || IsStringScalar(n) || !YAML::convert<int>::decode(n, v)) {
+    long long v = 0;
+    if (!DecodeDecimalInteger(n, &v)) {
       Fail(c_, ValueMark(k), PathOf(k), "wrong type: expected an integer, got " + DescribeNode(n));
     }
     if (v < lo || v > hi) {
       OutOfRange(k, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(v));
     }
-    return v;
+    return static_cast<int>(v);
   }
 
   bool Bool(const std::string& k, bool def) const {

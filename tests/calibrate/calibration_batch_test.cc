@@ -107,6 +107,57 @@ TEST_F(CalibrationBatchTest, WritesResultsResumesAndRefitsOnForce) {
             std::string::npos);
 }
 
+// A resumed batch keeps a finished fit only while it was made from the same
+// inputs (fit.json's inputs_fingerprint): a changed specimen file, data file
+// or fit option refits the specimen; a fit.json without a fingerprint
+// (written before them) is kept.
+TEST_F(CalibrationBatchTest, AResumedBatchRefitsASpecimenWhoseInputsChanged) {
+  ASSERT_EQ(RunCalibrationBatch(files_, options_).fitted, 1);
+  const fs::path fit_json = root_ / "out" / "a" / "fit.json";
+  const std::string first = YAML::LoadFile(fit_json.string())["inputs_fingerprint"].as<std::string>();
+  EXPECT_EQ(first, InputsFingerprint(LoadSpecimenYaml(files_[0]), options_.fit));
+  EXPECT_EQ(first.rfind("fnv1a64:", 0), 0u);
+  EXPECT_EQ(first.size(), 8u + 16u);
+  // Unchanged: skipped.
+  BatchSummary s = RunCalibrationBatch(files_, options_);
+  EXPECT_EQ(s.fitted, 0);
+  EXPECT_EQ(s.refitted_stale, 0);
+  // A fit option changed: fitted again, with the new fingerprint.
+  options_.fit.max_iterations = 3;
+  s = RunCalibrationBatch(files_, options_);
+  EXPECT_EQ(s.fitted, 1);
+  EXPECT_EQ(s.refitted_stale, 1);
+  const std::string second = YAML::LoadFile(fit_json.string())["inputs_fingerprint"].as<std::string>();
+  EXPECT_NE(second, first);
+  // The data file changed (one more digit in its last row's load): again.
+  const std::string data = LoadSpecimenYaml(files_[0]).trials[0].data->file;
+  std::string text = ReadFileText(data);
+  const size_t last_digit = text.find_last_of("0123456789");
+  ASSERT_NE(last_digit, std::string::npos);
+  text.insert(last_digit + 1, "1");
+  std::ofstream(data) << text;
+  s = RunCalibrationBatch(files_, options_);
+  EXPECT_EQ(s.refitted_stale, 1);
+  // The specimen file changed (a comment): again.
+  std::ofstream(files_[0], std::ios::app) << "# edited\n";
+  s = RunCalibrationBatch(files_, options_);
+  EXPECT_EQ(s.refitted_stale, 1);
+  EXPECT_EQ(s.fitted, 1);
+  // A fit.json without the key is a finished fit of unknown inputs: kept.
+  std::string json = ReadFileText(fit_json.string());
+  const size_t key = json.find("\"inputs_fingerprint\"");
+  ASSERT_NE(key, std::string::npos);
+  const size_t value_open = json.find('"', json.find(':', key));
+  const size_t value_close = json.find('"', value_open + 1);
+  json.replace(key, value_close + 1 - key, "\"no_fingerprint\": 0");
+  ASSERT_NO_THROW(YAML::Load(json)) << json.substr(key, 80);
+  std::ofstream(fit_json) << json;
+  options_.fit.max_iterations = 2;
+  s = RunCalibrationBatch(files_, options_);
+  EXPECT_EQ(s.fitted, 0);
+  EXPECT_EQ(s.skipped, 2);
+}
+
 // The curves at the optimum (DIR/<specimen>/trials/, what `tessera report`
 // draws) are the curves the fit scored: the trial's RMSE in the export
 // equals fit.json's, and the RMS of the CSV's residual column is that RMSE.
@@ -271,6 +322,28 @@ trials:
   EXPECT_EQ(s.failed_specimens[0], "bad-start");
   EXPECT_TRUE(fs::exists(root_ / "out" / "bad-start" / "error.txt"));
   EXPECT_FALSE(fs::exists(root_ / "out" / "bad-start" / "fit.json"));
+  EXPECT_TRUE(fs::exists(root_ / "out" / "a" / "fit.json"));
+}
+
+// A specimen whose folder cannot be made (a file stands in its place) fails
+// on its own, and so does writing its error.txt there: the batch reports
+// both and the other specimen finishes (two jobs: an exception escaping a
+// worker thread would end the process).
+TEST_F(CalibrationBatchTest, ASpecimenWhoseFolderCannotBeWrittenFailsAloneEvenWithoutItsErrorFile) {
+  std::ofstream(root_ / "s" / "b.yaml") << ReadFileText(files_[0]).replace(
+      ReadFileText(files_[0]).find("specimen: a"), 11, "specimen: b");
+  files_.push_back((root_ / "s" / "b.yaml").string());
+  fs::create_directories(root_ / "out");
+  std::ofstream(root_ / "out" / "b") << "not a folder\n";
+  options_.jobs = 2;
+  const BatchSummary s = RunCalibrationBatch(files_, options_);
+  EXPECT_EQ(s.fitted, 1);
+  EXPECT_EQ(s.failed, 1);
+  ASSERT_EQ(s.failed_specimens.size(), 1u);
+  EXPECT_EQ(s.failed_specimens[0], "b");
+  bool said = false;
+  for (const std::string& m : s.messages) said = said || m.find("error.txt was not written") != std::string::npos;
+  EXPECT_TRUE(said);
   EXPECT_TRUE(fs::exists(root_ / "out" / "a" / "fit.json"));
 }
 

@@ -340,7 +340,7 @@ TEST(CliTest, EffectsSwitchedOnInTheModelAreRecordedAndBadOnesAreBadInput) {
         "simulate " + good + " --out " + NoOut() + " --effect viscoelastic_relaxation:relaxation_time=2",
         "simulate " + good + " --out " + NoOut() + " --effect viscoelastic_relaxation:relaxation_time_s=0",
         "simulate " + good + " --out " + NoOut() + " --effect viscoelastic_relaxation:stiffness_ratio=x",
-        "simulate " + good + " --out " + NoOut() + " --effect viscoelastic_relaxation --effect viscoelastic_relaxation",
+        "simulate " + good + " --out " + NoOut() + " --effect viscoelastic_relaxation:stiffness_ratio=0.3 --effect viscoelastic_relaxation:stiffness_ratio=0.3",
         "calibrate " + good + " --out " + NoOut() + " --effect nosuch",
         "calibrate " + good + " --out " + NoOut() + " --jacobian tangent --effect viscoelastic_relaxation:stiffness_ratio=0.3",
         "doe " + good + " --out " + NoOut() + " --effect tester_control_error:tau_s=1"}) {
@@ -571,6 +571,111 @@ TEST(CliTest, ATestersExportWithAPreambleSemicolonsAndDecimalCommasReadsAsTheSam
   EXPECT_EQ(c.status, 2) << c.output;
   EXPECT_NE(c.output.find("key 'trials[0].data.format.decimal': out of range"), std::string::npos) << c.output;
   ExpectNothingWritten("format: {decimal: ','}");
+}
+
+// An export that signs load and displacement the other way (tension
+// negative) reads as the same data with columns.load_sign and
+// displacement_sign -1; without them the load is never positive, which is
+// bad input naming the column and the key, not a failed run.
+TEST(CliTest, AnExportSignedTheOtherWayReadsWithTheSignKeys) {
+  const auto dir = ScratchFolder() / "signs";
+  WriteRampRecording(dir);
+  {
+    std::ofstream neg(dir / "data" / "neg.csv");
+    neg << "time_s,displacement_mm,load_N\n";
+    for (int i = 0; i <= 50; ++i) neg << 0.01 * i << ",-0," << -(0.1 + 10.0 * 0.01 * i) << "\n";
+  }
+  const std::string plain = RampSpecimenYaml("{trim: false}");
+  auto with_data = [&](const std::string& data) {
+    std::string y = plain;
+    const std::string file = "data: {file: data/t.csv,";
+    return y.replace(y.find(file), file.size(), "data: {file: data/neg.csv, " + data);
+  };
+  std::ofstream(dir / "plain.yaml") << plain;
+  std::ofstream(dir / "signed.yaml") << with_data("columns: {load_sign: -1, displacement_sign: -1},");
+  std::ofstream(dir / "unsigned.yaml") << with_data("");
+  std::ofstream(dir / "zero.yaml") << with_data("columns: {load_sign: 0},");
+  const CliRun a = Tessera("simulate " + (dir / "plain.yaml").string() + " --out " + (dir / "a").string());
+  const CliRun b = Tessera("simulate " + (dir / "signed.yaml").string() + " --out " + (dir / "b").string());
+  ASSERT_EQ(a.status, 0) << a.output;
+  ASSERT_EQ(b.status, 0) << b.output;
+  EXPECT_EQ(ReadText(dir / "a" / "t.csv"), ReadText(dir / "b" / "t.csv"));
+  const CliRun c = Tessera("simulate " + (dir / "unsigned.yaml").string() + " --out " + NoOut());
+  EXPECT_EQ(c.status, 2) << c.output;
+  EXPECT_NE(c.output.find("neg.csv: column 'load_N': the load is never positive"), std::string::npos) << c.output;
+  EXPECT_NE(c.output.find("columns.load_sign: -1"), std::string::npos) << c.output;
+  ExpectNothingWritten("unsigned");
+  const CliRun z = Tessera("simulate " + (dir / "zero.yaml").string() + " --out " + NoOut());
+  EXPECT_EQ(z.status, 2) << z.output;
+  EXPECT_NE(z.output.find("key 'trials[0].data.columns.load_sign': out of range"), std::string::npos) << z.output;
+  ExpectNothingWritten("load_sign: 0");
+}
+
+// Everything simulate rejects is rejected before any output is written:
+// a --trial no specimen has (also among several), a second specimen whose
+// geometry cannot be built, a second trial whose preprocessing keeps no
+// sample.
+TEST(CliTest, SimulateRejectsBadInputOfAnySpecimenBeforeWritingAnything) {
+  const auto dir = ScratchFolder() / "upfront";
+  WriteRampRecording(dir);
+  const std::string good = RampSpecimenYaml("{trim: false}");
+  std::string other = good;
+  other.replace(other.find("specimen: cli"), 13, "specimen: two");
+  other.replace(other.find("- name: t\n"), 10, "- name: u\n");
+  std::string coarse = other;
+  coarse.replace(coarse.find("cell_angle_deg: 30"), 18, "cell_angle_deg: 90");
+  std::string empty_window = good;
+  empty_window.replace(empty_window.find("{trim: false}"), 13, "{trim: false, skip_after_trigger_s: 30}");
+  std::ofstream(dir / "a.yaml") << good;
+  std::ofstream(dir / "b.yaml") << other;
+  std::ofstream(dir / "coarse.yaml") << coarse;
+  std::ofstream(dir / "late.yaml") << empty_window;
+  const std::string a = (dir / "a.yaml").string(), b = (dir / "b.yaml").string();
+  const CliRun none = Tessera("simulate " + a + " " + b + " --trial nosuch --out " + NoOut());
+  EXPECT_EQ(none.status, 2) << none.output;
+  EXPECT_NE(none.output.find("no specimen has a trial 'nosuch'"), std::string::npos) << none.output;
+  ExpectNothingWritten("--trial nosuch");
+  const CliRun geometry = Tessera("simulate " + a + " " + (dir / "coarse.yaml").string() + " --out " + NoOut());
+  EXPECT_EQ(geometry.status, 2) << geometry.output;
+  ExpectNothingWritten("cell_angle_deg: 90");
+  const CliRun window = Tessera("simulate " + b + " " + (dir / "late.yaml").string() + " --out " + NoOut());
+  EXPECT_EQ(window.status, 2) << window.output;
+  EXPECT_NE(window.output.find("preprocessing.skip_after_trigger_s"), std::string::npos) << window.output;
+  ExpectNothingWritten("skip_after_trigger_s: 30");
+  // The trial among several specimens: one written.
+  const CliRun one = Tessera("simulate " + a + " " + b + " --trial u --out " + (dir / "o").string());
+  EXPECT_EQ(one.status, 0) << one.output;
+  EXPECT_TRUE(std::filesystem::exists(dir / "o" / "u.csv"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "o" / "t.csv"));
+}
+
+// calibrate and doe: a specimen whose geometry cannot be built, or whose
+// data cannot be read, is bad input (exit 2) before any fit or design runs,
+// not a failed specimen (exit 1).
+TEST(CliTest, CalibrateAndDoeRejectBadGeometryAndDataAsBadInput) {
+  const auto dir = ScratchFolder() / "batchinput";
+  WriteRampRecording(dir);
+  std::string fit = RampSpecimenYaml("{trim: false}");
+  fit.replace(fit.find("role: validate"), 14, "role: fit");
+  std::string coarse = fit;
+  coarse.replace(coarse.find("cell_angle_deg: 30"), 18, "cell_angle_deg: 90");
+  std::ofstream(dir / "coarse.yaml") << coarse;
+  {
+    std::ofstream back(dir / "data" / "back.csv");
+    back << "time_s,displacement_mm,load_N\n0,0,1\n0.01,0,2\n0.005,0,3\n";
+  }
+  std::string backwards = fit;
+  backwards.replace(backwards.find("data/t.csv"), 10, "data/back.csv");
+  std::ofstream(dir / "back.yaml") << backwards;
+  for (const char* command : {"calibrate", "doe"}) {
+    const CliRun g = Tessera(std::string(command) + " " + (dir / "coarse.yaml").string() + " --out " + NoOut());
+    EXPECT_EQ(g.status, 2) << command << g.output;
+    ExpectNothingWritten(std::string(command) + " cell_angle_deg: 90");
+    const CliRun d = Tessera(std::string(command) + " " + (dir / "back.yaml").string() + " --out " + NoOut());
+    EXPECT_EQ(d.status, 2) << command << d.output;
+    EXPECT_NE(d.output.find("time not increasing"), std::string::npos) << command << d.output;
+    ExpectNothingWritten(std::string(command) + " backwards time");
+  }
 }
 
 TEST(CliTest, SynthesizeNeverOverwritesItsInputsOrAnotherTruthsOutputs) {

@@ -232,6 +232,38 @@ TEST(TruthYamlTest, BadEffectNamesFileLineAndKey) {
   fs::remove_all(dir);
 }
 
+// Keys that are no names, list items that are no trial names and quoted
+// numbers: errors at their line and key (they escaped as yaml-cpp's "bad
+// conversion" without the file, or were read as numbers).
+TEST(TruthYamlTest, MalformedKeysTrialsAndQuotedNumbersNameTheLineAndKey) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("tessera_truth_types_test." + std::to_string(::getpid()));
+  WriteTruth(dir, 1);
+  struct Case {
+    const char* text;
+    int line;
+    const char* key;
+  };
+  for (const Case& c : {Case{"[x]: 1\n", 4, "(root)"}, Case{"trials: [{a: 1}]\n", 4, "trials[0]"},
+                        Case{"seed: \"1000\"\n", 4, "seed"}, Case{"seed: 0x10\n", 4, "seed"},
+                        Case{"effects:\n  - tester_control_error: {time_constant_s: \"0.02\"}\n", 5,
+                             "effects[0].tester_control_error.time_constant_s"},
+                        Case{"effects:\n  - {[a]: 1}\n", 5, "effects[0]"}}) {
+    std::ofstream(dir / "bad.truth.yaml") << "schema_version: 1\ntruth: x\nspecimen: base.yaml\n" << c.text;
+    try {
+      LoadTruthYaml((dir / "bad.truth.yaml").string());
+      ADD_FAILURE() << "no exception for " << c.text;
+    } catch (const SpecimenYamlError& e) {
+      EXPECT_EQ(e.line(), c.line) << c.text << e.what();
+      EXPECT_EQ(e.key(), c.key) << c.text << e.what();
+    }
+  }
+  // A seed with leading zeros is decimal (YAML 1.2), not octal.
+  std::ofstream(dir / "ok.truth.yaml") << "schema_version: 1\ntruth: x\nspecimen: base.yaml\nseed: 0100\n";
+  EXPECT_EQ(LoadTruthYaml((dir / "ok.truth.yaml").string()).seed, 100u);
+  fs::remove_all(dir);
+}
+
 // Values the synthesis could not run (a 1e-12 s step had crashed it) or
 // would write as null (a noise of 1e300 mm), and a truth name that would
 // write outside the output folder: each an error at its line and key.

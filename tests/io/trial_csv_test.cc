@@ -324,6 +324,55 @@ TEST_F(TrialCsvFile, StructuralErrors) {
   }
 }
 
+// Spreadsheet-style exports: a quoted cell holds the delimiter ("time, s"),
+// "" is a literal quote, and a row of empty cells (",,,") is a blank line.
+TEST_F(TrialCsvFile, QuotedCellsMayHoldTheDelimiterAndEmptyRowsAreBlank) {
+  TrialColumns c = Elf();
+  c.time = "time, s";
+  c.displacement = "disp \"LVDT\", mm";
+  c.load = "load, N";
+  const std::string path = Write("quoted.csv",
+                                 "\"time, s\" , \"disp \"\"LVDT\"\", mm\",\"load, N\"\n"
+                                 "0,\"1.5\",2\n"
+                                 "0.01, 1.25 ,\" 3 \"\n"
+                                 ",,\n"
+                                 " , ,\n");
+  const TrialCsv t = ReadTrialCsv(path, c);
+  ASSERT_EQ(t.header.size(), 3u);
+  EXPECT_EQ(t.header[0], "time, s");
+  EXPECT_EQ(t.header[1], "disp \"LVDT\", mm");
+  ASSERT_EQ(t.trial.time_s.size(), 2u);
+  EXPECT_DOUBLE_EQ(t.trial.displacement_m[0], 1.5e-3);
+  EXPECT_DOUBLE_EQ(t.trial.displacement_m[1], 1.25e-3);
+  EXPECT_DOUBLE_EQ(t.trial.load_N[1], 3.0);
+  // A quote left open is an error naming its row.
+  ExpectError("Time,Disp,Load\n0,1,2\n0.01,\"1,2\n", 3, "Time", "double quote left open", Elf());
+  ExpectError("Time,\"Disp,Load\n0,1,2\n", 1, "Time", "double quote left open", Elf());
+}
+
+// One CSV column mapped to two quantities is a mistake in the mapping, not
+// data: the load would be the displacement.
+TEST_F(TrialCsvFile, OneColumnForTwoQuantitiesIsAnError) {
+  TrialColumns c = Elf();
+  c.load = "Disp";
+  ExpectError("Time,Disp,Load\n0,1,2\n", 1, "Disp", "selected for both displacement and load", c);
+  c = Elf();
+  c.command = "Load";
+  c.command_unit = "N";
+  ExpectError("Time,Disp,Load\n0,1,2\n", 1, "Load", "selected for both load and command", c);
+}
+
+// A leading '+' is allowed, a second sign after it is not ("+-0.01" is no
+// number, not -0.01).
+TEST_F(TrialCsvFile, ASignAfterAPlusIsNonNumeric) {
+  ExpectError("Time,Disp,Load\n0,1,2\n+-0.01,1,2\n", 3, "Time", "non-numeric cell '+-0.01'", Elf());
+  ExpectError("Time,Disp,Load\n0,++1,2\n", 2, "Disp", "non-numeric", Elf());
+  const std::string ok = Write("plus.csv", "Time,Disp,Load\n+0,+1,-2\n");
+  const TrialCsv t = ReadTrialCsv(ok, Elf());
+  EXPECT_DOUBLE_EQ(t.trial.displacement_m[0], 1e-3);
+  EXPECT_DOUBLE_EQ(t.trial.load_N[0], -2.0);
+}
+
 TEST(TrialCsvUnits, Factors) {
   EXPECT_DOUBLE_EQ(TrialUnitToSi("time", "ms"), 1e-3);
   EXPECT_DOUBLE_EQ(TrialUnitToSi("displacement", "mm"), 1e-3);

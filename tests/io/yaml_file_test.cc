@@ -6,6 +6,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 #include <unistd.h>
 
 #include "io/specimen_yaml.h"
@@ -40,6 +41,26 @@ TEST(YamlFileTest, ReadsTheDocumentAndNamesTheFileAndLineOfAFailure) {
 // What YAML and JSON leave to the reader: a key given twice (yaml-cpp would
 // hand out the first and drop the second) and a second document (ignored)
 // are errors at their line and key; a folder is not a file.
+// Integers in base 10 whatever their leading zeros (YAML 1.2's core schema;
+// yaml-cpp's own conversion read 0100 as octal 64 and 0x10 as 16), a
+// leading '+' allowed; strings, floats, hex and doubled signs are not
+// integers.
+TEST(YamlFileTest, IntegersAreDecimal) {
+  long long v = 0;
+  EXPECT_TRUE(DecodeDecimalInteger(YAML::Load("0100"), &v));
+  EXPECT_EQ(v, 100);
+  EXPECT_TRUE(DecodeDecimalInteger(YAML::Load("+7"), &v));
+  EXPECT_EQ(v, 7);
+  EXPECT_TRUE(DecodeDecimalInteger(YAML::Load("-12"), &v));
+  EXPECT_EQ(v, -12);
+  for (const char* bad : {"0x10", "1e3", "2.0", "\"5\"", "!!str 5", "+-1", "abc", "[1]", "99999999999999999999"})
+    EXPECT_FALSE(DecodeDecimalInteger(YAML::Load(bad), &v)) << bad;
+  unsigned long long u = 0;
+  EXPECT_TRUE(DecodeDecimalInteger(YAML::Load("18446744073709551615"), &u));
+  EXPECT_EQ(u, 18446744073709551615ull);
+  EXPECT_FALSE(DecodeDecimalInteger(YAML::Load("-1"), &u));
+}
+
 TEST(YamlFileTest, DuplicateKeysSecondDocumentsAndFoldersAreErrors) {
   const fs::path dir = fs::temp_directory_path() / ("tessera_yaml_file_test2." + std::to_string(::getpid()));
   fs::create_directories(dir);

@@ -1,0 +1,124 @@
+// Tests for io/trial_data.h: a measured trial as the model uses it (read,
+// signed, preprocessed, checked) and its error measures against a curve.
+#include "io/trial_data.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <unistd.h>
+
+namespace tessera {
+namespace {
+
+namespace fs = std::filesystem;
+
+class TrialDataFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("tessera_trial_data_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // 2 s at 100 Hz: displacement 1 + t mm, load 10 + 5 t N (times `sign`).
+  TrialDataDescription Ramp(double sign) {
+    const std::string path = (dir_ / "ramp.csv").string();
+    std::ofstream out(path);
+    out << "time_s,displacement_mm,load_N\n";
+    char line[96];
+    for (int i = 0; i <= 200; ++i) {
+      const double t = 0.01 * i;
+      std::snprintf(line, sizeof(line), "%.2f,%.6f,%.6f\n", t, sign * (1.0 + t), sign * (10.0 + 5.0 * t));
+      out << line;
+    }
+    TrialDataDescription d;
+    d.file = path;
+    d.filter = false;
+    d.trim = false;
+    return d;
+  }
+
+  static std::string Error(const TrialDataDescription& d) {
+    try {
+      LoadMeasuredTrial(d);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "";
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(TrialDataFile, SignsTurnAnExportSignedTheOtherWayIntoTheModelsConvention) {
+  TrialDataDescription d = Ramp(-1.0);
+  d.load_sign = -1.0;
+  d.displacement_sign = -1.0;
+  const MeasuredTrial m = LoadMeasuredTrial(d);
+  ASSERT_EQ(m.trial.time_s.size(), 201u);
+  // The file's -(1 + t) mm and -(10 + 5 t) N, each times -1.
+  EXPECT_DOUBLE_EQ(m.trial.displacement_m[100], 2e-3);
+  EXPECT_DOUBLE_EQ(m.trial.load_N[200], 20.0);
+}
+
+// A load that is never positive drives the model backwards (the run then
+// fails on a lost contact): rejected with the column and the key to set.
+TEST_F(TrialDataFile, ALoadNeverPositiveIsRejectedNamingTheColumnAndTheSignKey) {
+  const std::string e = Error(Ramp(-1.0));
+  EXPECT_NE(e.find("ramp.csv"), std::string::npos) << e;
+  EXPECT_NE(e.find("column 'load_N'"), std::string::npos) << e;
+  EXPECT_NE(e.find("columns.load_sign: -1"), std::string::npos) << e;
+  TrialDataDescription bad = Ramp(1.0);
+  bad.load_sign = 0.5;
+  EXPECT_NE(Error(bad).find("must be 1 or -1"), std::string::npos);
+}
+
+// Data that leave no sample to compare would score any model as a perfect
+// fit (RMSE 0 over 0 samples): the keys that did it are named.
+TEST_F(TrialDataFile, PreprocessingThatLeavesNothingToCompareIsRejected) {
+  TrialDataDescription d = Ramp(1.0);
+  d.skip_after_trigger = 100.0;  // the data span 2 s
+  EXPECT_NE(Error(d).find("preprocessing.skip_after_trigger_s"), std::string::npos) << Error(d);
+  d = Ramp(1.0);
+  d.trim = true;
+  d.trigger_velocity = 1e-4;  // the 1 mm/s ramp fires it at once
+  d.window = 0.001;           // less than one 10 ms step
+  EXPECT_NE(Error(d).find("preprocessing.window_s"), std::string::npos) << Error(d);
+  // At the edge: a skip of 1.99 s leaves the samples at 1.99 and 2.00 s.
+  d = Ramp(1.0);
+  d.skip_after_trigger = 1.99;
+  EXPECT_NO_THROW(LoadMeasuredTrial(d));
+}
+
+// Closed form: a simulated curve 1 um above the measured one everywhere has
+// RMSE 1 um over every compared sample; no compared sample gives NaN, not 0.
+TEST_F(TrialDataFile, ErrorMeasuresAgainstAShiftedCurveAndWithoutSamples) {
+  TrialDataDescription d = Ramp(1.0);
+  d.skip_after_trigger = 0.5;
+  const MeasuredTrial m = LoadMeasuredTrial(d);
+  TrialSeries sim;
+  for (int i = 0; i <= 40; ++i) {  // a coarser grid: the interpolation is exact on a line
+    const double t = 0.05 * i;
+    sim.time.push_back(t);
+    sim.displacement.push_back(1e-3 * (1.0 + t) + 1e-6);
+  }
+  const ErrorMeasures e = CompareWithMeasured(sim, m);
+  EXPECT_EQ(e.samples, 151);  // t = 0.50 ... 2.00 s
+  EXPECT_NEAR(e.rmse, 1e-6, 1e-12);
+  EXPECT_NEAR(e.max_measured, 3e-3, 1e-12);
+  MeasuredTrial late = m;
+  late.compare_from = 5.0;  // after the curve's end
+  const ErrorMeasures none = CompareWithMeasured(sim, late);
+  EXPECT_EQ(none.samples, 0);
+  EXPECT_TRUE(std::isnan(none.rmse));
+}
+
+}  // namespace
+}  // namespace tessera
