@@ -147,14 +147,12 @@ struct Reader {
   }
   void Read(const YAML::Node& n, const std::string& key, std::uint64_t* x) const {
     // All 64 bits, as JsonValue::Unsigned writes them (a double holds 53).
-    if (!n.IsScalar() || IsStringScalar(n)) Fail(n, key, "a non-negative integer expected");
-    try {
-      *x = n.as<std::uint64_t>();
-    } catch (const YAML::BadConversion&) {
-      Fail(n, key, "a non-negative integer expected, got '" + n.Scalar() + "'");
-    }
-    if (n.Scalar().find_first_not_of("0123456789") != std::string::npos)
-      Fail(n, key, "a non-negative integer expected, got '" + n.Scalar() + "'");
+    // In base 10 (yaml-cpp's own conversion reads 0100 as octal 64).
+    unsigned long long v = 0;
+    if (!n.IsScalar() || IsStringScalar(n) || n.Scalar().find_first_not_of("0123456789") != std::string::npos ||
+        !DecodeDecimalInteger(n, &v))
+      Fail(n, key, "a non-negative integer expected, got '" + (n.IsScalar() ? n.Scalar() : std::string("?")) + "'");
+    *x = static_cast<std::uint64_t>(v);
   }
   void Read(const YAML::Node& n, const std::string& key, bool* x) const {
     if (!n.IsScalar() || IsStringScalar(n) || (n.Scalar() != "true" && n.Scalar() != "false"))

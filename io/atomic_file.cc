@@ -55,7 +55,7 @@ int RemoveOrphanedTemporaries(const std::string& dir) {
 
 void WriteFileAtomically(const std::string& path, const std::string& contents) {
   const std::string tmp = AtomicTemporaryPath(path);
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);  // the umask decides, as for ofstream
   if (fd < 0) throw std::runtime_error(path + ": cannot open for writing");
   // The bytes, then fsync: the rename below must not reach the disk before
   // the data it names (a power cut would leave an empty file under the

@@ -1,5 +1,7 @@
 #include "io/trial_csv.h"
 
+#include <iterator>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -74,8 +76,10 @@ std::string Trim(const std::string& s) {
 // A row's cells: split at the delimiters outside double quotes; a cell
 // that starts with a quote (after blanks) runs to its closing quote, with ""
 // inside for a literal quote, so "time, s" or "0,5" is one cell. Cells are
-// trimmed of blanks, inside their quotes too. False for a quote left open.
-bool SplitCells(const std::string& line, char delim, std::vector<std::string>* cells) {
+// trimmed of blanks, inside their quotes too. A quote never closed on its
+// line is text (a lone '"' as a ditto mark): that cell is read as unquoted.
+// (A quoted cell spanning lines is not read: rows are lines.)
+void SplitCells(const std::string& line, char delim, std::vector<std::string>* cells) {
   cells->clear();
   std::size_t i = 0;
   const std::size_t n = line.size();
@@ -84,9 +88,11 @@ bool SplitCells(const std::string& line, char delim, std::vector<std::string>* c
     std::size_t j = i;
     while (j < n && line[j] != delim && is_blank(line[j])) ++j;
     std::string cell;
+    bool quoted = false;
     if (j < n && line[j] == '"') {
       // Quoted: up to the closing quote, then blanks up to the delimiter.
       bool closed = false;
+      const std::size_t open = j;
       for (++j; j < n; ++j) {
         if (line[j] != '"') {
           cell += line[j];
@@ -99,7 +105,13 @@ bool SplitCells(const std::string& line, char delim, std::vector<std::string>* c
           break;
         }
       }
-      if (!closed) return false;
+      if (!closed) {
+        j = open;  // text, not a quote: read unquoted below
+      } else {
+        quoted = true;
+      }
+    }
+    if (quoted) {
       std::string rest;
       while (j < n && line[j] != delim) rest += line[j++];
       cell = Trim(cell);
@@ -114,7 +126,6 @@ bool SplitCells(const std::string& line, char delim, std::vector<std::string>* c
     if (j >= n) break;
     i = j + 1;  // past the delimiter
   }
-  return true;
 }
 
 std::string Message(const std::string& file, std::size_t row, std::size_t line,
@@ -174,7 +185,13 @@ double TrialUnitToSi(const std::string& quantity, const std::string& unit) {
   return f;
 }
 
-TrialCsv ParseTrialCsv(std::istream& in, const std::string& name, const TrialColumns& columns) {
+TrialCsv ParseTrialCsv(std::istream& raw, const std::string& name, const TrialColumns& columns) {
+  // Lines end in LF or CRLF (the CR is trimmed with the cell), or in CR
+  // alone (classic Mac OS exports): a text without any LF has its CRs read
+  // as line ends.
+  std::string text((std::istreambuf_iterator<char>(raw)), std::istreambuf_iterator<char>());
+  if (text.find('\n') == std::string::npos) std::replace(text.begin(), text.end(), '\r', '\n');
+  std::istringstream in(text);
   if (columns.delimiter != ',' && columns.delimiter != ';' && columns.delimiter != '\t')
     throw std::invalid_argument("ParseTrialCsv: the delimiter must be ',', ';' or tab");
   if (columns.decimal != '.' && columns.decimal != ',')
@@ -206,8 +223,7 @@ TrialCsv ParseTrialCsv(std::istream& in, const std::string& name, const TrialCol
       continue;
     }
     header_line = line_no;
-    if (!SplitCells(line, columns.delimiter, &result.header))
-      throw TrialFileError(name, 1, header_line, columns.time, "a double quote left open in the header");
+    SplitCells(line, columns.delimiter, &result.header);
     break;
   }
   if (header_line == 0) {
@@ -262,8 +278,7 @@ TrialCsv ParseTrialCsv(std::istream& in, const std::string& name, const TrialCol
                            "comment line after the header (comments must precede it)");
     }
     std::vector<std::string> cells;
-    if (!SplitCells(line, columns.delimiter, &cells))
-      throw TrialFileError(name, row, line_no, sel[0].name, "a double quote left open in the row");
+    SplitCells(line, columns.delimiter, &cells);
     // A row of empty cells only (",,,": spreadsheets end exports so) is a
     // blank line.
     if (std::all_of(cells.begin(), cells.end(), [](const std::string& c) { return c.empty(); })) continue;

@@ -11,7 +11,8 @@
 //   - a header row naming the columns (row 1), delimiter ',' by default (';'
 //     and tab too); cells may be wrapped in double quotes, which may hold
 //     the delimiter ("time, s"; "" inside is a literal quote), and are
-//     trimmed of blanks; CRLF is fine;
+//     trimmed of blanks; lines may end in LF, CRLF or (a file without any
+//     LF) CR alone;
 //   - numbers with the decimal point '.' by default, or a decimal comma
 //     (decimal ',', with a delimiter other than ','), as European exports
 //     write them;

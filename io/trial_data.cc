@@ -52,20 +52,22 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
     // or skip that leaves none would score any model as a perfect fit.
     const std::vector<double>& t = m.trial.time_s;
     if (t.size() < 2)
-      throw std::invalid_argument(d.file + ": preprocessing.window_s (" + std::to_string(d.window) +
-                                  " s) keeps fewer than 2 samples");
+      throw std::invalid_argument(d.file + ": preprocessing (window_s " + std::to_string(d.window) + " s" +
+                                  (d.ramp_stop_fraction ? ", ramp_stop_fraction" : "") +
+                                  ") keeps fewer than 2 samples");
     if (!(t.back() >= m.compare_from - 1e-12))
       throw std::invalid_argument(d.file + ": preprocessing.skip_after_trigger_s (" +
                                   std::to_string(d.skip_after_trigger) +
                                   " s) leaves no sample to compare (the kept data span " +
                                   std::to_string(t.back()) + " s)");
-    // The load must push the way the model's does (positive in the loading
-    // direction, io/trial_preprocessing.h). An export whose load is signed
-    // the other way (tension negative) drives the model backwards, so the
-    // run fails on a lost contact; say so here, with the column.
+    // A load that drives the model must push the way the model's does
+    // (positive in the loading direction, io/trial_preprocessing.h). An
+    // export whose load is signed the other way (tension negative) drives
+    // the model backwards, so the run fails on a lost contact; say so here,
+    // with the column. (Driven by the command, the measured load is unused.)
     double max_load = -INFINITY;
     for (double f : m.trial.load_N) max_load = std::max(max_load, f);
-    if (!(max_load > 0.0))
+    if (d.drive_with_measured_load && !(max_load > 0.0))
       throw std::invalid_argument(d.file + ": column '" + d.load_column +
                                   "': the load is never positive after preprocessing (max " +
                                   std::to_string(max_load) +

@@ -118,8 +118,15 @@ TEST_F(CalibrationBatchTest, AResumedBatchRefitsASpecimenWhoseInputsChanged) {
   EXPECT_EQ(first, InputsFingerprint(LoadSpecimenYaml(files_[0]), options_.fit));
   EXPECT_EQ(first.rfind("fnv1a64:", 0), 0u);
   EXPECT_EQ(first.size(), 8u + 16u);
-  // Unchanged: skipped.
+  // Unchanged: skipped; also with other threads and jobs, on which no
+  // result depends (a batch resumed with --jobs 1 must not refit).
   BatchSummary s = RunCalibrationBatch(files_, options_);
+  EXPECT_EQ(s.fitted, 0);
+  EXPECT_EQ(s.refitted_stale, 0);
+  BatchOptions other_cores = options_;
+  other_cores.fit.threads = options_.fit.threads + 3;
+  other_cores.jobs = 2;
+  s = RunCalibrationBatch(files_, other_cores);
   EXPECT_EQ(s.fitted, 0);
   EXPECT_EQ(s.refitted_stale, 0);
   // A fit option changed: fitted again, with the new fingerprint.

@@ -144,6 +144,8 @@ TEST_F(FitOptionsJsonTest, AbsentKeysKeepTheBasesValues) {
   const FitOptions r = ReadFitOptionsJson(
       Write("some.json", "{\"options\": {\"seed\": 5, \"rig\": {\"time_step_s\": 0.01}}}"), base);
   EXPECT_EQ(r.seed, 5u);
+  // Decimal with leading zeros (yaml-cpp's own conversion read 0100 as 64).
+  EXPECT_EQ(ReadFitOptionsJson(Write("zeros.json", "{\"options\": {\"seed\": 0100}}"), base).seed, 100u);
   EXPECT_EQ(r.rig.time_step, 0.01);
   EXPECT_EQ(r.multistart, 3);
   EXPECT_EQ(r.rig.rest_duration, 2);

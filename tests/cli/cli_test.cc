@@ -581,9 +581,15 @@ TEST(CliTest, AnExportSignedTheOtherWayReadsWithTheSignKeys) {
   const auto dir = ScratchFolder() / "signs";
   WriteRampRecording(dir);
   {
-    std::ofstream neg(dir / "data" / "neg.csv");
+    // A displacement that moves (1 um per sample), so a sign left out
+    // changes the measured column.
+    std::ofstream pos(dir / "data" / "t.csv"), neg(dir / "data" / "neg.csv");
+    pos << "time_s,displacement_mm,load_N\n";
     neg << "time_s,displacement_mm,load_N\n";
-    for (int i = 0; i <= 50; ++i) neg << 0.01 * i << ",-0," << -(0.1 + 10.0 * 0.01 * i) << "\n";
+    for (int i = 0; i <= 50; ++i) {
+      pos << 0.01 * i << "," << 0.001 * i << "," << 0.1 + 10.0 * 0.01 * i << "\n";
+      neg << 0.01 * i << "," << -0.001 * i << "," << -(0.1 + 10.0 * 0.01 * i) << "\n";
+    }
   }
   const std::string plain = RampSpecimenYaml("{trim: false}");
   auto with_data = [&](const std::string& data) {
@@ -600,6 +606,11 @@ TEST(CliTest, AnExportSignedTheOtherWayReadsWithTheSignKeys) {
   ASSERT_EQ(a.status, 0) << a.output;
   ASSERT_EQ(b.status, 0) << b.output;
   EXPECT_EQ(ReadText(dir / "a" / "t.csv"), ReadText(dir / "b" / "t.csv"));
+  // Only the load's sign: the measured displacement comes out negated.
+  std::ofstream(dir / "half.yaml") << with_data("columns: {load_sign: -1},");
+  const CliRun h = Tessera("simulate " + (dir / "half.yaml").string() + " --out " + (dir / "h").string());
+  ASSERT_EQ(h.status, 0) << h.output;
+  EXPECT_NE(ReadText(dir / "a" / "t.csv"), ReadText(dir / "h" / "t.csv"));
   const CliRun c = Tessera("simulate " + (dir / "unsigned.yaml").string() + " --out " + NoOut());
   EXPECT_EQ(c.status, 2) << c.output;
   EXPECT_NE(c.output.find("neg.csv: column 'load_N': the load is never positive"), std::string::npos) << c.output;

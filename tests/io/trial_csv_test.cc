@@ -345,9 +345,31 @@ TEST_F(TrialCsvFile, QuotedCellsMayHoldTheDelimiterAndEmptyRowsAreBlank) {
   EXPECT_DOUBLE_EQ(t.trial.displacement_m[0], 1.5e-3);
   EXPECT_DOUBLE_EQ(t.trial.displacement_m[1], 1.25e-3);
   EXPECT_DOUBLE_EQ(t.trial.load_N[1], 3.0);
-  // A quote left open is an error naming its row.
-  ExpectError("Time,Disp,Load\n0,1,2\n0.01,\"1,2\n", 3, "Time", "double quote left open", Elf());
-  ExpectError("Time,\"Disp,Load\n0,1,2\n", 1, "Time", "double quote left open", Elf());
+  // A quote never closed on its line is text, read unquoted: a lone '"'
+  // (a ditto mark) in a column not used does not matter; in one used it is
+  // a non-numeric cell, and in a header the name it spoils is missing.
+  const TrialCsv ditto = ReadTrialCsv(Write("ditto.csv", "Time,Disp,Load,Note\n0,1,2,x\n0.01,1,2,\"\n"), Elf());
+  EXPECT_EQ(ditto.trial.time_s.size(), 2u);
+  ExpectError("Time,Disp,Load\n0,1,2\n0.01,\"1,2\n", 3, "Disp", "non-numeric cell '\"1'", Elf());
+  ExpectError("Time,\"Disp,Load\n0,1,2\n", 1, "Disp", "missing displacement column", Elf());
+}
+
+// Line ends: LF, CRLF and (classic Mac OS) CR alone read as the same rows,
+// row numbers included.
+TEST_F(TrialCsvFile, LineEndsInLfCrlfOrCrAloneReadTheSame) {
+  const std::string lf = "# c\nTime,Disp,Load\n0,1,2\n0.01,1.5,3\n";
+  std::string crlf, cr;
+  for (char ch : lf) {
+    crlf += ch == '\n' ? std::string("\r\n") : std::string(1, ch);
+    cr += ch == '\n' ? '\r' : ch;
+  }
+  for (const std::string& text : {lf, crlf, cr}) {
+    const TrialCsv t = ReadTrialCsv(Write("ends.csv", text), Elf());
+    ASSERT_EQ(t.trial.time_s.size(), 2u);
+    EXPECT_DOUBLE_EQ(t.trial.displacement_m[1], 1.5e-3);
+    EXPECT_EQ(t.metadata_lines.size(), 1u);
+  }
+  ExpectError("Time,Disp,Load\r0,1,2\r0.01,x,3\r", 3, "Disp", "non-numeric", Elf());
 }
 
 // One CSV column mapped to two quantities is a mistake in the mapping, not

@@ -78,6 +78,10 @@ TEST_F(TrialDataFile, ALoadNeverPositiveIsRejectedNamingTheColumnAndTheSignKey) 
   TrialDataDescription bad = Ramp(1.0);
   bad.load_sign = 0.5;
   EXPECT_NE(Error(bad).find("must be 1 or -1"), std::string::npos);
+  // Driven by the trial's command, the measured load is not used: no check.
+  TrialDataDescription command = Ramp(-1.0);
+  command.drive_with_measured_load = false;
+  EXPECT_NO_THROW(LoadMeasuredTrial(command));
 }
 
 // Data that leave no sample to compare would score any model as a perfect
@@ -90,11 +94,13 @@ TEST_F(TrialDataFile, PreprocessingThatLeavesNothingToCompareIsRejected) {
   d.trim = true;
   d.trigger_velocity = 1e-4;  // the 1 mm/s ramp fires it at once
   d.window = 0.001;           // less than one 10 ms step
-  EXPECT_NE(Error(d).find("preprocessing.window_s"), std::string::npos) << Error(d);
-  // At the edge: a skip of 1.99 s leaves the samples at 1.99 and 2.00 s.
+  EXPECT_NE(Error(d).find("preprocessing (window_s"), std::string::npos) << Error(d);
+  // At the edge: a skip of 2 s leaves the last sample, at 2.00 s; 2.001 s none.
   d = Ramp(1.0);
-  d.skip_after_trigger = 1.99;
+  d.skip_after_trigger = 2.0;
   EXPECT_NO_THROW(LoadMeasuredTrial(d));
+  d.skip_after_trigger = 2.001;
+  EXPECT_NE(Error(d).find("preprocessing.skip_after_trigger_s"), std::string::npos) << Error(d);
 }
 
 // Closed form: a simulated curve 1 um above the measured one everywhere has
