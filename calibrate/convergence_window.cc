@@ -21,18 +21,16 @@ WindowVerdict CheckConvergenceWindow(const std::vector<double>& lowest, const Co
   v.allowed = std::max(rule.relative * before, rule.variances * variance);
   v.converged = v.gain <= v.allowed;
   if (v.converged) {
+    // "x s^2" uncorrected, "x rho s^2 ..., rho R" with the autocorrelation.
+    const bool corrected = rule.inflation != 1.0;
+    char rho[32] = "";
+    if (corrected) std::snprintf(rho, sizeof(rho), ", rho %.3g", rule.inflation);
     char buf[340];
-    if (rule.inflation == 1.0)
-      std::snprintf(buf, sizeof(buf),
-                    "Function tolerance reached over the last %d accepted steps: lowest cost %.6g -> %.6g, "
-                    "gain %.3g <= max(%.2g x cost, %.3g x s^2 = %.3g)",
-                    rule.window, before, now, v.gain, rule.relative, rule.variances, rule.variances * variance);
-    else
-      std::snprintf(buf, sizeof(buf),
-                    "Function tolerance reached over the last %d accepted steps: lowest cost %.6g -> %.6g, "
-                    "gain %.3g <= max(%.2g x cost, %.3g x rho s^2 = %.3g, rho %.3g)",
-                    rule.window, before, now, v.gain, rule.relative, rule.variances, rule.variances * variance,
-                    rule.inflation);
+    std::snprintf(buf, sizeof(buf),
+                  "Function tolerance reached over the last %d accepted steps: lowest cost %.6g -> %.6g, "
+                  "gain %.3g <= max(%.2g x cost, %.3g x %s = %.3g%s)",
+                  rule.window, before, now, v.gain, rule.relative, rule.variances, corrected ? "rho s^2" : "s^2",
+                  rule.variances * variance, rho);
     v.message = buf;
   }
   return v;

@@ -105,11 +105,8 @@ void SplitCells(const std::string& line, char delim, std::vector<std::string>* c
           break;
         }
       }
-      if (!closed) {
-        j = open;  // text, not a quote: read unquoted below
-      } else {
-        quoted = true;
-      }
+      quoted = closed;
+      if (!closed) j = open;  // text, not a quote: read unquoted below
     }
     if (quoted) {
       std::string rest;
