@@ -284,15 +284,32 @@ void ReadParameterSets(const Context& c, const MapReader& top, SpecimenDescripti
 
 // `data: file.csv` (default columns) or a mapping with file, columns and
 // preprocessing (specimens/SCHEMA.md).
+// Where the file set a data key (TrialDataDescription::locations): its
+// relative path `rel` below `data`, at mark m, dotted path `path`.
+void RecordLocation(const Context& c, const std::string& rel, const YAML::Mark& m,
+                    const std::string& path, TrialDataDescription* d) {
+  const bool null = m.is_null() || m.line < 0;
+  d->locations[rel] = {c.source, null ? 1 : m.line + 1, null ? 1 : m.column + 1, path};
+}
+
+// Every key of `r` that is present, as `prefix` + "." + key.
+void RecordKeys(const Context& c, const MapReader& r, const std::string& prefix,
+                const std::vector<std::string>& keys, TrialDataDescription* d) {
+  for (const std::string& k : keys)
+    if (r.Has(k)) RecordLocation(c, prefix.empty() ? k : prefix + "." + k, r.KeyMark(k), r.PathOf(k), d);
+}
+
 TrialDataDescription ReadTrialData(const Context& c, const MapReader& trial) {
   TrialDataDescription d;
   const YAML::Node node = trial.Value("data");
+  RecordLocation(c, "", trial.KeyMark("data"), trial.PathOf("data"), &d);
   if (node.IsScalar()) {
     d.file = ResolveExistingFile(c, trial, "data");
     return d;
   }
   const MapReader r(c, node, trial.KeyMark("data"), trial.PathOf("data"),
                     {"file", "format", "columns", "preprocessing", "drive"});
+  RecordKeys(c, r, "", {"file", "format", "columns", "preprocessing", "drive"}, &d);
   if (!r.Has("file")) r.Missing("file");
   d.file = ResolveExistingFile(c, r, "file");
   if (r.Has("format")) {
@@ -306,9 +323,11 @@ TrialDataDescription ReadTrialData(const Context& c, const MapReader& trial) {
     d.preamble_lines = f.Integer("preamble_lines", 0, 0, 10000);
   }
   if (r.Has("columns")) {
-    const MapReader col(c, r.Value("columns"), r.KeyMark("columns"), r.PathOf("columns"),
-                        {"time", "time_unit", "displacement", "displacement_unit", "displacement_sign",
-                         "load", "load_unit", "load_sign", "command", "command_unit"});
+    const std::vector<std::string> column_keys = {
+        "time", "time_unit", "displacement", "displacement_unit", "displacement_sign",
+        "load", "load_unit", "load_sign", "command", "command_unit"};
+    const MapReader col(c, r.Value("columns"), r.KeyMark("columns"), r.PathOf("columns"), column_keys);
+    RecordKeys(c, col, "columns", column_keys, &d);
     auto str = [&](const char* k, std::string* v) {
       if (col.Has(k)) *v = col.String(k);
     };
@@ -335,9 +354,12 @@ TrialDataDescription ReadTrialData(const Context& c, const MapReader& trial) {
       col.Missing("command_unit", " (the command column needs its unit)");
   }
   if (r.Has("preprocessing")) {
+    const std::vector<std::string> preprocessing_keys = {
+        "filter", "cutoff_Hz", "trim", "trigger_velocity_mm_per_s", "window_s",
+        "ramp_stop_fraction", "skip_after_trigger_s"};
     const MapReader pp(c, r.Value("preprocessing"), r.KeyMark("preprocessing"), r.PathOf("preprocessing"),
-                       {"filter", "cutoff_Hz", "trim", "trigger_velocity_mm_per_s", "window_s",
-                        "ramp_stop_fraction", "skip_after_trigger_s"});
+                       preprocessing_keys);
+    RecordKeys(c, pp, "preprocessing", preprocessing_keys, &d);
     d.filter = pp.Bool("filter", d.filter);
     d.cutoff = pp.Number("cutoff_Hz", d.cutoff, Positive(), "Hz");
     d.trim = pp.Bool("trim", d.trim);

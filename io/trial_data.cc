@@ -4,9 +4,29 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "io/specimen_yaml.h"
 #include "io/trial_csv.h"
 
 namespace tessera {
+namespace {
+
+// Bad input found once the data are read: at the first of `keys` (paths
+// below the trial's `data`, TrialDataDescription::locations) that the
+// specimen file set, as the loader's errors are (file, line, key), the CSV
+// named in `what`; with no location (a description built in code), `what`
+// alone.
+[[noreturn]] void FailAt(const TrialDataDescription& d, std::initializer_list<const char*> keys,
+                         const std::string& what) {
+  for (const char* k : keys) {
+    const auto it = d.locations.find(k);
+    if (it == d.locations.end()) continue;
+    const TrialDataDescription::KeyLocation& l = it->second;
+    throw SpecimenYamlError(l.file, l.line, l.column, l.key, what);
+  }
+  throw std::invalid_argument(what);
+}
+
+}  // namespace
 
 MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
   TrialColumns columns;
@@ -23,7 +43,8 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
   columns.preamble_lines = static_cast<std::size_t>(d.preamble_lines);
   TrialCsv csv = ReadTrialCsv(d.file, columns);
   if (!(d.displacement_sign == 1.0 || d.displacement_sign == -1.0) || !(d.load_sign == 1.0 || d.load_sign == -1.0))
-    throw std::invalid_argument(d.file + ": columns.displacement_sign and load_sign must be 1 or -1");
+    FailAt(d, {"columns.displacement_sign", "columns.load_sign", "columns", ""},
+           d.file + ": columns.displacement_sign and load_sign must be 1 or -1");
   for (double& x : csv.trial.displacement_m) x *= d.displacement_sign;
   for (double& f : csv.trial.load_N) f *= d.load_sign;
   PreprocessingOptions o;
@@ -39,12 +60,18 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
   m.metadata_lines = csv.metadata_lines;
   // The filter's and the trim's checks against the data (a cutoff at or
   // above half the sample rate, too few samples for the filter) come back
-  // naming the data file and the preprocessing keys.
+  // at the specimen file's line and key (FailAt), naming the data file.
   try {
     m.trial = Preprocess(csv.trial, o);
   } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(d.file + ": preprocessing (preprocessing.cutoff_Hz, .filter, .window_s): " +
-                                e.what());
+    // The key: the cutoff's (a cutoff at or above half the sample rate), the
+    // filter's (a record too short to filter), else the data's.
+    const std::string why = e.what();
+    const std::string what = d.file + ": preprocessing (preprocessing.cutoff_Hz, .filter, .window_s): " + why;
+    if (why.find("DesignButterworthLowPass") != std::string::npos)
+      FailAt(d, {"preprocessing.cutoff_Hz", "preprocessing", ""}, what);
+    if (why.find("FiltFilt") != std::string::npos) FailAt(d, {"preprocessing.filter", "preprocessing", ""}, what);
+    FailAt(d, {""}, what);
   }
   m.compare_from = d.skip_after_trigger;
   if (m.trial.summary.ok()) {
@@ -52,14 +79,14 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
     // or skip that leaves none would score any model as a perfect fit.
     const std::vector<double>& t = m.trial.time_s;
     if (t.size() < 2)
-      throw std::invalid_argument(d.file + ": preprocessing (window_s " + std::to_string(d.window) + " s" +
-                                  (d.ramp_stop_fraction ? ", ramp_stop_fraction" : "") +
-                                  ") keeps fewer than 2 samples");
+      FailAt(d, {"preprocessing.window_s", "preprocessing.ramp_stop_fraction", "preprocessing", ""},
+             d.file + ": preprocessing (window_s " + std::to_string(d.window) + " s" +
+                 (d.ramp_stop_fraction ? ", ramp_stop_fraction" : "") + ") keeps fewer than 2 samples");
     if (!(t.back() >= m.compare_from - 1e-12))
-      throw std::invalid_argument(d.file + ": preprocessing.skip_after_trigger_s (" +
-                                  std::to_string(d.skip_after_trigger) +
-                                  " s) leaves no sample to compare (the kept data span " +
-                                  std::to_string(t.back()) + " s)");
+      FailAt(d, {"preprocessing.skip_after_trigger_s", "preprocessing", ""},
+             d.file + ": preprocessing.skip_after_trigger_s (" + std::to_string(d.skip_after_trigger) +
+                 " s) leaves no sample to compare (the kept data span " + std::to_string(t.back()) +
+                 " s)");
     // A load that drives the model must push the way the model's does
     // (positive in the loading direction, io/trial_preprocessing.h). An
     // export whose load is signed the other way (tension negative) drives
@@ -68,11 +95,11 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
     double max_load = -INFINITY;
     for (double f : m.trial.load_N) max_load = std::max(max_load, f);
     if (d.drive_with_measured_load && !(max_load > 0.0))
-      throw std::invalid_argument(d.file + ": column '" + d.load_column +
-                                  "': the load is never positive after preprocessing (max " +
-                                  std::to_string(max_load) +
-                                  " N); the model needs it positive in the loading direction "
-                                  "(an export that signs it the other way: columns.load_sign: -1)");
+      FailAt(d, {"columns.load_sign", "columns.load", "columns", ""},
+             d.file + ": column '" + d.load_column + "': the load is never positive after preprocessing (max " +
+                 std::to_string(max_load) +
+                 " N); the model needs it positive in the loading direction "
+                 "(an export that signs it the other way: columns.load_sign: -1)");
   }
   return m;
 }

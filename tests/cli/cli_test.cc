@@ -614,6 +614,9 @@ TEST(CliTest, AnExportSignedTheOtherWayReadsWithTheSignKeys) {
   const CliRun c = Tessera("simulate " + (dir / "unsigned.yaml").string() + " --out " + NoOut());
   EXPECT_EQ(c.status, 2) << c.output;
   EXPECT_NE(c.output.find("neg.csv: column 'load_N': the load is never positive"), std::string::npos) << c.output;
+  // At the specimen file's `data:` (line 13, column 5: the file has no
+  // columns key), as the loader's own errors.
+  EXPECT_NE(c.output.find("unsigned.yaml:13:5: key 'trials[0].data': "), std::string::npos) << c.output;
   EXPECT_NE(c.output.find("columns.load_sign: -1"), std::string::npos) << c.output;
   ExpectNothingWritten("unsigned");
   const CliRun z = Tessera("simulate " + (dir / "zero.yaml").string() + " --out " + NoOut());

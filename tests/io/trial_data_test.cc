@@ -10,7 +10,10 @@
 #include <fstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 #include <unistd.h>
+
+#include "io/specimen_yaml.h"
 
 namespace tessera {
 namespace {
@@ -101,6 +104,73 @@ TEST_F(TrialDataFile, PreprocessingThatLeavesNothingToCompareIsRejected) {
   EXPECT_NO_THROW(LoadMeasuredTrial(d));
   d.skip_after_trigger = 2.001;
   EXPECT_NE(Error(d).find("preprocessing.skip_after_trigger_s"), std::string::npos) << Error(d);
+}
+
+// A problem found only once the data are read is reported as the loader's
+// errors are: the specimen file, the line and column of the key that set it
+// (the most specific one the file has), its dotted path, and the CSV.
+TEST_F(TrialDataFile, ProblemsFoundInTheDataNameTheSpecimenFilesLineAndKey) {
+  Ramp(-1.0);  // writes ramp.csv: load and displacement negative
+  // Lines (1-based) of the keys below: 11 `data:`, 12 `file:`,
+  // 13 `columns:`, 14 `load:`, 15 `preprocessing:`, 16 `filter:`,
+  // 17 `cutoff_Hz:`, 18 `trim:`, 19 `window_s:`; each key's column is its
+  // first character (7 for data's keys, 9 below them).
+  auto specimen = [&](const std::string& preprocessing, const std::string& columns) {
+    return "schema_version: 1\nspecimen: s\nknee: T\nside: lateral\ngeometry:\n  parametric: {}\n"
+           "trials:\n  - name: t\n    role: validate\n    load: {shape: ramp, rate_N_per_s: 10, preload_N: 0.1, force_max_N: 0, duration_s: 0.5}\n"
+           "    data:\n      file: ramp.csv\n      columns:\n        load: " + columns +
+           "\n      preprocessing:\n" + preprocessing;
+  };
+  struct Case {
+    std::string preprocessing, columns, key, what;
+    int line, column;
+  };
+  const std::vector<Case> cases = {
+      // A driving load never positive: at columns.load (no load_sign key).
+      {"        filter: false\n        cutoff_Hz: 10\n        trim: false\n", "load_N",
+       "trials[0].data.columns.load", "column 'load_N': the load is never positive", 14, 9},
+      // A cutoff above half the 100 Hz rate: at cutoff_Hz.
+      {"        filter: true\n        cutoff_Hz: 60\n        trim: false\n", "load_N",
+       "trials[0].data.preprocessing.cutoff_Hz", "cutoff must satisfy", 17, 9},
+      // A window shorter than one sample step: at window_s.
+      {"        filter: false\n        cutoff_Hz: 10\n        trim: true\n        window_s: 0.001\n"
+       "        trigger_velocity_mm_per_s: 0.1\n",
+       "load_N", "trials[0].data.preprocessing.window_s", "keeps fewer than 2 samples", 19, 9},
+  };
+  for (const Case& c : cases) {
+    const std::string yaml = (dir_ / "s.yaml").string();
+    std::ofstream(yaml) << specimen(c.preprocessing, c.columns);
+    const SpecimenDescription spec = LoadSpecimenYaml(yaml);
+    ASSERT_EQ(spec.trials.size(), 1u);
+    ASSERT_TRUE(spec.trials[0].data.has_value());
+    TrialDataDescription d = *spec.trials[0].data;
+    // The first case reads the file's negative load as it is; the others
+    // read load and displacement positive, so only the key under test can
+    // fail.
+    if (c.key != "trials[0].data.columns.load") d.load_sign = d.displacement_sign = -1.0;
+    try {
+      LoadMeasuredTrial(d);
+      ADD_FAILURE() << c.key << ": no error";
+    } catch (const SpecimenYamlError& e) {
+      EXPECT_EQ(e.file(), yaml) << e.what();
+      EXPECT_EQ(e.key(), c.key) << e.what();
+      EXPECT_EQ(e.line(), c.line) << e.what();
+      EXPECT_EQ(e.column(), c.column) << e.what();
+      EXPECT_NE(e.reason().find("ramp.csv"), std::string::npos) << e.what();
+      EXPECT_NE(e.reason().find(c.what), std::string::npos) << e.what();
+    }
+  }
+  // A description built in code has no locations: the same checks, as
+  // std::invalid_argument naming the CSV.
+  TrialDataDescription code = Ramp(-1.0);
+  try {
+    LoadMeasuredTrial(code);
+    ADD_FAILURE() << "no error";
+  } catch (const SpecimenYamlError& e) {
+    ADD_FAILURE() << "a location where none was given: " << e.what();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("ramp.csv: column 'load_N'"), std::string::npos) << e.what();
+  }
 }
 
 // Closed form: a simulated curve 1 um above the measured one everywhere has
