@@ -14,6 +14,7 @@
 #include "calibrate/fit_options_json.h"
 #include "calibrate/fit_report.h"
 #include "calibrate/nominal_sets.h"
+#include "calibrate/parameter_vector.h"
 #include "calibrate/specimen_objective.h"
 #include "calibrate/trial_export.h"
 #include "io/atomic_file.h"
@@ -28,8 +29,13 @@ namespace {
 
 std::string Fmt(double v) { return FormatCell(v); }
 
-// Tables 9 and 10: nominal sets over the fitted specimens, and every fitted
-// specimen's trials rerun with each (own x_l and iDisp).
+// Tables 9 and 10: nominal sets over the fitted specimens (a usable fit:
+// fit.json's termination not "failed", and its optimized set), and every
+// fitted specimen's trials rerun with each (own x_l and iDisp). Table 9 in
+// the thesis's units (N/mm, N*mm/deg, s), as Tables 4-7 and the specimen
+// files; nominal.csv holds Table 10, nominal_sets.csv Table 9. With fewer
+// than two fitted specimens there are no nominal sets: tables an earlier
+// batch wrote here are removed, never left to describe other fits.
 template <typename Log>
 void WriteNominalTables(const std::vector<SpecimenDescription>& specimens, const BatchOptions& o,
                         Log& log) {
@@ -39,11 +45,23 @@ void WriteNominalTables(const std::vector<SpecimenDescription>& specimens, const
   };
   std::vector<Fitted> fitted;
   for (const SpecimenDescription& d : specimens) {
-    const fs::path f = fs::path(o.out_dir) / d.name / "optimized_set.yaml";
-    if (!fs::exists(f) || !fs::exists(fs::path(o.out_dir) / d.name / "fit.json")) continue;
+    const fs::path dir = fs::path(o.out_dir) / d.name;
+    const fs::path f = dir / "optimized_set.yaml";
+    if (!fs::exists(f) || !fs::exists(dir / "fit.json")) continue;
+    try {
+      const YAML::Node root = LoadYamlFile((dir / "fit.json").string());  // JSON is YAML
+      if (!root["termination"] ||
+          root["termination"].as<std::string>() == FitTerminationName(FitTermination::kFailed))
+        continue;
+    } catch (const std::exception&) {
+      continue;  // unreadable: not a fit to average
+    }
     fitted.push_back({&d, LoadParameterSetYaml(f.string(), d)});
   }
-  if (fitted.size() < 2) return;
+  if (fitted.size() < 2) {
+    for (const char* name : {"nominal.md", "nominal.csv", "nominal_sets.csv"}) fs::remove(fs::path(o.out_dir) / name);
+    return;
+  }
   std::vector<FieldElementParameters> sets;
   for (const Fitted& f : fitted) sets.push_back(f.set.set.tissue);
   const NominalSets nominal = ComputeNominalSets(sets);
@@ -51,13 +69,17 @@ void WriteNominalTables(const std::vector<SpecimenDescription>& specimens, const
       {"Mean", nominal.mean}, {"Median", nominal.median}, {"Average", nominal.average}};
   std::string md = "## Nominal values over " + std::to_string(nominal.specimens) +
                    " fitted specimens (thesis Table 9)\n\n| parameter | Mean | Median | Average |\n|---|---|---|---|\n";
+  std::string sets_csv = "parameter,unit,mean,median,average\n";
   const auto& names = FieldElementParameters::Names();
   for (int i = 0; i < FieldElementParameters::kCount; ++i) {
     if (std::string(names[i]) == "toe_half_length") continue;  // no nominal value (5.2.1)
-    md += std::string("| ") + names[i] + " (SI) | " + Fmt(nominal.mean.ToArray()[i]) + " | " +
-          Fmt(nominal.median.ToArray()[i]) + " | " + Fmt(nominal.average.ToArray()[i]) + " |\n";
+    const double k = ThesisUnitsPerSi(i);
+    const std::string mean = Fmt(nominal.mean.ToArray()[i] * k), median = Fmt(nominal.median.ToArray()[i] * k),
+                      average = Fmt(nominal.average.ToArray()[i] * k);
+    md += std::string("| ") + names[i] + " (" + ThesisUnit(i) + ") | " + mean + " | " + median + " | " + average + " |\n";
+    sets_csv += std::string(names[i]) + "," + ThesisUnit(i) + "," + mean + "," + median + "," + average + "\n";
   }
-  md += "\nSI units (N/m, N*m/rad, s); x_l and iDisp have no nominal value: each specimen keeps its own.\n\n"
+  md += "\nx_l and iDisp have no nominal value: each specimen keeps its own.\n\n"
         "## RMS errors with the nominal sets (thesis Table 10)\n\n| specimen | trial | Mean (mm) | Median (mm) | Average (mm) |\n|---|---|---|---|---|\n";
   std::string csv = "specimen,trial,role,mean_rmse_mm,median_rmse_mm,average_rmse_mm\n";
   for (const Fitted& f : fitted) {
@@ -85,6 +107,7 @@ void WriteNominalTables(const std::vector<SpecimenDescription>& specimens, const
   }
   WriteFileAtomically(o.out_dir + "/nominal.md", md);
   WriteFileAtomically(o.out_dir + "/nominal.csv", csv);
+  WriteFileAtomically(o.out_dir + "/nominal_sets.csv", sets_csv);
 }
 
 // What a fit.json says about a resumed batch's specimen.
@@ -280,6 +303,7 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
         // killed or failing before the new fit.json leaves a folder that
         // counts as unfinished, never the old fit.json beside new files.
         fs::remove(dir / "fit.json");
+        fs::remove(dir / "optimized_set.yaml");
         fs::remove_all(dir / "trials");
         const PreparedSpecimen prepared = PrepareSpecimen(d);
         const Running counted(&running);
@@ -303,17 +327,19 @@ BatchSummary RunCalibrationBatch(const std::vector<std::string>& files, const Ba
         std::vector<std::string> fitted_trials;
         for (const TrialFit& t : fit.trials)
           if (t.role == "fit") fitted_trials.push_back(t.trial);
-        WriteFileAtomically(
-            (dir / "optimized_set.yaml").string(),
-            ParameterSetToYaml(d.name, fit.FittedSet(0), fitted_trials, fit.final_parameters.Idisp(),
-                               "Written by `tessera calibrate`: the optimized set of " + d.name +
-                                   " (the fit's end point; fit.json has its errors and intervals).\n"
-                                   "Rerun it: tessera simulate " + d.source_file +
-                                   " --params <this file> --out DIR"));
+        // A failed fit has no optimized set (its end point is its start):
+        // no optimized_set.yaml, so nothing reruns or averages it as one.
         // The curves are a by-product: a failure to write them is logged
         // and the finished fit is kept (fit.json below).
         std::string curves_error;
         if (fit.IsSolutionUsable()) {
+          WriteFileAtomically(
+              (dir / "optimized_set.yaml").string(),
+              ParameterSetToYaml(d.name, fit.FittedSet(0), fitted_trials, fit.final_parameters.Idisp(),
+                                 "Written by `tessera calibrate`: the optimized set of " + d.name +
+                                     " (the fit's end point; fit.json has its errors and intervals).\n"
+                                     "Rerun it: tessera simulate " + d.source_file +
+                                     " --params <this file> --out DIR"));
           try {
             WriteOptimumTrials(prepared, (dir / "optimized_set.yaml").string(), fo.rig,
                                (dir / "trials").string());

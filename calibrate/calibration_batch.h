@@ -13,7 +13,8 @@
 // every specimen with a fit (this run's and earlier ones'), unless the run
 // is one shard of several (BatchOptions::shard_count). Specimens without
 // a fit (sine) trial with data are skipped with a message. With two or more
-// fitted specimens, DIR/nominal.{md,csv} hold Tables 9 and 10.
+// fitted specimens, DIR/nominal.md holds Tables 9 and 10 (nominal_sets.csv
+// Table 9, nominal.csv Table 10).
 #include <functional>
 #include <string>
 #include <vector>
@@ -40,7 +41,7 @@ struct BatchOptions {
   FitOptions fit;
   // After the fits: nominal sets over the fitted specimens (mean, median,
   // average; thesis Table 9) and every fitted specimen rerun with each
-  // (Table 10): DIR/nominal.md and nominal.csv.
+  // (Table 10): DIR/nominal.md, nominal_sets.csv and nominal.csv.
   bool nominal = true;
   // Progress lines; called from worker threads under a lock.
   std::function<void(const std::string& line, bool transient)> log;

@@ -253,6 +253,8 @@ FitTableColumn MakeFitTableColumn(const std::string& specimen, const FitSummary&
                                   : "iDisp " + fin[i].name.substr(fin[i].name.find(':') + 1) + " (mm)";
     add(label, Fmt(init[i].value), Fmt(fin[i].value) + (bound ? "*" : ""));
   }
+  // A failed fit's "optimized" column is its start set: said so here.
+  add("termination", "", FitTerminationName(s.termination));
   if (std::isfinite(s.validation_noise_ratio))
     add("validation check (RMSE / noise floor: validation vs fit)", "",
         Fmt(s.validation_noise_ratio) + " vs " + Fmt(s.fit_noise_ratio) +

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "engine/units.h"
 
@@ -22,6 +23,17 @@ double ThesisPerSi(int i) {
 }
 
 }  // namespace
+
+const char* ThesisUnit(int i) {
+  if (i < 0 || i >= FieldElementParameters::kCount) throw std::out_of_range("ThesisUnit: no parameter " + std::to_string(i));
+  return kUnits[i];
+}
+
+double ThesisUnitsPerSi(int i) {
+  if (i < 0 || i >= FieldElementParameters::kCount)
+    throw std::out_of_range("ThesisUnitsPerSi: no parameter " + std::to_string(i));
+  return ThesisPerSi(i);
+}
 
 ParameterVector::ParameterVector(const ParameterSet& start, const std::vector<std::string>& trials,
                                  const std::vector<std::string>& frozen,

@@ -24,6 +24,13 @@ struct ParameterSpec {
   bool frozen = false;
 };
 
+// The thesis's unit of tissue parameter i (FieldElementParameters::Names()
+// order: "N/mm", "N*mm/deg", "mm" for x_l, "s" for DR) and its value per SI
+// unit (1e-3 N/mm per N/m, ...): the units of Tables 4-9 and of the
+// specimen files. @throws std::out_of_range for i outside [0, kCount).
+const char* ThesisUnit(int i);
+double ThesisUnitsPerSi(int i);
+
 // Ranges, checked by FitOptions::IsValid: the stiffness factors finite and
 // >= 1; 0 < damping_ratio_min <= damping_ratio_max; 0 < toe_min <= toe_max;
 // idisp_min <= idisp_max; all finite.

@@ -301,6 +301,68 @@ TEST_F(CalibrationBatchTest, AFitWhoseSimulationsAllFailSaysSoNotNan) {
             std::string::npos);
 }
 
+// Thesis Table 9 over the usable fits, in the thesis's units: with a second
+// specimen b (a's data, K_theta started at 500 N/mm) the nominal mean of
+// K_theta is the mean of the two fits' optimized values as fit.json gives
+// them (N/mm). Failed fits (every simulation runs away: the grip effect of
+// the test above) have no optimized set and are not averaged; and a batch
+// with fewer than two fitted specimens removes the tables an earlier batch
+// left, so they never describe other fits.
+TEST_F(CalibrationBatchTest, NominalSetsAreOverUsableFitsInThesisUnitsAndNeverStale) {
+  std::string b = ReadFileText(files_[0]);
+  b.replace(b.find("specimen: a"), 11, "specimen: b");
+  ASSERT_EQ(b.find("parameter_sets"), std::string::npos) << b;
+  b += "\nparameter_sets:\n  initial: {k_theta_N_per_mm: 500}\n";
+  std::ofstream(root_ / "s" / "b.yaml") << b;
+  const std::vector<std::string> both = {files_[0], (root_ / "s" / "b.yaml").string()};
+  const fs::path out = root_ / "out";
+  auto k_theta = [&](const std::string& specimen) -> double {
+    const YAML::Node fit = YAML::LoadFile((out / specimen / "fit.json").string());
+    for (const YAML::Node& q : fit["parameters"])
+      if (q["name"].as<std::string>() == "k_theta") return q["optimized"].as<double>();
+    return NAN;
+  };
+  // Failed fits: no optimized_set.yaml, "termination: failed" in their
+  // table column, no nominal tables.
+  BatchOptions failing = options_;
+  failing.fit.rig.effects =
+      EffectSet::FromEntries({EffectEntry{"grip_slip", {{"slip_force", 1e-3}, {"slip_damping", 0.0}}}});
+  BatchSummary s = RunCalibrationBatch(both, failing);
+  EXPECT_EQ(s.failed, 2);
+  EXPECT_FALSE(fs::exists(out / "a" / "optimized_set.yaml"));
+  EXPECT_NE(ReadFileText((out / "a" / "table_column.tsv").string()).find("termination\t\tfailed\n"),
+            std::string::npos);
+  EXPECT_FALSE(fs::exists(out / "nominal.md"));
+  // Usable fits: Table 9 in N/mm.
+  s = RunCalibrationBatch(both, options_);
+  ASSERT_EQ(s.fitted, 2);
+  // (Two iterations end on "no_convergence": a usable end point all the same.)
+  EXPECT_NE(ReadFileText((out / "a" / "table_column.tsv").string()).find("termination\t\tno_convergence\n"),
+            std::string::npos) << ReadFileText((out / "a" / "table_column.tsv").string());
+  const std::string md = ReadFileText((out / "nominal.md").string());
+  EXPECT_NE(md.find("| k_theta (N/mm) |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| t_z (N*mm/deg) |"), std::string::npos) << md;
+  EXPECT_EQ(md.find("SI"), std::string::npos) << md;
+  std::ifstream csv(out / "nominal_sets.csv");
+  std::string line, k_row;
+  while (std::getline(csv, line))
+    if (line.rfind("k_theta,", 0) == 0) k_row = line;
+  ASSERT_FALSE(k_row.empty());
+  // k_theta,N/mm,<mean>,<median>,<average>: with two specimens all three
+  // are the mean, printed to FormatCell's 4 significant digits.
+  const double mean = 0.5 * (k_theta("a") + k_theta("b"));
+  const double printed = std::stod(k_row.substr(k_row.find(",N/mm,") + 6));
+  EXPECT_NEAR(printed, mean, 5e-4 * mean) << k_row;
+  EXPECT_TRUE(fs::exists(out / "nominal.csv"));
+  // One specimen refitted alone: the two-specimen tables are removed.
+  BatchOptions force = options_;
+  force.force = true;
+  RunCalibrationBatch({files_[0]}, force);
+  EXPECT_FALSE(fs::exists(out / "nominal.md"));
+  EXPECT_FALSE(fs::exists(out / "nominal.csv"));
+  EXPECT_FALSE(fs::exists(out / "nominal_sets.csv"));
+}
+
 TEST_F(CalibrationBatchTest, AFailingSpecimenDoesNotStopTheOthers) {
   // A parameter set whose start lies outside its bounds makes that fit throw
   // at run time; the other specimen still finishes.
