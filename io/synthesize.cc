@@ -95,6 +95,16 @@ TruthDescription LoadTruthYaml(const std::string& path) {
   t.specimen_file = (base / r.String(root, "specimen", "")).lexically_normal().string();
   if (!fs::exists(t.specimen_file)) r.Fail(root["specimen"], "specimen", "no such file: " + t.specimen_file);
   if (root["parameter_set"]) t.parameter_set = r.String(root, "parameter_set", "");
+  // The base specimen's own errors name its file; what this file asks of it
+  // (a parameter set, trials) is checked at this file's keys below.
+  const SpecimenDescription base_specimen = LoadSpecimenYaml(t.specimen_file);
+  if (root["parameter_set"]) {
+    try {
+      SelectParameterSet(base_specimen, t.parameter_set);
+    } catch (const std::invalid_argument& ex) {
+      r.Fail(root["parameter_set"], "parameter_set", std::string("out of range: ") + ex.what());
+    }
+  }
   if (root["seed"]) {
     const YAML::Node n = root["seed"];
     unsigned long long v = 0;
@@ -114,6 +124,15 @@ TruthDescription LoadTruthYaml(const std::string& path) {
       const YAML::Node item = n[i];
       if (!item.IsScalar() || item.Scalar().empty())
         r.Fail(item, "trials[" + std::to_string(i) + "]", "wrong type: expected a trial name");
+      bool known = false;
+      std::string names;
+      for (const TrialDescription& bt : base_specimen.trials) {
+        known = known || bt.name == item.Scalar();
+        names += (names.empty() ? "" : ", ") + bt.name;
+      }
+      if (!known)
+        r.Fail(item, "trials[" + std::to_string(i) + "]",
+               "out of range: the base specimen has no trial '" + item.Scalar() + "' (it has: " + names + ")");
       t.trials.push_back(item.Scalar());
     }
   }
@@ -172,7 +191,7 @@ TruthDescription LoadTruthYaml(const std::string& path) {
         }
       }
       try {
-        EffectSet::FromEntries({e});
+        CheckEffectChangesSomething(e);  // ranges, and an entry that does nothing
       } catch (const std::invalid_argument& ex) {
         r.Fail(item, p, ex.what());
       }
@@ -341,8 +360,10 @@ SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& ou
     // (the specimen keeps creeping under it).
     LoadProfile actual = ApplyTesterControlError(
         t.load, effects.tester_control_error.value_or(TesterControlError{}), truth.time_step);
-    actual.times.push_back(actual.times.back() + rec.post);
-    actual.forces.push_back(actual.forces.back());
+    if (rec.post > 0.0) {  // (a post period of 0 adds no sample: times must increase)
+      actual.times.push_back(actual.times.back() + rec.post);
+      actual.forces.push_back(actual.forces.back());
+    }
     actual.duration = actual.times.back();
     const double idisp = t.initial_displacement.value_or(params.initial_displacement);
     const TrialResult r =

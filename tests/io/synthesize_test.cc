@@ -310,5 +310,56 @@ TEST(TruthYamlTest, OutOfRangeValuesAndUnsafeNamesNameTheLineAndKey) {
   fs::remove_all(dir);
 }
 
+// What a truth asks of its base specimen (a trial, a parameter set) and
+// effects that would do nothing or cannot be integrated (times beyond an
+// hour): errors at this file's line and key before anything is
+// synthesized (a trial name was found only during the synthesis, after
+// other truths' outputs were written, without line or key).
+TEST(TruthYamlTest, WhatTheTruthAsksOfItsBaseAndIdleEffectsNameTheLineAndKey) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("tessera_truth_base_test." + std::to_string(::getpid()));
+  WriteTruth(dir, 1);
+  struct Case {
+    const char* text;
+    int line;
+    const char* key;
+    const char* what;
+  };
+  for (const Case& c :
+       {Case{"trials: [short-ramp, nope]\n", 4, "trials[1]", "no trial 'nope' (it has: short-ramp)"},
+        Case{"parameter_set: bogus\n", 4, "parameter_set", "no parameter set 'bogus'"},
+        Case{"effects:\n  - tester_control_error: {}\n", 5, "effects[0]", "changes nothing"},
+        Case{"effects:\n  - viscoelastic_relaxation: {relaxation_time_s: 2}\n", 5, "effects[0]",
+             "changes nothing"},
+        Case{"effects:\n  - tester_control_error: {time_constant_s: 1e15}\n", 5, "effects[0]",
+             "must be at most 3600"}}) {
+    std::ofstream(dir / "bad.truth.yaml") << "schema_version: 1\ntruth: x\nspecimen: base.yaml\n" << c.text;
+    try {
+      LoadTruthYaml((dir / "bad.truth.yaml").string());
+      ADD_FAILURE() << "no exception for " << c.text;
+    } catch (const SpecimenYamlError& e) {
+      EXPECT_EQ(e.line(), c.line) << c.text << e.what();
+      EXPECT_EQ(e.key(), c.key) << c.text << e.what();
+      EXPECT_NE(std::string(e.what()).find(c.what), std::string::npos) << e.what();
+    }
+  }
+  fs::remove_all(dir);
+}
+
+// A recording without a post period (post_s: 0, in range) synthesizes: the
+// hold point after the profile repeated its last time, and the run
+// stopped on "recorded times must increase".
+TEST(TruthYamlTest, ARecordingWithoutAPostPeriodSynthesizes) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("tessera_truth_post_test." + std::to_string(::getpid()));
+  WriteTruth(dir, 1);
+  std::ofstream(dir / "p.truth.yaml") << "schema_version: 1\ntruth: p\nspecimen: base.yaml\nseed: 2\n"
+                                      << "recording:\n  post_s: 0\n";
+  const SynthesisSummary s = Synthesize(LoadTruthYaml((dir / "p.truth.yaml").string()), (dir / "out").string());
+  EXPECT_TRUE(s.ok) << s.message;
+  EXPECT_TRUE(fs::exists(dir / "out" / "data" / "short-ramp.csv"));
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace tessera
