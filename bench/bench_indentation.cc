@@ -58,7 +58,7 @@ int main(int argc, char** argv) {
       }
       std::sort(walls.begin(), walls.end());
       std::printf("%-8.0f %-7s %7d %9d %9.4f %7d %10.4f%s\n", radius_mm, bonded ? "bonded" : "fixed",
-                  r.summary.pieces, r.summary.max_contacts, r.series.depth.back() * 1e3,
+                  r.summary.pieces, r.summary.max_contacts, r.summary.end_depth * 1e3,
                   r.summary.steps, walls[walls.size() / 2],
                   r.summary.ok() ? "" : ("  " + r.summary.message).c_str());
     }

@@ -65,9 +65,10 @@ IndentationFitSummary FitContactStiffnessToDepth(const IndentationRig& rig, cons
     r.contact.stiffness = std::exp(u);
     const IndentationResult result = RunIndentationTrial(r, load, options.simulation);
     ++sum.simulations;
-    if (!result.summary.ok() || result.series.depth.empty() || !(result.series.depth.back() > 0.0))
-      return {u, INFINITY, NAN};
-    const double depth = result.series.depth.back();
+    // The depth at the profile's end (the run's end state, not the output
+    // grid's last multiple of the period).
+    if (!result.summary.ok() || !(result.summary.end_depth > 0.0)) return {u, INFINITY, NAN};
+    const double depth = result.summary.end_depth;
     return {u, std::log(depth / measured_depth), depth};
   };
   auto converged = [&](const Point& p) {

@@ -10,7 +10,9 @@
 //
 // Method: a bracketed root find on u = ln k (k in N/m^e) of
 //     f(u) = ln(delta_end(u) / delta_measured),
-// delta_end the depth at the end of the profile (fixtures/indentation_rig.h).
+// delta_end the depth at the end of the profile (IndentationSummary::
+// end_depth, fixtures/indentation_rig.h: the last step, whether or not the
+// profile's duration is a multiple of the output period).
 // The depth falls as k grows (near the answer f is close to linear in u,
 // slope -1/(e + 1), from F ~ k delta^(e + 1)), and a run that leaves the
 // model's range or fails counts as too soft (its depth reached the bone or

@@ -818,7 +818,7 @@ int RunIndent(int argc, char** argv) {
       const IndentationSummary& sum = r.summary;
       std::printf("%-26s %-12s %-8s depth %.4f mm  contacts %d  steps %d  wall %.3f s\n",
                   s.name.c_str(), t.name.c_str(), IndentationTerminationName(sum.termination),
-                  r.series.depth.empty() ? 0.0 : units::MToMm(r.series.depth.back()),
+                  units::MToMm(sum.end_depth),
                   sum.max_contacts, sum.steps, sum.wall_time);
       if (!sum.ok()) {
         std::fprintf(stderr, "tessera: %s/%s: %s\n", s.name.c_str(), t.name.c_str(),

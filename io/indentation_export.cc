@@ -103,15 +103,17 @@ std::vector<std::string> WriteIndentationExport(const std::string& dir,
   j.Set("message", sum.message);
   const bool completed = sum.ok();
   j.Set("max_depth_mm", completed ? units::MToMm(sum.max_depth) : NAN);
-  j.Set("final_depth_mm", completed && !s.depth.empty() ? units::MToMm(s.depth.back()) : NAN);
+  // The end state (the profile's end, IndentationSummary::end_*), which is
+  // the CSV's last row.
+  j.Set("final_depth_mm", completed ? units::MToMm(sum.end_depth) : NAN);
   j.Set("max_contacts", sum.max_contacts);
   j.Set("final_equilibrium_error", completed ? sum.final_equilibrium_error : NAN);
   j.Set("steps", sum.steps);
   j.Set("wall_time_s", sum.wall_time);
-  if (completed && !s.force.empty()) {
+  if (completed) {
     JsonValue moduli = JsonValue::Object();
-    moduli.Set("model", ModuliJson(site, s.force.back(), s.depth.back()));
-    if (trial.thesis_depth) moduli.Set("thesis", ModuliJson(site, s.force.back(), *trial.thesis_depth));
+    moduli.Set("model", ModuliJson(site, sum.end_force, sum.end_depth));
+    if (trial.thesis_depth) moduli.Set("thesis", ModuliJson(site, sum.end_force, *trial.thesis_depth));
     j.Set("moduli", moduli);
   }
   for (const auto& [key, value] : extra_sections) j.Set(key, value);

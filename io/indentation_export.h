@@ -1,12 +1,16 @@
 #pragma once
 // The files `tessera indent` writes for one trial of an indentation site
 // (fixtures/indentation_rig.h), atomically (io/atomic_file.h):
-//   DIR/<trial>.csv   time_s, force_N, depth_mm, reaction_N, contacts
+//   DIR/<trial>.csv   time_s, force_N, depth_mm, reaction_N, contacts: the
+//                     series (fixtures/indentation_rig.h), on the output
+//                     grid and ending at the run's end state
 //   DIR/<trial>.json  the site's rig (layer, indenter, contact law, and the
 //                     bond's parameters where the pieces are bonded),
 //                     the run's summary, and the Hertz and Waters moduli
-//                     (fixtures/indentation_moduli.h) at the run's last
-//                     point and, where the trial gives the thesis's depth
+//                     (fixtures/indentation_moduli.h) at the run's end
+//                     state (the profile's end: IndentationSummary::end_*,
+//                     also the CSV's last row) and, where the trial gives
+//                     the thesis's depth
 //                     (Table 11), at that depth under the same load; and
 //                     any sections the caller adds (`tessera indent
 //                     --fit-stiffness`: "stiffness_fit").

@@ -59,6 +59,29 @@ TEST(IndentationFitTest, FixedPiecesGiveTheClosedFormStiffness) {
   EXPECT_EQ(s.exponent, rig.contact.exponent);
 }
 
+TEST(IndentationFitTest, TheTargetIsTheDepthAtTheProfilesEnd) {
+  // calibrate/indentation_fit.h: the fit puts the depth at the end of the
+  // profile at the target, also where the profile does not end on the
+  // output grid. Held at 4.725 N to 6.0 s, raised to 9.45 N by 6.05 s and
+  // held to 6.95 s, on a 1 s grid whose last time, 6.0 s, is at rest under
+  // half the end's load: the answer is the closed form's k at 9.45 N (at
+  // 4.725 N, the grid's last row, it would be half that).
+  constexpr double kStiffnessTolerance = 1e-5;  // relative, as above
+  LoadProfile load;
+  load.shape = LoadShape::kRecorded;
+  load.times = {0.0, 2.5, 6.0, 6.05, 6.95};
+  load.forces = {0.01, 4.725, 4.725, 9.45, 9.45};
+  load.duration = 6.95;
+  IndentationFitOptions o;
+  o.simulation.output_period = 1.0;
+  const IndentationRig rig;
+  const double target = 0.25e-3;
+  const IndentationFitSummary s = FitContactStiffnessToDepth(rig, load, target, o);
+  ASSERT_TRUE(s.ok()) << s.message;
+  EXPECT_NEAR(s.final_depth, target, 1e-6 * target);
+  EXPECT_NEAR(s.stiffness / ClosedFormStiffness(rig, target, 9.45), 1.0, kStiffnessTolerance);
+}
+
 TEST(IndentationFitTest, BondedPiecesNeedAStifferContactForTheSameDepth) {
   // The bonds add compliance in series, so the contact must give less.
   // Small enough for the CI tier: a 2 mm patch (49 pieces; the contact

@@ -2,6 +2,7 @@
 // from the command line, on the shipped Table 11 sites (specimens/cartilage/).
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -99,6 +100,37 @@ TEST_F(IndentCommandTest, FitsTheStiffnessToTheThesisDepth) {
       << html;
   EXPECT_NE(html.find("<td>converged, 66.8"), std::string::npos) << html;  // k above: 66.84
   EXPECT_NE(html.find("<a href=\"../stiffness_fit.md\">"), std::string::npos) << html;
+}
+
+TEST_F(IndentCommandTest, AProfileEndingOffTheGridEndsItsCurveAndFitThere) {
+  // The review's case: table11-lateral-1mm-b's ramp without its cap, for
+  // 5.009 s (the load still rising, 0.472 N/s x 5.009 s = 2.364248 N at
+  // the end). The 0.01 s grid stops at 5.000 s; the CSV's last row is the
+  // profile's end, 5.009 s, and the fit puts that row at the thesis's
+  // 0.129 mm (to the fit's 1e-6), with the moduli at its load.
+  const fs::path site = root_ / "long.yaml";
+  std::ofstream(site) << "schema_version: 1\nsite: long\nside: lateral\n"
+                         "layer: {thickness_mm: 2.34, piece_size_mm: 0.5, patch_radius_mm: 2.5}\n"
+                         "indenter: {radius_mm: 1}\n"
+                         "trials:\n  - name: ramp\n    load: {shape: ramp, preload_N: 0, rate_N_per_s: 0.472, "
+                         "force_max_N: 0, duration_s: 5.009}\n    thesis_depth_mm: 0.129\n";
+  const fs::path out = root_ / "out";
+  const CliRun r = Tessera("indent " + site.string() + " --fit-stiffness --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string csv = ReadAll(out / "long" / "ramp.csv");
+  // 501 grid rows (0 to 5.000 s), the end row, the header and the comment.
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 504);
+  const size_t last = csv.rfind('\n', csv.size() - 2) + 1;
+  const std::string row = csv.substr(last);
+  EXPECT_EQ(row.rfind("5.0090,2.36425", 0), 0u) << row;
+  EXPECT_NE(csv.find("\n5.0000,2.36,"), std::string::npos);
+  double t, f, depth;
+  ASSERT_EQ(std::sscanf(row.c_str(), "%lf,%lf,%lf", &t, &f, &depth), 3) << row;
+  EXPECT_NEAR(depth, 0.129, 1e-6 * 0.129 + 1e-9);  // the CSV's 9 digits
+  const std::string json = ReadAll(out / "long" / "ramp.json");
+  EXPECT_NEAR(NumberAfter(json, "\"final_depth_mm\"", "final_depth_mm"), 0.129, 1e-6 * 0.129);
+  EXPECT_NEAR(NumberAfter(json, "\"model\"", "load_N"), 0.472 * 5.009, 1e-12);
+  EXPECT_NEAR(NumberAfter(json, "\"model\"", "depth_mm"), 0.129, 1e-6 * 0.129);
 }
 
 TEST_F(IndentCommandTest, BadInputExitsTwo) {
