@@ -188,12 +188,13 @@ const char kUsage[] =
     "      The cartilage indentation test (thesis 3.1.3; docs/indentation.md): the\n"
     "      site's spherical indenter in force control on its grid of cartilage\n"
     "      pieces (specimens/cartilage/); DIR/<site>/<trial>.csv (depth over time)\n"
-    "      and .json (summary; Hertz and Waters moduli of the last point and of\n"
+    "      and .json (summary; Hertz and Waters moduli of the run's end and of\n"
     "      the thesis's depth). --time-step: default 0.001. --fit-stiffness: each\n"
     "      trial with the thesis's depth first fits the contact law's stiffness\n"
     "      to it (calibrate/indentation_fit.h) and runs at that (at the site's\n"
     "      own when the fit fails); the JSON gets\n"
-    "      \"stiffness_fit\" and DIR/stiffness_fit.md lists every site's.\n"
+    "      \"stiffness_fit\" and DIR/stiffness_fit.md lists every site's (a run\n"
+    "      without --fit-stiffness removes an earlier DIR/stiffness_fit.md).\n"
     "  report DIR [--out REPORT]\n"
     "      A report of what calibrate, simulate or indent wrote to DIR, simulating\n"
     "      nothing (io/results_report.h): REPORT/index.html (default\n"
@@ -764,6 +765,17 @@ int RunIndent(int argc, char** argv) {
   }
   if (fit_stiffness && !any_depth)
     throw std::invalid_argument("indent: --fit-stiffness needs a trial with thesis_depth_mm");
+  // DIR/stiffness_fit.md is the table of the last indent run in DIR: each
+  // run removes an earlier one before its first trial (written again at
+  // the end with --fit-stiffness), so a run without the fit, or one
+  // stopped midway, leaves no table that contradicts the trials' JSONs
+  // (docs/indentation.md). A site folder of that name is not a table.
+  {
+    const std::filesystem::path table = std::filesystem::path(out) / "stiffness_fit.md";
+    const std::filesystem::file_status st = std::filesystem::symlink_status(table);
+    if (std::filesystem::is_regular_file(st) || std::filesystem::is_symlink(st))
+      std::filesystem::remove(table);  // @throws std::filesystem::filesystem_error: exit 1
+  }
   int runs = 0, failures = 0;
   // --fit-stiffness: one row per fitted trial for DIR/stiffness_fit.md.
   struct FitRow {

@@ -472,7 +472,10 @@ std::string IndentationSection(const fs::path& results, const fs::path& out,
     }
   }
   table += "</table>\n";
-  if (fs::exists(results / "stiffness_fit.md")) {
+  // Written by the last `tessera indent --fit-stiffness` in the folder; a
+  // run without it removes the table (cli/main.cc), so a table here is that
+  // of the trials' current JSONs.
+  if (fs::is_regular_file(results / "stiffness_fit.md")) {
     // Relative to the report's index.html, wherever --out put it.
     table += "<p>The stiffness fits over the sites, with their mean and median: <a href=\"" +
              Html(UrlPath(Relative(results / "stiffness_fit.md", out))) + "\">stiffness_fit.md</a>.</p>\n";

@@ -133,6 +133,29 @@ TEST_F(IndentCommandTest, AProfileEndingOffTheGridEndsItsCurveAndFitThere) {
   EXPECT_NEAR(NumberAfter(json, "\"model\"", "depth_mm"), 0.129, 1e-6 * 0.129);
 }
 
+TEST_F(IndentCommandTest, ARunWithoutTheFitRemovesTheFitsTable) {
+  // The review's case: a fit, then the same site without --fit-stiffness
+  // into the same folder. The second run's JSON has no stiffness_fit
+  // section, so the first run's stiffness_fit.md (k = 66.84 N/mm^2.25,
+  // contradicting the JSON's Table 1 law) must not survive, nor the
+  // report's link to it. A fit again writes it again.
+  const fs::path out = root_ / "out";
+  const std::string site = Site("table11-lateral-1mm-b");
+  ASSERT_EQ(Tessera("indent " + site + " --fit-stiffness --out " + out.string()).status, 0);
+  ASSERT_TRUE(fs::exists(out / "stiffness_fit.md"));
+  const CliRun plain = Tessera("indent " + site + " --out " + out.string());
+  ASSERT_EQ(plain.status, 0) << plain.output;
+  const std::string json = ReadAll(out / "table11-lateral-1mm-b" / "ramp.json");
+  EXPECT_EQ(json.find("\"stiffness_fit\""), std::string::npos) << json;
+  EXPECT_FALSE(fs::exists(out / "stiffness_fit.md"));
+  ASSERT_EQ(Tessera("report " + out.string()).status, 0);
+  const std::string html = ReadAll(out / "report" / "index.html");
+  EXPECT_EQ(html.find("stiffness_fit.md"), std::string::npos) << html;
+  EXPECT_NE(html.find("not fitted"), std::string::npos) << html;
+  ASSERT_EQ(Tessera("indent " + site + " --fit-stiffness --out " + out.string()).status, 0);
+  EXPECT_NE(ReadAll(out / "stiffness_fit.md").find("| table11-lateral-1mm-b | ramp |"), std::string::npos);
+}
+
 TEST_F(IndentCommandTest, BadInputExitsTwo) {
   const std::string site = Site("table11-lateral-1mm-a");
   EXPECT_EQ(Tessera("indent " + site).status, 2);  // no --out
