@@ -843,34 +843,41 @@ int RunIndent(int argc, char** argv) {
   if (fit_stiffness) {
     // The contact stiffness per site, and its mean and median over the
     // fits that converged: the thesis's "baseline values for the contact
-    // parameters" (3.3).
+    // parameters" (3.3). k is in N/mm^e, so only fits with the same
+    // exponent e share a unit: the mean and median are per exponent.
     std::string md = "# Contact stiffness fitted to the measured depth (tessera indent --fit-stiffness)\n\n"
                      "Eq. 4's k, the exponent as given, fitted so that each trial ends at the depth\n"
                      "the site gives (calibrate/indentation_fit.h); a fit that did not converge\n"
                      "lists its best run.\n\n"
                      "| site | trial | R (mm) | h (mm) | measured depth (mm) | k (N/mm^e) | e | status | simulations |\n"
                      "|---|---|---|---|---|---|---|---|---|\n";
-    std::vector<double> ks;
+    std::map<double, std::vector<double>> ks_by_exponent;  // converged k (N/mm^e) per e
     char line[512];
     for (const FitRow& f : fit_rows) {
       std::snprintf(line, sizeof(line), "| %s | %s | %g | %g | %g | %.4g | %g | %s | %d |\n", f.site.c_str(),
                     f.trial.c_str(), f.radius_mm, f.thickness_mm, f.depth_mm, f.k_mm, f.fit.exponent,
                     IndentationFitTerminationName(f.fit.termination), f.fit.simulations);
       md += line;
-      if (f.fit.ok()) ks.push_back(f.k_mm);
+      if (f.fit.ok()) ks_by_exponent[f.fit.exponent].push_back(f.k_mm);
     }
-    if (!ks.empty()) {
+    if (!ks_by_exponent.empty()) {
+      md += "\nThe mean and median of k over the converged fits (one per trial), for each\n"
+            "contact exponent e apart: k is in N/mm^e, so fits with different exponents\n"
+            "have different units and are not averaged together.\n\n"
+            "| e | converged fits | mean k (N/mm^e) | median k (N/mm^e) |\n"
+            "|---|---|---|---|\n";
+    }
+    for (const auto& [e, ks] : ks_by_exponent) {
       double mean = 0.0;
       for (double k : ks) mean += k / ks.size();
       std::vector<double> sorted = ks;
       std::sort(sorted.begin(), sorted.end());
       const size_t n = sorted.size();
       const double median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
-      std::snprintf(line, sizeof(line),
-                    "\nOver the %zu converged fit(s), one per trial: mean %.4g, median %.4g N/mm^e.\n",
-                    n, mean, median);
+      std::snprintf(line, sizeof(line), "| %g | %zu | %.4g | %.4g |\n", e, n, mean, median);
       md += line;
-      std::printf("stiffness over %zu fit(s): mean %.4g, median %.4g N/mm^e\n", n, mean, median);
+      std::printf("stiffness over %zu fit(s) with e = %g: mean %.4g, median %.4g N/mm^%g\n", n, e, mean,
+                  median, e);
     }
     WriteFileAtomically(out + "/stiffness_fit.md", md);
   }

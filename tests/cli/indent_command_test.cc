@@ -156,6 +156,34 @@ TEST_F(IndentCommandTest, ARunWithoutTheFitRemovesTheFitsTable) {
   EXPECT_NE(ReadAll(out / "stiffness_fit.md").find("| table11-lateral-1mm-b | ramp |"), std::string::npos);
 }
 
+TEST_F(IndentCommandTest, TheStiffnessMeanIsPerContactExponent) {
+  // k is in N/mm^e: a site with e = 2 and one with Table 1's 2.25 give
+  // values in different units, so stiffness_fit.md takes the mean and
+  // median per exponent. Each group here is one fit, whose mean and median
+  // are its own k: table11-lateral-1mm-b's 66.84 N/mm^2.25 (the shipped
+  // fit, docs/indentation.md) for e = 2.25, and the e = 2 copy's k for
+  // e = 2, read back from its JSON (before, one mean of the two).
+  const fs::path site2 = root_ / "e2.yaml";
+  std::ofstream(site2) << "schema_version: 1\nsite: e2\nside: lateral\n"
+                          "layer: {thickness_mm: 2.34, piece_size_mm: 0.5, patch_radius_mm: 2.5}\n"
+                          "indenter: {radius_mm: 1}\ncontact: {exponent: 2}\n"
+                          "trials:\n  - name: ramp\n    load: {shape: ramp, preload_N: 0, rate_N_per_s: 0.472, "
+                          "force_max_N: 2.36, duration_s: 5}\n    thesis_depth_mm: 0.129\n";
+  const fs::path out = root_ / "out";
+  const CliRun r = Tessera("indent " + Site("table11-lateral-1mm-b") + " " + site2.string() +
+                           " --fit-stiffness --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string md = ReadAll(out / "stiffness_fit.md");
+  EXPECT_NE(md.find("| 2.25 | 1 | 66.84 | 66.84 |"), std::string::npos) << md;
+  const std::string json = ReadAll(out / "e2" / "ramp.json");
+  const double k2 = NumberAfter(json, "\"stiffness_fit\"", "stiffness_N_per_mm_pow");
+  EXPECT_NEAR(NumberAfter(json, "\"stiffness_fit\"", "exponent"), 2.0, 0.0);
+  char row[128];
+  std::snprintf(row, sizeof(row), "| 2 | 1 | %.4g | %.4g |", k2, k2);
+  EXPECT_NE(md.find(row), std::string::npos) << row << "\n" << md;
+  EXPECT_NE(r.output.find("stiffness over 1 fit(s) with e = 2.25: mean 66.84"), std::string::npos) << r.output;
+}
+
 TEST_F(IndentCommandTest, BadInputExitsTwo) {
   const std::string site = Site("table11-lateral-1mm-a");
   EXPECT_EQ(Tessera("indent " + site).status, 2);  // no --out
