@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "engine/units.h"
@@ -60,11 +61,22 @@ IndentationFitSummary FitContactStiffnessToDepth(const IndentationRig& rig, cons
   struct Point {
     double u, f, depth;
   };
+  // The runs that did not complete, for the message of a fit that fails
+  // (all of them leaving the model's range says why better than the bound).
+  int failed_runs = 0;
+  std::string last_failure;
   auto run = [&](double u) -> Point {
     IndentationRig r = rig;
     r.contact.stiffness = std::exp(u);
     const IndentationResult result = RunIndentationTrial(r, load, options.simulation);
     ++sum.simulations;
+    if (!result.summary.ok()) {
+      ++failed_runs;
+      char k[96];
+      std::snprintf(k, sizeof(k), "k = %.4g N/mm^%g: ", units::ContactStiffnessToNPerMmPow(r.contact.stiffness, e),
+                    e);
+      last_failure = k + result.summary.message;
+    }
     // The depth at the profile's end (the run's end state, not the output
     // grid's last multiple of the period).
     if (!result.summary.ok() || !(result.summary.end_depth > 0.0)) return {u, INFINITY, NAN};
@@ -81,6 +93,9 @@ IndentationFitSummary FitContactStiffnessToDepth(const IndentationRig& rig, cons
   auto finish = [&](IndentationFitTermination why, const std::string& message) {
     sum.termination = why;
     sum.message = message;
+    if (why != IndentationFitTermination::kConverged && failed_runs > 0)
+      sum.message += "; " + std::to_string(failed_runs) + " of " + std::to_string(sum.simulations) +
+                     " runs did not complete (the last, at " + last_failure + ")";
     sum.stiffness = std::exp(best.u);
     sum.final_depth = best.depth;
     sum.wall_time =

@@ -55,6 +55,10 @@ enum class IndentationFitTermination {
 
 struct IndentationFitSummary {
   IndentationFitTermination termination = IndentationFitTermination::kNoConvergence;
+  // Why it stopped; a fit that did not converge after runs that did not
+  // complete adds how many and the last one's k and message (e.g. "a piece
+  // on the grid's edge came into contact ...": a patch too small for every
+  // k tried reads as that, not only as a bound).
   std::string message;
   double start_stiffness = 0.0;  // N/m^e, the start after clamping to the bounds
   double stiffness = 0.0;        // N/m^e: the answer, or the best run found

@@ -146,6 +146,46 @@ TEST(IndentationFitTest, AStartThatFailsIsOnlyTooSoft) {
   EXPECT_NEAR(s.stiffness / ClosedFormStiffness(rig, 0.25e-3, 9.45), 1.0, 1e-5);
 }
 
+TEST(IndentationFitTest, AFitWhoseRunsAllLeaveTheRangeSaysWhy) {
+  // A 0.5 mm patch under the 2 mm indenter: the centre piece's four
+  // neighbours, all on the grid's edge, start 0.25 mm off the axis and are
+  // touched from delta = R - sqrt(R^2 - 0.25^2 mm^2) = 0.0157 mm on. With
+  // the centre piece alone carrying 9.45 N = k d^2.25, a k up to the
+  // bound 1e4 N/mm^2.25 sinks at least (9.45 / 1e4)^(1 / 2.25) mm = 0.045
+  // mm, so every run stops "out of range" and counts as too soft: the
+  // search walks from Table 1's 5000 up to the bound (2 runs). Its message
+  // names the bound and carries the runs' own reason.
+  IndentationRig rig;
+  rig.grid.patch_radius = 0.5e-3;
+  IndentationFitOptions o;
+  o.stiffness_max_N_per_mm_pow = 1e4;
+  const IndentationFitSummary s = FitContactStiffnessToDepth(rig, RampAndHold(), 0.25e-3, o);
+  EXPECT_EQ(s.termination, IndentationFitTermination::kOutOfBounds) << s.message;
+  EXPECT_EQ(s.simulations, 2);
+  EXPECT_NE(s.message.find("above stiffness_max; 2 of 2 runs did not complete (the last, at k = 1e+04 N/mm^2.25: "
+                           "a piece on the grid's edge came into contact"),
+            std::string::npos)
+      << s.message;
+  EXPECT_NE(s.message.find("give a larger patch_radius"), std::string::npos) << s.message;
+  EXPECT_TRUE(std::isnan(s.final_depth));
+}
+
+TEST(IndentationFitTest, AFitBetweenCompletedAndFailedRunsSaysWhy) {
+  // The same patch with the default bounds: the stiffest runs stay on the
+  // centre piece (at 1e6 N/mm^2.25, (9.45 / 1e6)^(1 / 2.25) mm = 0.0058 mm,
+  // short of 0.0157) and complete too shallow, the softer ones reach the
+  // edge. The 0.25 mm target lies among the failures, so the bracket
+  // closes on the border between the two until max_simulations; the
+  // message says how many runs failed and why.
+  IndentationRig rig;
+  rig.grid.patch_radius = 0.5e-3;
+  const IndentationFitSummary s = FitContactStiffnessToDepth(rig, RampAndHold(), 0.25e-3);
+  EXPECT_EQ(s.termination, IndentationFitTermination::kNoConvergence) << s.message;
+  EXPECT_NE(s.message.find("max_simulations reached; "), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find(" of 80 runs did not complete"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("give a larger patch_radius"), std::string::npos) << s.message;
+}
+
 TEST(IndentationFitTest, BadInputThrows) {
   const IndentationRig rig;
   EXPECT_THROW(FitContactStiffnessToDepth(rig, RampAndHold(), 0.0), std::invalid_argument);
