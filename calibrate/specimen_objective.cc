@@ -19,7 +19,7 @@ SpecimenObjective::SpecimenObjective(const PreparedSpecimen& specimen, const std
     o.measured = LoadMeasuredTrial(*t.data);
     if (!o.measured.trial.summary.ok())
       throw std::invalid_argument(t.data->file + ": " + o.measured.trial.summary.message);
-    o.drive = t.data->drive_with_measured_load ? MeasuredLoadProfile(o.measured) : t.load;
+    o.drive = DriveProfile(t, &o.measured);
     // The compared samples are fixed by the data: count them once.
     for (double ti : o.measured.trial.time_s)
       if (ti >= o.measured.compare_from - 1e-12) ++o.residual_count;

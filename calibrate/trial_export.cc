@@ -18,11 +18,8 @@ TrialExport SimulateTrialExport(const PreparedSpecimen& prepared, const TrialDes
   e.alignment = aligned;
   e.synthetic = d.synthetic;
   e.effects = EffectSetToJson(options.effects);
-  LoadProfile drive = trial.load;
-  if (measured != nullptr) {
-    if (trial.data && trial.data->drive_with_measured_load) drive = MeasuredLoadProfile(*measured);
-    if (trial.data) e.preprocessing = PreprocessingToJson(measured->trial.summary, *trial.data);
-  }
+  const LoadProfile drive = DriveProfile(trial, measured);
+  if (measured != nullptr && trial.data) e.preprocessing = PreprocessingToJson(measured->trial.summary, *trial.data);
   e.result = RunVBlockTrial(prepared.rig, aligned, e.parameters.tissue,
                             e.parameters.initial_displacement, drive, options);
   if (measured != nullptr) {

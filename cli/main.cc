@@ -357,7 +357,7 @@ int RunSimulate(const SimulateArgs& args) {
       MeasuredTrial m = LoadMeasuredTrial(*t.data);
       if (!m.trial.summary.ok())
         throw std::invalid_argument(t.data->file + ": " + m.trial.summary.message);
-      if (t.data->drive_with_measured_load) MeasuredLoadProfile(m);  // throws what the run would
+      tessera::DriveProfile(t, &m);  // throws what the run would
       measured_trials.emplace(&t, std::move(m));
     }
     if (!found && descriptions.size() == 1)

@@ -368,7 +368,16 @@ TrialDataDescription ReadTrialData(const Context& c, const MapReader& trial) {
     d.ramp_stop_fraction = pp.OptionalNumber("ramp_stop_fraction", Between(0.0, true, 1.0, false), "");
     d.skip_after_trigger = pp.Number("skip_after_trigger_s", d.skip_after_trigger, NonNegative(), "s");
   }
-  if (r.Has("drive")) d.drive_with_measured_load = r.Enum("drive", {"measured_load", "command"}) == 0;
+  if (r.Has("drive")) {
+    d.drive = static_cast<TrialDataDescription::Drive>(
+        r.Enum("drive", {"measured_load", "command", "recorded_command"}));
+    // The recorded command drives a force-controlled model: a force column.
+    if (d.drive == TrialDataDescription::Drive::kRecordedCommand &&
+        (d.command_column.empty() ||
+         !(d.command_unit == "N" || d.command_unit == "kN" || d.command_unit == "lbf")))
+      r.OutOfRange("drive", "recorded_command needs the data's command column in a force unit "
+                            "(columns.command and columns.command_unit: N, kN or lbf)");
+  }
   return d;
 }
 

@@ -80,7 +80,7 @@ TruthDescription LoadTruthYaml(const std::string& path) {
   YAML::Node root = LoadYamlFile(path);
   r.CheckKeys(root, "", {"schema_version", "truth", "specimen", "parameter_set", "seed",
                          "time_step_s", "rest_s", "trials", "recording", "noise", "effects",
-                         "skip_after_trigger_s", "ramp_stop_fraction"});
+                         "skip_after_trigger_s", "ramp_stop_fraction", "drive"});
   if (r.Number(root, "schema_version", "", 0, 0, false) != 1.0)
     r.Fail(root["schema_version"] ? root["schema_version"] : root, "schema_version",
            "must be 1");
@@ -117,6 +117,13 @@ TruthDescription LoadTruthYaml(const std::string& path) {
   t.skip_after_trigger = r.Number(root, "skip_after_trigger_s", "", t.skip_after_trigger, 0.0, false, 60.0);
   if (root["ramp_stop_fraction"]) {
     t.ramp_stop_fraction = r.Number(root, "ramp_stop_fraction", "", 1.0, 0.0, true, 1.0);
+  }
+  if (root["drive"]) {
+    const std::string v = r.String(root, "drive", "");
+    if (v == "measured_load") t.drive = TrialDataDescription::Drive::kMeasuredLoad;
+    else if (v == "command") t.drive = TrialDataDescription::Drive::kCommand;
+    else if (v == "recorded_command") t.drive = TrialDataDescription::Drive::kRecordedCommand;
+    else r.Fail(root["drive"], "drive", "out of range: '" + v + "' (measured_load, command or recorded_command)");
   }
   if (const YAML::Node n = root["trials"]) {
     if (!n.IsSequence()) r.Fail(n, "trials", "wrong type: expected a list of trial names");
@@ -393,7 +400,10 @@ SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& ou
         const double tau = tk - t_load;
         d = Interpolate(s.time, s.displacement, tau);
         f = Interpolate(s.time, s.force, tau);
-        c = CommandedForce(t.load, std::min(tau, t.load.duration));
+        // After the profile the tester holds the force it reached: that is
+        // its command then (a model driven by this column with the lag in
+        // it holds that force too, as the truth did).
+        c = tau <= t.load.duration ? CommandedForce(t.load, tau) : actual.forces.back();
       }
       raw.time_s.push_back(tk);
       raw.displacement_m.push_back(Quantize(d + noise.displacement_sd * gauss(), noise.displacement_quantum));
@@ -438,6 +448,8 @@ SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& ou
       data["preprocessing"]["skip_after_trigger_s"] = truth.skip_after_trigger;
       if (truth.ramp_stop_fraction && t.load.shape == LoadShape::kRamp)
         data["preprocessing"]["ramp_stop_fraction"] = *truth.ramp_stop_fraction;
+      if (truth.drive == TrialDataDescription::Drive::kCommand) data["drive"] = "command";
+      if (truth.drive == TrialDataDescription::Drive::kRecordedCommand) data["drive"] = "recorded_command";
       entry["data"] = data;
       kept.push_back(entry);
     }

@@ -28,7 +28,11 @@
 //   [pre + takeup_time, ...) the profile: displacement d(t) of the truth's
 //                            simulation, load = the force actually applied
 //                            (the command through the tester's control error);
-//   then post seconds holding the last values.
+//   then post seconds holding the load it reached: the tester holds the
+//                            force applied at the profile's end (its command
+//                            column holds that force too, so the lag acts
+//                            up to the profile's end only), while the
+//                            specimen keeps creeping under it.
 // Noise: Gaussian (seeded, Box-Muller on mt19937_64, portable) added to every
 // displacement and load sample, then quantization to the stated quanta.
 #include <cstdint>
@@ -83,6 +87,12 @@ struct TruthDescription {
   double skip_after_trigger = 0.25; // s
   // Written into the ramp trials' preprocessing (ELF-3200: 0.9502, 4.1.1).
   std::optional<double> ramp_stop_fraction;
+  // What drives the synthesized specimen's models (its trials' data.drive;
+  // `drive:` measured_load, command or recorded_command). A tester's control
+  // error in the truth is missing from a model only when a command drives
+  // it: recorded_command, the data's command column in the data's own time
+  // base, is the one that lines up with the recorded load.
+  TrialDataDescription::Drive drive = TrialDataDescription::Drive::kMeasuredLoad;
 };
 
 // @throws SpecimenYamlError (file, line, key) for bad input.

@@ -94,14 +94,47 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
     // with the column. (Driven by the command, the measured load is unused.)
     double max_load = -INFINITY;
     for (double f : m.trial.load_N) max_load = std::max(max_load, f);
-    if (d.drive_with_measured_load && !(max_load > 0.0))
+    if (d.drive == TrialDataDescription::Drive::kMeasuredLoad && !(max_load > 0.0))
       FailAt(d, {"columns.load_sign", "columns.load", "columns", ""},
              d.file + ": column '" + d.load_column + "': the load is never positive after preprocessing (max " +
                  std::to_string(max_load) +
                  " N); the model needs it positive in the loading direction "
                  "(an export that signs it the other way: columns.load_sign: -1)");
+    // Driven by the recorded command: the column must be there after the
+    // trim and push the model's way.
+    if (d.drive == TrialDataDescription::Drive::kRecordedCommand) {
+      double max_command = -INFINITY;
+      for (double f : m.trial.command) max_command = std::max(max_command, f);
+      if (m.trial.command.size() != m.trial.time_s.size() || !(max_command > 0.0))
+        FailAt(d, {"drive", "columns.command", "columns", ""},
+               d.file + ": column '" + d.command_column +
+                   "': the recorded command that drives the model (drive: recorded_command) is never "
+                   "positive after preprocessing");
+    }
   }
   return m;
+}
+
+LoadProfile MeasuredCommandProfile(const MeasuredTrial& m) {
+  const PreprocessedTrial& t = m.trial;
+  if (t.time_s.size() < 2 || t.command.size() != t.time_s.size())
+    throw std::invalid_argument(m.file + ": no recorded command over the kept samples (" + t.summary.message + ")");
+  LoadProfile p;
+  p.shape = LoadShape::kRecorded;
+  p.times = t.time_s;
+  p.forces = t.command;
+  p.duration = t.time_s.back() - t.time_s.front();
+  return p;
+}
+
+LoadProfile DriveProfile(const TrialDescription& trial, const MeasuredTrial* measured) {
+  if (!trial.data || measured == nullptr) return trial.load;
+  switch (trial.data->drive) {
+    case TrialDataDescription::Drive::kMeasuredLoad: return MeasuredLoadProfile(*measured);
+    case TrialDataDescription::Drive::kRecordedCommand: return MeasuredCommandProfile(*measured);
+    case TrialDataDescription::Drive::kCommand: break;
+  }
+  return trial.load;
 }
 
 LoadProfile MeasuredLoadProfile(const MeasuredTrial& m) {
@@ -201,7 +234,9 @@ JsonValue PreprocessingToJson(const PreprocessingSummary& s, const TrialDataDesc
   j.Set("ramp_stop", s.ramp_stop_applied);
   if (d.ramp_stop_fraction) j.Set("ramp_stop_fraction", *d.ramp_stop_fraction);
   j.Set("skip_after_trigger_s", d.skip_after_trigger);
-  j.Set("drive", d.drive_with_measured_load ? "measured_load" : "command");
+  j.Set("drive", d.drive == TrialDataDescription::Drive::kMeasuredLoad ? "measured_load"
+                 : d.drive == TrialDataDescription::Drive::kCommand ? "command"
+                                                                    : "recorded_command");
   return j;
 }
 

@@ -27,6 +27,16 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& data);
 // The preprocessed measured load as a recorded load profile (t from 0).
 LoadProfile MeasuredLoadProfile(const MeasuredTrial& measured);
 
+// The preprocessed recorded command (the data's command column, trimmed at
+// the trigger as the load is; N) as a recorded load profile (t from 0).
+// @throws std::invalid_argument when the data have no command column.
+LoadProfile MeasuredCommandProfile(const MeasuredTrial& measured);
+
+// What drives `trial`'s model (TrialDataDescription::drive): the measured
+// load, the recorded command, or the trial's nominal `load` profile (also
+// for a trial without data or without `measured`).
+LoadProfile DriveProfile(const TrialDescription& trial, const MeasuredTrial* measured);
+
 // Error measures of thesis Table 8 over the compared samples: RMSE, maximum
 // measured displacement, NRMS = RMSE / max measured displacement.
 struct ErrorMeasures {

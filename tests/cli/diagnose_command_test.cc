@@ -1,5 +1,6 @@
 // `tessera diagnose`: the effect screen (calibrate/effect_screen.h) from the
 // command line, on the CI twin (tests/testing/ci_twin.h).
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -52,6 +53,58 @@ TEST_F(DiagnoseCommandTest, WritesTheScreenOfEachSpecimen) {
   const std::string md = ReadAll(out / "twin" / "diagnosis.md");
   EXPECT_NE(md.find("| grip_slip:slip_force_N=1000 | no change |"), std::string::npos) << md;
   EXPECT_NE(r.output.find("1 specimen(s) screened, 0 failed"), std::string::npos) << r.output;
+}
+
+// A tester's control error can be withheld from a model only when a command
+// drives it. drive: recorded_command drives the model with the data's own
+// command column, trimmed at the trigger as the load is, so in the data's
+// time base. Twins (the CI twin's base, its optimized set as the truth):
+// lag-free data are at their noise at the truth with |lag_s| near 0; data
+// with a 0.1 s lag (tau dF/dt = F_cmd - F) leave the lag-free model well
+// above the noise, its residual signature's lag near tau (a first-order lag
+// of a 0.2 Hz sine delays it by atan(omega tau) / omega = 0.0987 s), and
+// the same model with the effect is back at the noise.
+TEST_F(DiagnoseCommandTest, ARecordedCommandDriveLetsTheModelWithholdTheTestersLag) {
+  const fs::path dir = root_ / "lag";
+  fs::create_directories(dir);
+  std::ofstream(dir / "base.yaml") << testing::CiTwinBaseYaml();
+  std::ofstream(dir / "lagged.truth.yaml")
+      << "schema_version: 1\ntruth: lagged\nspecimen: base.yaml\nseed: 5\ndrive: recorded_command\n"
+         "effects:\n  - tester_control_error: {time_constant_s: 0.1}\n";
+  std::ofstream(dir / "plain.truth.yaml")
+      << "schema_version: 1\ntruth: plain\nspecimen: base.yaml\nseed: 5\ndrive: recorded_command\n";
+  for (const char* truth : {"lagged", "plain"}) {
+    const CliRun syn = Tessera("synthesize " + (dir / (std::string(truth) + ".truth.yaml")).string() +
+                               " --out " + (dir / truth).string());
+    ASSERT_EQ(syn.status, 0) << syn.output;
+    EXPECT_NE(ReadAll(dir / truth / (std::string(truth) + ".yaml")).find("drive: recorded_command"),
+              std::string::npos);
+  }
+  // RMSE over the noise floor and the residual signature's lag of a run.
+  auto run = [&](const std::string& specimen, const std::string& extra, double* ratio, double* lag) {
+    const fs::path out = dir / ("o-" + specimen + std::to_string(extra.size()));
+    const CliRun r = Tessera("simulate " + (dir / specimen / (specimen + ".yaml")).string() +
+                             " --trial twin-sine --params optimized --out " + out.string() + extra);
+    ASSERT_EQ(r.status, 0) << r.output;
+    const std::string json = ReadAll(out / "twin-sine.json");
+    auto number = [&](const std::string& key) {
+      const size_t k = json.find("\"" + key + "\": ");
+      return k == std::string::npos ? NAN : std::stod(json.substr(k + key.size() + 4));
+    };
+    *ratio = number("rmse_over_noise_floor");
+    *lag = number("lag_s");
+    EXPECT_NE(json.find("\"drive\": \"recorded_command\""), std::string::npos) << json;
+  };
+  double ratio, lag;
+  run("plain", "", &ratio, &lag);
+  EXPECT_LT(ratio, 1.1);
+  EXPECT_LT(std::abs(lag), 0.005);
+  run("lagged", "", &ratio, &lag);
+  EXPECT_GT(ratio, 3.0);
+  EXPECT_NEAR(lag, 0.0987, 0.02);
+  run("lagged", " --effect tester_control_error:time_constant_s=0.1", &ratio, &lag);
+  EXPECT_LT(ratio, 1.1);
+  EXPECT_LT(std::abs(lag), 0.005);
 }
 
 // Bad input: exit 2 with the option or entry named, nothing written.

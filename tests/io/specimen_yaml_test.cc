@@ -9,6 +9,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include "engine/field_element_parameters.h"
 #include "engine/units.h"
@@ -387,6 +388,49 @@ std::string ErrorOf(const std::string& text, const std::string& source = "bad.ya
   }
   ADD_FAILURE() << "no SpecimenYamlError for:\n" << text;
   return "";
+}
+
+// drive: measured_load (default), command or recorded_command; the last
+// needs the data's command column in a force unit (it drives a
+// force-controlled model), else an error at the drive key.
+TEST(SpecimenYaml, TheDriveKeyAndTheRecordedCommandsColumn) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("tessera_drive_test." + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "t.csv") << "time_s,displacement_mm,load_N,command_N\n";
+  auto yaml = [](const std::string& data) {
+    return std::string(kMinimal) + "trials:\n  - name: t\n    role: validate\n"
+           "    load: {shape: ramp, rate_N_per_s: 8, preload_N: 0.1, force_max_N: 0, duration_s: 1}\n"
+           "    data: {file: t.csv, " + data + "}\n";
+  };
+  using Drive = TrialDataDescription::Drive;
+  EXPECT_EQ(ParseSpecimenYaml(yaml("columns: {}"), "d.yaml", dir.string()).trials[0].data->drive,
+            Drive::kMeasuredLoad);
+  EXPECT_EQ(ParseSpecimenYaml(yaml("drive: command"), "d.yaml", dir.string()).trials[0].data->drive,
+            Drive::kCommand);
+  EXPECT_EQ(ParseSpecimenYaml(yaml("columns: {command: command_N, command_unit: N}, drive: recorded_command"),
+                              "d.yaml", dir.string())
+                .trials[0]
+                .data->drive,
+            Drive::kRecordedCommand);
+  for (const std::string& bad : {std::string("drive: recorded_command"),
+                                 std::string("columns: {command: command_N, command_unit: mm}, drive: recorded_command")}) {
+    try {
+      ParseSpecimenYaml(yaml(bad), "d.yaml", dir.string());
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const SpecimenYamlError& e) {
+      EXPECT_EQ(e.key(), "trials[0].data.drive") << e.what();
+      EXPECT_NE(std::string(e.what()).find("recorded_command needs the data's command column"), std::string::npos)
+          << e.what();
+    }
+  }
+  try {
+    ParseSpecimenYaml(yaml("drive: recorded"), "d.yaml", dir.string());
+    ADD_FAILURE() << "accepted drive: recorded";
+  } catch (const SpecimenYamlError& e) {
+    EXPECT_EQ(e.key(), "trials[0].data.drive") << e.what();
+  }
+  fs::remove_all(dir);
 }
 
 TEST(SpecimenYaml, ErrorUnknownKey) {

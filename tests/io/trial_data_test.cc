@@ -83,7 +83,7 @@ TEST_F(TrialDataFile, ALoadNeverPositiveIsRejectedNamingTheColumnAndTheSignKey) 
   EXPECT_NE(Error(bad).find("must be 1 or -1"), std::string::npos);
   // Driven by the trial's command, the measured load is not used: no check.
   TrialDataDescription command = Ramp(-1.0);
-  command.drive_with_measured_load = false;
+  command.drive = TrialDataDescription::Drive::kCommand;
   EXPECT_NO_THROW(LoadMeasuredTrial(command));
 }
 
