@@ -16,6 +16,7 @@
 
 #include "calibrate/bound_active_set.h"
 #include "calibrate/convergence_window.h"
+#include "calibrate/covariance_floor.h"
 #include "calibrate/idisp_projection.h"
 #include "calibrate/linearity_check.h"
 #include "calibrate/noise_floor.h"
@@ -910,6 +911,17 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     summary.wall_time =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
+  // Without a covariance (a failed fit, a failed Jacobian at the optimum,
+  // compute_covariance off) nothing is determined: every free parameter is
+  // listed as undetermined, "no covariance", never an empty list.
+  auto undetermined_without_covariance = [&]() {
+    if (summary.covariance_ok) return;
+    const auto& specs = summary.final_parameters.specs();
+    for (int k : summary.final_parameters.free_indices()) {
+      summary.undetermined.push_back(specs[k].name);
+      summary.undetermined_reason.push_back("no covariance");
+    }
+  };
   const int n = initial.num_free();
   if (n == 0) {
     summary.termination = FitTermination::kConverged;
@@ -1282,6 +1294,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
     summary.message = "no start gave a usable solution: " + summary.starts.front().message;
     summary.trials = summary.initial_trials;
     summary.final_cost = summary.initial_cost;
+    undetermined_without_covariance();
     count_simulations();
     stamp_wall_time();
     return summary;
@@ -1425,6 +1438,13 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
             const double si = summary.standard_error[i], sj = summary.standard_error[j];
             summary.correlation(i, j) = si > 0 && sj > 0 ? summary.covariance(i, j) / (si * sj) : 0.0;
           }
+        // Directions the pseudo-inverse dropped have variance at least
+        // s^2 rho / sigma_c^2, not 0 (calibrate/covariance_floor.h): the
+        // standard errors of the parameters sharing them are floored there
+        // (2R lateral wide's K_theta_z, along a direction at 5.6e-8
+        // sigma_max, had 0.096). The correlations stay the pseudo-inverse's.
+        ApplyDroppedDirectionFloor(svd.singularValues(), svd.matrixV(), co.min_reciprocal_condition_number,
+                                   s2 * summary.variance_inflation, &summary.standard_error);
         for (int i = 0; i < n; ++i)
           for (int j = i + 1; j < n; ++j)
             if (std::abs(summary.correlation(i, j)) > 0.95) {
@@ -1437,9 +1457,12 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         // e^(+-1.96) ~ 7 on a log-scaled parameter or +-1.96 mm on an iDisp
         // ("wide"); or one of a pair with |corr| > 0.95 (the data fix a
         // combination, not each: the thesis's K_theta-T_z trade-off;
-        // "correlated"); or near-optimal starts farther apart than the
-        // interval ("near-optimal spread"); or a large share of a flat
-        // direction, whose variance the pseudo-inverse drops ("flat"); or
+        // "correlated"); or near-optimal starts spread wider than the
+        // interval, 2 x 1.96 sigma_u ("near-optimal spread"); or a share
+        // above 0.3 of a flat direction, sigma / sigma_max < 1e-4 (listed
+        // in flat_directions with its shares above 0.2; below 1e-7 the
+        // pseudo-inverse drops it, and the standard errors are floored
+        // there, calibrate/covariance_floor.h) ("flat"); or
         // every parameter when the validation check fails ("validation"), or
         // when fewer than confirming_starts starts end near-optimal
         // ("unconfirmed": other minima at the same cost are not excluded);
@@ -1547,6 +1570,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       for (int p = 0; p < np; ++p) summary.profile_cost[p] = ok[p] ? HalfSumOfSquares(r[p]) : NAN;
     }
   }
+  undetermined_without_covariance();
   count_simulations();
   stamp_wall_time();
   return summary;

@@ -569,7 +569,14 @@ struct FitSummary {
   int confirming_starts = 1;       // FitOptions::confirming_starts used
   std::vector<double> near_optimal_min, near_optimal_max;
   // Cost along the K_theta-T_z trade-off (factor on K_theta, T_z moved along
-  // their covariance's principal direction), or empty.
+  // their covariance's principal direction), or empty. The other unknowns
+  // are held at the optimum: a slice, whose cost bounds the profile's (the
+  // others re-optimized) from above, and whose valley can be less steep
+  // than this direction. Moving them along their conditional mean
+  // C_o2 C_22^-1 d2 (the quadratic model's valley) was tried (session 32):
+  // 3 to 6 of the 7 points of 11L, 14L and 2R medial narrow did not
+  // simulate, and 11L's outer points cost 3-5 x more, the linear path
+  // leaving the quadratic region well before a factor 2 on K_theta.
   std::vector<double> profile_k_theta_factor, profile_t_z_factor, profile_cost;
   bool IsSolutionUsable() const { return termination != FitTermination::kFailed; }
   ParameterSet FittedSet(int fitted_trial) const { return final_parameters.AsParameterSet(fitted_trial); }

@@ -107,9 +107,13 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
       if (free[k] != static_cast<int>(i)) continue;
       const double su = s.standard_error[k];
       if (p.log_scaled) {
+        // An interval wider than a factor e^700 is (0, unbounded): its high
+        // end overflows (null in JSON) and its low end is 0, not the
+        // denormal the product underflows to.
+        const bool unbounded = !(1.96 * su < 700.0);
         q.Set("relative_standard_error", su);
-        q.Set("ci95_low", p.value * std::exp(-1.96 * su));
-        q.Set("ci95_high", p.value * std::exp(1.96 * su));
+        q.Set("ci95_low", unbounded ? 0.0 : p.value * std::exp(-1.96 * su));
+        q.Set("ci95_high", unbounded ? INFINITY : p.value * std::exp(1.96 * su));
       } else {
         q.Set("standard_error", su);
         q.Set("ci95_low", p.value - 1.96 * su);

@@ -224,6 +224,13 @@ TEST_F(CalibrationBatchTest, WritesEachTrialsCurveAtTheOptimumAsTheFitScoredIt) 
   EXPECT_FALSE(fs::exists(trials));
   EXPECT_NE(ReadFileText((root_ / "out" / "a" / "fit.json").string()).find("\"termination\": \"failed\""),
             std::string::npos);
+  // No covariance: the one free parameter is undetermined, said why (an
+  // empty list read "Undetermined: none" in the report).
+  const YAML::Node id = YAML::LoadFile((root_ / "out" / "a" / "fit.json").string())["identifiability"];
+  ASSERT_TRUE(id["undetermined"].IsSequence());
+  ASSERT_EQ(id["undetermined"].size(), 1u);
+  EXPECT_EQ(id["undetermined"][0].as<std::string>(), "k_theta");
+  EXPECT_EQ(id["undetermined_reasons"]["k_theta"].as<std::string>(), "no covariance");
 }
 
 // A cluster's array job: each shard fits its own specimens (position i

@@ -88,7 +88,7 @@ int main(int argc, char** argv) {
         tol = 0.02;  // mm
       } else {
         tol = 0.10 * std::abs(a);
-        if (gp[i]["ci95_high"] && gp[i]["ci95_low"])
+        if (gp[i]["ci95_high"].IsScalar() && gp[i]["ci95_low"].IsScalar())
           tol = std::max(tol, 0.5 * (gp[i]["ci95_high"].as<double>() - gp[i]["ci95_low"].as<double>()));
       }
       if (std::abs(a - b) > tol)
