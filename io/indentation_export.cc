@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
 #include "engine/units.h"
 #include "fixtures/indentation_moduli.h"
@@ -74,10 +75,18 @@ std::vector<std::string> WriteIndentationExport(const std::string& dir,
   std::string csv = "# tessera indent: site " + site.name + ", trial " + trial.name + "\n";
   csv += "time_s,force_N,depth_mm,reaction_N,contacts\n";
   char line[160];
+  // Times to 0.1 ms (the output grid's), unless that would print a row's
+  // time as its predecessor's (an end state a fraction of 0.1 ms after the
+  // last grid time, with steps down to 1e-5 s): then to 9 digits, so the
+  // column always increases.
+  char previous[32] = "", time[32];
   for (size_t i = 0; i < s.time.size(); ++i) {
-    std::snprintf(line, sizeof(line), "%.4f,%.6g,%.9g,%.9g,%d\n", s.time[i], s.force[i],
-                  units::MToMm(s.depth[i]), s.reaction[i], s.contacts[i]);
+    std::snprintf(time, sizeof(time), "%.4f", s.time[i]);
+    if (i > 0 && std::strcmp(time, previous) == 0) std::snprintf(time, sizeof(time), "%.9g", s.time[i]);
+    std::snprintf(line, sizeof(line), "%s,%.6g,%.9g,%.9g,%d\n", time, s.force[i], units::MToMm(s.depth[i]),
+                  s.reaction[i], s.contacts[i]);
     csv += line;
+    std::snprintf(previous, sizeof(previous), "%s", time);
   }
   const std::string csv_path = dir + "/" + trial.name + ".csv";
   WriteFileAtomically(csv_path, csv);

@@ -699,7 +699,7 @@ ReportSummary WriteResultsReport(const ReportOptions& options) {
   if (!fits.empty()) {
     overview += "</table>\n";
     std::string links;
-    for (const char* file : {"summary.md", "summary.csv", "nominal.md", "nominal.csv", "doe_vs_ceres.md"})
+    for (const char* file : {"summary.md", "summary.csv", "nominal.md", "nominal_sets.csv", "nominal.csv", "doe_vs_ceres.md"})
       if (fs::exists(results / file))
         links += std::string(links.empty() ? "" : ", ") + "<a href=\"" +
                  Html(UrlPath(Relative(results / file, out))) + "\">" + file + "</a>";

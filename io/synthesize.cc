@@ -402,7 +402,8 @@ SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& ou
         f = Interpolate(s.time, s.force, tau);
         // After the profile the tester holds the force it reached: that is
         // its command then (a model driven by this column with the lag in
-        // it holds that force too, as the truth did).
+        // it holds that force too, as the truth did; with a dead time d it
+        // follows the profile d longer).
         c = tau <= t.load.duration ? CommandedForce(t.load, tau) : actual.forces.back();
       }
       raw.time_s.push_back(tk);

@@ -47,6 +47,9 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
            d.file + ": columns.displacement_sign and load_sign must be 1 or -1");
   for (double& x : csv.trial.displacement_m) x *= d.displacement_sign;
   for (double& f : csv.trial.load_N) f *= d.load_sign;
+  // A force command is the load's set-point: signed as the load is.
+  if (d.command_unit == "N" || d.command_unit == "kN" || d.command_unit == "lbf")
+    for (double& f : csv.trial.command) f *= d.load_sign;
   PreprocessingOptions o;
   o.filter_enabled = d.filter;
   o.cutoff_hz = d.cutoff;
@@ -109,7 +112,8 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
         FailAt(d, {"drive", "columns.command", "columns", ""},
                d.file + ": column '" + d.command_column +
                    "': the recorded command that drives the model (drive: recorded_command) is never "
-                   "positive after preprocessing");
+                   "positive after preprocessing (an export that signs the load the other way: "
+                   "columns.load_sign: -1, which signs a force command too)");
     }
   }
   return m;

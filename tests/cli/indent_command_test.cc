@@ -133,6 +133,34 @@ TEST_F(IndentCommandTest, AProfileEndingOffTheGridEndsItsCurveAndFitThere) {
   EXPECT_NEAR(NumberAfter(json, "\"model\"", "depth_mm"), 0.129, 1e-6 * 0.129);
 }
 
+// An end state closer to the last grid time than the CSV's 0.1 ms (a
+// 0.01004 s ramp at 1e-5 s steps: the grid's 0.0100 s row, then the end's
+// 0.01004 s) is printed to more digits, so the time column increases.
+TEST_F(IndentCommandTest, AnEndStateJustAfterTheGridKeepsTheTimesIncreasing) {
+  const fs::path site = root_ / "short.yaml";
+  std::ofstream(site) << "schema_version: 1\nsite: short\nside: lateral\n"
+                         "layer: {thickness_mm: 2.34, piece_size_mm: 0.5, patch_radius_mm: 1.5}\n"
+                         "indenter: {radius_mm: 1}\n"
+                         "trials:\n  - name: ramp\n    load: {shape: ramp, preload_N: 0, rate_N_per_s: 0.472, "
+                         "force_max_N: 0, duration_s: 0.01004}\n";
+  const fs::path out = root_ / "out";
+  const CliRun r = Tessera("indent " + site.string() + " --time-step 1e-5 --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::ifstream csv(out / "short" / "ramp.csv");
+  std::string line;
+  double last = -INFINITY;
+  int rows = 0;
+  while (std::getline(csv, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 't') continue;
+    const double t = std::strtod(line.c_str(), nullptr);
+    EXPECT_GT(t, last) << line;
+    last = t;
+    ++rows;
+  }
+  EXPECT_GE(rows, 2);
+  EXPECT_NEAR(last, 0.01004, 1e-9);
+}
+
 TEST_F(IndentCommandTest, ARunWithoutTheFitRemovesTheFitsTable) {
   // The review's case: a fit, then the same site without --fit-stiffness
   // into the same folder. The second run's JSON has no stiffness_fit

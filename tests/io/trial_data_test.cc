@@ -71,6 +71,50 @@ TEST_F(TrialDataFile, SignsTurnAnExportSignedTheOtherWayIntoTheModelsConvention)
   EXPECT_DOUBLE_EQ(m.trial.load_N[200], 20.0);
 }
 
+// drive: recorded_command drives the model with the data's command column,
+// trimmed as the load is; a force command is the load's set-point, signed by
+// load_sign too (an export with tension negative signs both). The file's
+// command is -(10 + 5 t) N: at t = 2 s, 20 N once signed.
+TEST_F(TrialDataFile, ARecordedCommandDrivesTheModelSignedAsTheLoad) {
+  const std::string path = (dir_ / "cmd.csv").string();
+  {
+    std::ofstream out(path);
+    out << "time_s,displacement_mm,load_N,command_N\n";
+    char line[128];
+    for (int i = 0; i <= 200; ++i) {
+      const double t = 0.01 * i;
+      std::snprintf(line, sizeof(line), "%.2f,%.6f,%.6f,%.6f\n", t, -(1.0 + t), -(9.0 + 5.0 * t), -(10.0 + 5.0 * t));
+      out << line;
+    }
+  }
+  TrialDataDescription d;
+  d.file = path;
+  d.filter = false;
+  d.trim = false;
+  d.command_column = "command_N";
+  d.command_unit = "N";
+  d.drive = TrialDataDescription::Drive::kRecordedCommand;
+  // Unsigned: never positive, rejected with the sign key to set.
+  const std::string e = Error(d);
+  EXPECT_NE(e.find("column 'command_N'"), std::string::npos) << e;
+  EXPECT_NE(e.find("columns.load_sign: -1"), std::string::npos) << e;
+  d.load_sign = d.displacement_sign = -1.0;
+  const MeasuredTrial m = LoadMeasuredTrial(d);
+  TrialDescription trial;
+  trial.data = d;
+  const LoadProfile p = DriveProfile(trial, &m);
+  ASSERT_EQ(p.forces.size(), 201u);
+  EXPECT_EQ(p.shape, LoadShape::kRecorded);
+  EXPECT_DOUBLE_EQ(p.forces[200], 20.0);  // the command, not the load (19 N)
+  EXPECT_DOUBLE_EQ(p.times[200], 2.0);
+  // The other drives: the measured load, and the trial's nominal profile.
+  trial.data->drive = TrialDataDescription::Drive::kMeasuredLoad;
+  EXPECT_DOUBLE_EQ(DriveProfile(trial, &m).forces[200], 19.0);
+  trial.data->drive = TrialDataDescription::Drive::kCommand;
+  trial.load.shape = LoadShape::kSine;
+  EXPECT_EQ(DriveProfile(trial, &m).shape, LoadShape::kSine);
+}
+
 // A load that is never positive drives the model backwards (the run then
 // fails on a lost contact): rejected with the column and the key to set.
 TEST_F(TrialDataFile, ALoadNeverPositiveIsRejectedNamingTheColumnAndTheSignKey) {
