@@ -119,17 +119,29 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
   return m;
 }
 
-LoadProfile MeasuredCommandProfile(const MeasuredTrial& m) {
+namespace {
+
+// A column of the kept samples as a recorded load profile (t from 0).
+LoadProfile RecordedColumn(const MeasuredTrial& m, const std::vector<double>& forces, const char* what) {
   const PreprocessedTrial& t = m.trial;
-  if (t.time_s.size() < 2 || t.command.size() != t.time_s.size())
-    throw std::invalid_argument(m.file + ": no recorded command over the kept samples (" + t.summary.message + ")");
+  if (t.time_s.size() < 2 || forces.size() != t.time_s.size())
+    throw std::invalid_argument(m.file + ": " + what + ": fewer than 2 samples after preprocessing, or not one per "
+                                "sample (" + t.summary.message + ")");
   LoadProfile p;
   p.shape = LoadShape::kRecorded;
   p.times = t.time_s;
-  p.forces = t.command;
+  p.forces = forces;
   p.duration = t.time_s.back() - t.time_s.front();
   return p;
 }
+
+}  // namespace
+
+LoadProfile MeasuredCommandProfile(const MeasuredTrial& m) {
+  return RecordedColumn(m, m.trial.command, "the recorded command");
+}
+
+LoadProfile MeasuredLoadProfile(const MeasuredTrial& m) { return RecordedColumn(m, m.trial.load_N, "the load"); }
 
 LoadProfile DriveProfile(const TrialDescription& trial, const MeasuredTrial* measured) {
   if (!trial.data || measured == nullptr) return trial.load;
@@ -139,19 +151,6 @@ LoadProfile DriveProfile(const TrialDescription& trial, const MeasuredTrial* mea
     case TrialDataDescription::Drive::kCommand: break;
   }
   return trial.load;
-}
-
-LoadProfile MeasuredLoadProfile(const MeasuredTrial& m) {
-  const PreprocessedTrial& t = m.trial;
-  if (t.time_s.size() < 2)
-    throw std::invalid_argument(m.file + ": fewer than 2 samples after preprocessing (" +
-                                t.summary.message + ")");
-  LoadProfile p;
-  p.shape = LoadShape::kRecorded;
-  p.times = t.time_s;
-  p.forces = t.load_N;
-  p.duration = t.time_s.back() - t.time_s.front();
-  return p;
 }
 
 std::vector<SampleInterpolation> InterpolationAtMeasuredTimes(const std::vector<double>& sim_time,
