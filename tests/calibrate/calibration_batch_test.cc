@@ -361,6 +361,16 @@ TEST_F(CalibrationBatchTest, NominalSetsAreOverUsableFitsInThesisUnitsAndNeverSt
   const double printed = std::stod(k_row.substr(k_row.find(",N/mm,") + 6));
   EXPECT_NEAR(printed, mean, 5e-4 * mean) << k_row;
   EXPECT_TRUE(fs::exists(out / "nominal.csv"));
+  // A folder an older version left: a failed fit.json beside an
+  // optimized_set.yaml (its start set). Here the ramp-only specimen's,
+  // which this batch skips (no fit trial) but whose folder the nominal
+  // tables read: still over the two usable fits.
+  fs::create_directories(out / "ramp-only");
+  fs::copy_file(out / "a" / "optimized_set.yaml", out / "ramp-only" / "optimized_set.yaml");
+  std::ofstream(out / "ramp-only" / "fit.json") << "{\"termination\": \"failed\"}\n";
+  RunCalibrationBatch({files_[0], files_[1], (root_ / "s" / "b.yaml").string()}, options_);
+  EXPECT_NE(ReadFileText((out / "nominal.md").string()).find("over 2 fitted specimens"), std::string::npos)
+      << ReadFileText((out / "nominal.md").string());
   // One specimen refitted alone: the two-specimen tables are removed.
   BatchOptions force = options_;
   force.force = true;
