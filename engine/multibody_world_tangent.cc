@@ -163,7 +163,7 @@ bool MultibodyWorld::Impl::PropagateTangents(double h, const ImplicitStepSolutio
       const FieldElementParameterTangent t =
           EvaluateFieldElementParameterTangent(e.parameters, e.parameter_tangent[col], x.q);
       df_el.col(col) += t.elastic;
-      dA_y.col(col) = (h * t.tangent_stiffness + t.damping) * y_E;
+      dA_y.col(col) += (h * t.tangent_stiffness + t.damping) * y_E;
     }
     // dl = -T (df_el + dA y_E). Ej turning with body j would also turn the
     // wrench (dtheta_j x lambda) and the impedance; those terms are left out

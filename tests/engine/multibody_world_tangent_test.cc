@@ -191,6 +191,72 @@ TEST(MultibodyWorldTangentTest, PoseTangentsMatchCentralDifferencesOfWholeRuns) 
   EXPECT_EQ(felt, (std::vector<int>{0, 1, 2, 3, 4, 5, 7, 9, 10, 11}));
 }
 
+// One segment on a field element to a fixed anchor, pulled along the
+// element's theta axis by a force cycling 0 -> 1 N -> 0: the stretch stays
+// inside the toe (x_l = 20 um: f = K_theta x^2 / (4 x_l) below 2 x_l, so
+// 1 N stretches it by sqrt(4 x_l f / K_theta) = 13 um < 40 um) while it
+// moves, so the damping's impedance h K_t + C, whose K_t(0, 0) = K_theta
+// g'(x) follows x, changes with every parameter that moves x. The tangent
+// carries that term (d(h K_t) y = h K_theta g''(x) dx y); without it the
+// K_theta, x_l and DR columns were off by 1.0-1.4 % of their scale here.
+TEST(MultibodyWorldTangentTest, AnElementMovingInItsToeHasConsistentTangents) {
+  constexpr double kPullH = 0.01;  // s
+  constexpr int kPullSteps = 100;  // one cycle of the force, 1 s
+  auto run = [&](const FieldElementParameters& e, bool tangents, Eigen::Vector3d* p,
+                 Eigen::MatrixXd* tangent) {
+    MultibodyWorld world;
+    RigidBodyProperties b;
+    b.mass = kSegmentMass;
+    b.inertia_W = kSegmentInertia * Eigen::Matrix3d::Identity();
+    b.p_WoBo_W = Eigen::Vector3d(kSpacing, 0, 0);
+    const int anchor = world.AddKinematicBody(Eigen::Vector3d::Zero());
+    const int body = world.AddBody(b);
+    world.AddFieldElement(anchor, body, Eigen::Vector3d(0.5 * kSpacing, 0, 0), Eigen::Matrix3d::Identity(), e);
+    if (tangents) {
+      world.EnableTangents(FieldElementParameters::kCount);
+      for (int c = 0; c < FieldElementParameters::kCount; ++c) {
+        std::array<double, FieldElementParameters::kCount> unit{};
+        unit[c] = 1.0;
+        world.SetFieldElementParameterTangent(0, c, FieldElementParameters::FromArray(unit));
+      }
+    }
+    for (int step = 0; step < kPullSteps; ++step) {
+      const double t = step * kPullH;
+      world.SetAppliedForce(body, Eigen::Vector3d(0.5 - 0.5 * std::cos(2.0 * units::kPi * t), 0, 0));
+      if (!world.Step(kPullH).ok) return false;
+    }
+    *p = world.GetBodyState(body).p_WoBo_W;
+    if (tangents) *tangent = world.BodyPoseTangent(body);
+    return true;
+  };
+  FieldElementParameters e;
+  e.toe_half_length = 20e-6;  // m
+  e.damping_ratio = 0.05;     // s
+  Eigen::Vector3d p;
+  Eigen::MatrixXd tangent;
+  ASSERT_TRUE(run(e, true, &p, &tangent));
+  ASSERT_GT(p.x() - kSpacing, 1e-6);                 // stretched,
+  ASSERT_LT(p.x() - kSpacing, 2.0 * e.toe_half_length);  // inside the toe
+  constexpr double kRelativeStep = 1e-4;    // central differences: truncation ~1e-8
+  // Of the column's largest entry: measured 6e-7-6e-6 (the step's first-order
+  // terms the tangent holds exactly); without the toe term 1.0-1.4 %.
+  constexpr double kTolerance = 1e-3;
+  for (int c : {0, 9, 10}) {  // K_theta, x_l, DR: the columns that move x
+    std::array<double, FieldElementParameters::kCount> a = e.ToArray();
+    const double delta = kRelativeStep * a[c];
+    a[c] += delta;
+    Eigen::Vector3d plus, minus;
+    Eigen::MatrixXd unused;
+    ASSERT_TRUE(run(FieldElementParameters::FromArray(a), false, &plus, &unused));
+    a[c] -= 2.0 * delta;
+    ASSERT_TRUE(run(FieldElementParameters::FromArray(a), false, &minus, &unused));
+    const Eigen::Vector3d fd = (plus - minus) / (2.0 * delta);
+    const Eigen::Vector3d t = tangent.col(c).head<3>();
+    EXPECT_LT((t - fd).cwiseAbs().maxCoeff(), kTolerance * fd.cwiseAbs().maxCoeff())
+        << "column " << c << ": tangent " << t.transpose() << " vs differences " << fd.transpose();
+  }
+}
+
 TEST(MultibodyWorldTangentTest, TangentsNeedTheBandedStepAndStartAtZero) {
   MultibodyWorld world;
   world.SetStepMethod(StepMethod::kOdeRows);
