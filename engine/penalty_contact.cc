@@ -32,14 +32,15 @@ double PenaltyContactLaw::NormalForce(double d, double d_dot) const {
 bool PenaltyContactLaw::IsValid(std::string* error) const {
   if (!std::isfinite(stiffness + exponent + damping + dmax + mu_static + mu_dynamic +
                      stiction_velocity + friction_velocity)) {
-    *error = "contact law: every value must be finite";
+    if (error != nullptr) *error = "contact law: every value must be finite";
     return false;
   }
   if (!(exponent > 1.0) || stiffness < 0 || damping < 0 || !(dmax > 0) || mu_static < 0 ||
       mu_dynamic < 0 || !(stiction_velocity > 0) || !(friction_velocity > stiction_velocity)) {
-    *error =
-        "contact law out of range (exponent > 1; stiffness, damping and the coefficients >= 0; "
-        "dmax > 0; 0 < stiction_velocity < friction_velocity)";
+    if (error != nullptr)
+      *error =
+          "contact law out of range (exponent > 1; stiffness, damping and the coefficients >= 0; "
+          "dmax > 0; 0 < stiction_velocity < friction_velocity)";
     return false;
   }
   return true;

@@ -213,7 +213,8 @@ AlignmentDescription ReadAlignment(const MapReader& top) {
   a.spring_damping = r.Number("spring_damping_N_s_per_m", d.spring_damping, NonNegative(), "N*s/m");
   a.lowering_increment = u::MmToM(r.Number("lowering_increment_mm", u::MToMm(d.lowering_increment), Positive(), "mm"));
   a.max_increments = r.Integer("max_increments", d.max_increments, 1, 100000);
-  a.settle_time = r.Number("settle_time_s", d.settle_time, Positive(), "s");
+  // At least the increment's 0.1 s lowering and the criterion's 0.1 s window.
+  a.settle_time = r.Number("settle_time_s", d.settle_time, Between(0.2, false, 3600.0, false), "s");
   a.peak_force = r.Number("peak_force_N", d.peak_force, Positive(), "N");
   a.residual_force = r.Number("residual_force_N", d.residual_force, NonNegative(), "N");
   if (!(a.residual_force < a.peak_force)) {

@@ -5,6 +5,7 @@
 #include "engine/penalty_contact.h"
 
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -176,6 +177,25 @@ TEST(PenaltyContactTest, CubicStepEndpointsAndMidpoint) {
   EXPECT_EQ(CubicStep(9.0, 1.0, 2.0, 3.0, 6.0), 6.0);
   EXPECT_NEAR(CubicStep(2.0, 1.0, 2.0, 3.0, 6.0), 4.0, kRoundOffTolerance);
   EXPECT_NEAR(CubicStep(1.5, 1.0, 2.0, 3.0, 6.0), 2.625, kRoundOffTolerance);
+}
+
+// IsValid with or without a message: the defaults pass; a law out of range
+// or not finite fails, saying why when asked (a null message pointer was
+// written through).
+TEST(PenaltyContactTest, IsValidWithAndWithoutAMessage) {
+  std::string why;
+  EXPECT_TRUE(PenaltyContactLaw{}.IsValid(&why));
+  EXPECT_TRUE(PenaltyContactLaw{}.IsValid(nullptr));
+  PenaltyContactLaw bad;
+  bad.exponent = 1.0;
+  EXPECT_FALSE(bad.IsValid(nullptr));
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("exponent > 1"), std::string::npos) << why;
+  bad = PenaltyContactLaw{};
+  bad.damping = NAN;
+  EXPECT_FALSE(bad.IsValid(nullptr));
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("finite"), std::string::npos) << why;
 }
 
 }  // namespace

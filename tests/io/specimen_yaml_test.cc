@@ -539,6 +539,10 @@ TEST(SpecimenYaml, ErrorOtherRanges) {
   // cell angle in (0, 90] deg.
   EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "segmentation:\n  cell_angle_deg: 120\n"), "bad.yaml:8:19: key 'segmentation.cell_angle_deg': out of range: must be in (0, 90] deg");
   EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "segmentation:\n  cell_angle_deg: 0\n"), "bad.yaml:8:19: key 'segmentation.cell_angle_deg': out of range");
+  // An increment shorter than its 0.1 s lowering and the criterion's 0.1 s
+  // window (the criterion read before the first force sample).
+  EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) + "alignment:\n  settle_time_s: 0.15\n"),
+                  "bad.yaml:8:18: key 'alignment.settle_time_s': out of range: must be in [0.2, 3600] s");
   // A key that does not belong to the load's shape.
   EXPECT_CONTAINS(ErrorOf(std::string(kMinimal) +
                       "trials:\n  - name: a\n    role: fit\n    load: {shape: ramp, frequency_Hz: 0.2}\n"), "bad.yaml:10:25: key 'trials[0].load.frequency_Hz': unknown key");
