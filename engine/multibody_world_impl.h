@@ -125,9 +125,11 @@ struct ContactPlan {
   bool active = true;
   Eigen::Vector3d t1_W = Eigen::Vector3d::Zero(), t2_W = Eigen::Vector3d::Zero();
   int friction_row = -1;  // first of its two hard rows, -1 when none
-  // Bounds of the two rows: the box inscribed in the disk |F_t| <= mu F_n
-  // with a corner at the last step's friction force (so a sliding contact
-  // keeps mu F_n along its slip and none across it).
+  // Bounds of the two rows: B sqrt(1 - u2^2) and B sqrt(1 - u1^2), B = mu
+  // F_n, u the last step's friction force over B along t1, t2: a corner on
+  // the disk |F_t| <= B when that force was on it (a sliding contact keeps
+  // mu F_n along its slip and none across it), outside it, by up to
+  // sqrt(2), when that force was inside (docs/integration.md, Known limits).
   double bound1 = 0.0, bound2 = 0.0;
   int coupling = -1;  // index into the soft couplings, -1 when inactive
 };
