@@ -132,6 +132,14 @@ struct StepStatistics {
   // step's forces strays from the banded solve's own velocities (round-off).
   double max_velocity_mismatch = 0.0;
   double max_angular_velocity_mismatch = 0.0;
+  // kBandedImplicit: the largest |F_t| / (mu F_n) of a contact's friction
+  // rows over the steps (F_n the elastic force at the step's start, which
+  // bounds them), and the steps where it exceeded 1 + 1e-9: the bounds' box
+  // has its corner outside the Coulomb disk where the last step's force was
+  // inside it (docs/integration.md, Known limits). 0 without contact
+  // friction.
+  double max_contact_friction_ratio = 0.0;
+  long contact_friction_above_disk_steps = 0;
 };
 
 class MultibodyWorld {

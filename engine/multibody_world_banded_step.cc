@@ -315,6 +315,7 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
   // that solution was solved with.
   contact_force_on_a.assign(pending_contacts.size(), Eigen::Vector3d::Zero());
   previous_friction.clear();
+  bool above_disk = false;
   for (size_t k = 0; k < pending_contacts.size(); ++k) {
     const ContactPlan& plan = contact_plans[k];
     if (plan.coupling < 0) continue;
@@ -325,7 +326,14 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
                                 sol.lambda_hard[plan.friction_row + 1] * plan.t2_W;
     contact_force_on_a[k] += f_t;
     previous_friction.push_back({c.body_a, c.body_b, c.tag, f_t});
+    const double bound = plan.mu * plan.f_el;
+    if (bound > 0.0) {
+      const double ratio = f_t.norm() / bound;
+      statistics.max_contact_friction_ratio = std::max(statistics.max_contact_friction_ratio, ratio);
+      above_disk = above_disk || ratio > 1.0 + 1e-9;
+    }
   }
+  if (above_disk) ++statistics.contact_friction_above_disk_steps;
   // Not converged: the last solution is kept (the contact states it was
   // solved with differ from the ones its forces imply by one switch).
   if (!converged) ++statistics.unconverged_active_sets;

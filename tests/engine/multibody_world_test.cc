@@ -572,6 +572,27 @@ TEST(MultibodyWorldFrictionTest, StickingIsTheViscousRegularisation) {
   EXPECT_NEAR((v - v.dot(dir) * dir).norm(), 0.0, kSpeedTolerance);
 }
 
+// The known limit of the bounds' box (docs/integration.md): from rest
+// (no last force: a square of half-side B = mu_s F_n, its corner at
+// sqrt(2) B) a push of 2 mu_s F_n along (1, 2, 0) / sqrt(5) asks the rows
+// for 0.894 B along x and 1.789 B along y; y is held at B, x at its 0.894 B
+// (t1 = n.unitOrthogonal() is along y here), so the first step's friction
+// is sqrt(1 + 0.894^2) B = 1.342 B. The world's statistics report it.
+TEST(MultibodyWorldFrictionTest, TheStatisticsReportFrictionAboveTheDisk) {
+  const PenaltyContactLaw law;
+  const double f_n = 0.2;  // N
+  const Eigen::Vector3d dir = Eigen::Vector3d(1, 2, 0).normalized();
+  const PlaneSlide one(StepMethod::kBandedImplicit, 2.0 * law.mu_static * f_n * dir, f_n, 1, 1e-3);
+  const StepStatistics& s = one.world.statistics();
+  constexpr double kRatioTolerance = 1e-3;  // the elastic F_n at the step's start against f_n (settled)
+  EXPECT_NEAR(s.max_contact_friction_ratio, std::sqrt(1.8), kRatioTolerance);  // 0.894^2 = 4 / 5
+  EXPECT_EQ(s.contact_friction_above_disk_steps, 1);
+  // Pushed at half the bound, the contact sticks inside the disk.
+  const PlaneSlide stick(StepMethod::kBandedImplicit, 0.5 * law.mu_static * f_n * dir, f_n, 50, 1e-3);
+  EXPECT_LT(stick.world.statistics().max_contact_friction_ratio, 0.5 + kRatioTolerance);
+  EXPECT_EQ(stick.world.statistics().contact_friction_above_disk_steps, 0);
+}
+
 TEST(MultibodyWorldFrictionTest, SlidingFrictionIsTheCoulombDiskNotAPyramid) {
   // A push of 2 mu_s F_n at an angle to any fixed tangent axes: the body
   // slides and speeds up past v_d, where mu = mu_d. The friction force is
