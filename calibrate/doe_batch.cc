@@ -111,6 +111,7 @@ DoeBatchSummary RunDoeBatch(const std::vector<std::string>& files, const DoeBatc
       j.Set("wall_time_s", s.wall_time);
       j.Set("time_step_s", o.rig.time_step);
       j.Set("fold_contact_friction", o.rig.fold_contact_friction);
+      j.Set("contact_friction_disk", o.rig.contact_friction_disk);
       j.Set("rest_s", o.rig.rest_duration);
       j.Set("model_effects", EffectSetToJson(o.rig.effects));
       JsonValue params = JsonValue::Array();

@@ -797,6 +797,9 @@ bool FitOptions::IsValid(std::string* error) const {
   if (jacobian == "tangent" && rig.effects.HasEffectWithoutTangents())
     return fail("jacobian tangent: the model's effects (viscoelastic_relaxation, grip_slip) have "
                 "no tangents (use finite_differences or secant)");
+  if (jacobian == "tangent" && rig.contact_friction_disk)
+    return fail("jacobian tangent: the contact friction disk (rig.contact_friction_disk) has no "
+                "tangents (use finite_differences or secant)");
   if (!(tangent_handover_ratio >= 0 && std::isfinite(tangent_handover_ratio)))
     return fail("tangent_handover_ratio must be >= 0 (0: off)");
   if (secant_columns < 0) return fail("secant_columns must be >= 0");

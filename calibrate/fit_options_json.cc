@@ -41,6 +41,7 @@ void ForEachOption(Options& o, Visitor& v) {
     v("rest_time_step_s", o.rig.rest_time_step);
     v("max_speed_m_per_s", o.rig.max_speed);
     v("fold_contact_friction", o.rig.fold_contact_friction);
+    v("contact_friction_disk", o.rig.contact_friction_disk);
     v("effects", o.rig.effects);
   });
   v("max_iterations", o.max_iterations);

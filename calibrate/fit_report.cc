@@ -79,6 +79,7 @@ JsonValue FitSummaryToJson(const std::string& specimen, const FitSummary& s) {
   j.Set("idisps", s.project_idisps ? "projected" : "fitted");
   j.Set("time_step_s", s.options.rig.time_step);
   j.Set("fold_contact_friction", s.options.rig.fold_contact_friction);
+  j.Set("contact_friction_disk", s.options.rig.contact_friction_disk);
   j.Set("freeze_bound_columns", s.options.freeze_bound_columns);
   j.Set("rest_s", s.options.rig.rest_duration);
   j.Set("model_effects", EffectSetToJson(s.options.rig.effects));

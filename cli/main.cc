@@ -122,7 +122,8 @@ const char kUsage[] =
     "           (default: optimized where the specimen has it, else\n"
     "           nominal_average, else initial; FILE: a parameter-set file,\n"
     "           e.g. calibrate's DIR/<specimen>/optimized_set.yaml)\n"
-    "           [--time-step S] [--rest S] [--fold-friction on|off] [--poses] [--effect SPEC]\n"
+    "           [--time-step S] [--rest S] [--fold-friction on|off] [--friction-disk on|off]\n"
+    "           [--poses] [--effect SPEC]\n"
     "      Aligns each specimen in its v-block (initial parameters, thesis 3.3)\n"
     "      and runs its trials; writes DIR/<trial>.csv and DIR/<trial>.json.\n"
     "  synthesize TRUTH.yaml [TRUTH.yaml ...] --out DIR\n"
@@ -137,6 +138,7 @@ const char kUsage[] =
     "           [--extra-starts N] [--extra-start-ratio R] [--validation-ratio R]\n"
     "           [--confirming-starts N] [--linearity-factor F]\n"
     "           [--max-iterations N] [--threads N] [--time-step S] [--rest S] [--fold-friction on|off]\n"
+    "           [--friction-disk on|off]\n"
     "           [--fd-step U] [--covariance-step U] [--function-tolerance F]\n"
     "           [--tolerance-window N] [--tolerance-variance K]\n"
     "           [--tolerance-autocorrelation on|off] (once a pass's RMSE is within the\n"
@@ -163,7 +165,8 @@ const char kUsage[] =
     "      trials, validates on its ramps (--fit-ramps: fits them too, holds\n"
     "      none out); DIR/<specimen>/fit.json and\n"
     "      DIR/summary.{csv,md}. Resumes: finished specimens are skipped.\n"
-    "  doe SPECIMEN.yaml [...] --out DIR [--threads N] [--time-step S] [--fold-friction on|off] [--max-rounds N]\n"
+    "  doe SPECIMEN.yaml [...] --out DIR [--threads N] [--time-step S] [--fold-friction on|off]\n"
+    "           [--friction-disk on|off] [--max-rounds N]\n"
     "           [--rest S] [--variant thesis|lean] [--effect SPEC]\n"
     "      The thesis's design of experiments (3.4) from the initial set: 2-level\n"
     "      resolution IV screening, a 155-run CCD on the 9 stiffnesses and DR\n"
@@ -173,7 +176,7 @@ const char kUsage[] =
     "  diagnose SPECIMEN.yaml [...] --out DIR [--params SET|FILE] [--candidate SPEC ...]\n"
     "           [--refits N] [--refit-iterations N] [--min-shrink F] [--score-trials fit|all]\n"
     "           [--threads N]\n"
-    "           [--time-step S] [--rest S] [--fold-friction on|off] [--effect SPEC]\n"
+    "           [--time-step S] [--rest S] [--fold-friction on|off] [--friction-disk on|off] [--effect SPEC]\n"
     "      Which unmodelled effect would remove the misfit (calibrate/effect_screen.h,\n"
     "      docs/effects.md): each candidate effect (--candidate SPEC as for --effect;\n"
     "      default: the catalogue at three magnitudes each) scored by a linearized\n"
@@ -209,6 +212,11 @@ const char kUsage[] =
     "      rows folded into the banded step while they stick (default off; on:\n"
     "      the same curves to 4e-8 mm, about 14 % faster, but fits take other\n"
     "      paths than the golden results': docs/benchmarks.md, Session 21).\n"
+    "  --friction-disk on|off (simulate, calibrate, doe, diagnose): the contact\n"
+    "      friction kept within the Coulomb disk mu F_n in every step (default\n"
+    "      off: a step can carry up to sqrt(2) mu F_n, reported in each trial's\n"
+    "      JSON; on: within the disk, the curves more sensitive to the inputs'\n"
+    "      detail: docs/integration.md, docs/benchmarks.md, Session 34).\n"
     "  --rest S (simulate, calibrate, doe, diagnose): seconds the block rests at the\n"
     "      profile's initial force after iDisp, before the profile (default 8;\n"
     "      0: the thesis's sequence, the profile right after iDisp).\n"
@@ -232,6 +240,7 @@ struct SimulateArgs {
   double rest = tessera::RigOptions{}.rest_duration;
   bool poses = false;
   bool fold_friction = tessera::RigOptions{}.fold_contact_friction;
+  bool friction_disk = tessera::RigOptions{}.contact_friction_disk;
   std::vector<tessera::EffectEntry> effect_entries;
   tessera::EffectSet effects;
 };
@@ -293,6 +302,8 @@ SimulateArgs ParseSimulate(int argc, char** argv) {
       a.rest = ParseNumber(arg, value("--rest"), 0, tessera::RigOptions::kMaxRestDuration);
     } else if (arg == "--fold-friction") {
       a.fold_friction = ParseOnOff(arg, value("--fold-friction"));
+    } else if (arg == "--friction-disk") {
+      a.friction_disk = ParseOnOff(arg, value("--friction-disk"));
     } else if (arg == "--poses") {
       a.poses = true;
     } else if (arg == "--effect") {
@@ -386,6 +397,7 @@ int RunSimulate(const SimulateArgs& args) {
   options.rest_duration = args.rest;
   options.record_poses = args.poses;
   options.fold_contact_friction = args.fold_friction;
+  options.contact_friction_disk = args.friction_disk;
   options.effects = args.effects;
   int failures = 0, runs = 0;
   for (size_t k = 0; k < descriptions.size(); ++k) {
@@ -470,6 +482,7 @@ int RunCalibrate(int argc, char** argv) {
     else if (arg == "--time-step") o.fit.rig.time_step = ParseNumber(arg, value(), tessera::RigOptions::kMinTimeStep, tessera::RigOptions::kMaxTimeStep);
     else if (arg == "--rest") o.fit.rig.rest_duration = ParseNumber(arg, value(), 0, tessera::RigOptions::kMaxRestDuration);
     else if (arg == "--fold-friction") o.fit.rig.fold_contact_friction = ParseOnOff(arg, value());
+    else if (arg == "--friction-disk") o.fit.rig.contact_friction_disk = ParseOnOff(arg, value());
     else if (arg == "--fd-step") o.fit.finite_difference_step = ParseNumber(arg, value(), 1e-8, 0.5);
     else if (arg == "--covariance-step") o.fit.covariance_step = ParseNumber(arg, value(), 0, 1);
     else if (arg == "--function-tolerance")
@@ -570,6 +583,7 @@ int RunDoe(int argc, char** argv) {
     else if (arg == "--time-step") o.rig.time_step = ParseNumber(arg, value(), tessera::RigOptions::kMinTimeStep, tessera::RigOptions::kMaxTimeStep);
     else if (arg == "--rest") o.rig.rest_duration = ParseNumber(arg, value(), 0, tessera::RigOptions::kMaxRestDuration);
     else if (arg == "--fold-friction") o.rig.fold_contact_friction = ParseOnOff(arg, value());
+    else if (arg == "--friction-disk") o.rig.contact_friction_disk = ParseOnOff(arg, value());
     else if (arg == "--effect") AddEffect(value(), &effect_entries, &o.rig.effects);
     else if (arg == "--max-rounds") o.doe.max_rounds = static_cast<int>(ParseInteger(arg, value(), 1, 100));
     else if (arg == "--variant") {
@@ -615,6 +629,7 @@ int RunDiagnose(int argc, char** argv) {
     else if (arg == "--time-step") o.rig.time_step = ParseNumber(arg, value(), tessera::RigOptions::kMinTimeStep, tessera::RigOptions::kMaxTimeStep);
     else if (arg == "--rest") o.rig.rest_duration = ParseNumber(arg, value(), 0, tessera::RigOptions::kMaxRestDuration);
     else if (arg == "--fold-friction") o.rig.fold_contact_friction = ParseOnOff(arg, value());
+    else if (arg == "--friction-disk") o.rig.contact_friction_disk = ParseOnOff(arg, value());
     else if (arg == "--effect") AddEffect(value(), &effect_entries, &o.rig.effects);
     else if (arg == "--candidate") {
       try {

@@ -657,6 +657,12 @@ StepMethod MultibodyWorld::step_method() const { return impl_->method; }
 
 void MultibodyWorld::SetFoldContactFriction(bool on) { impl_->fold_contact_friction = on; }
 bool MultibodyWorld::fold_contact_friction() const { return impl_->fold_contact_friction; }
+void MultibodyWorld::SetContactFrictionDisk(bool on) {
+  if (on && impl_->tangent_columns > 0)
+    throw std::invalid_argument("MultibodyWorld::SetContactFrictionDisk: the disk has no tangents");
+  impl_->contact_friction_disk = on;
+}
+bool MultibodyWorld::contact_friction_disk() const { return impl_->contact_friction_disk; }
 
 const StepStatistics& MultibodyWorld::statistics() const { return impl_->statistics; }
 

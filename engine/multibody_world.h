@@ -112,8 +112,13 @@ enum class StepMethod {
   // forces are then applied to the ODE bodies; dWorldStep integrates them
   // with the rigid joints (vises, slider, sticking vise friction), whose
   // reactions come from ODE's joint feedback. Contact friction: two rows
-  // per contact bounded as a box inscribed in the Coulomb disk (first axis
-  // along the slip), solved exactly with the vise friction. Default.
+  // per contact (first axis along the slip), solved exactly with the vise
+  // friction, bounded by a box with its corner on the Coulomb disk along
+  // the last force (outside the disk, by up to sqrt(2), where that force
+  // was inside it); with SetContactFrictionDisk, the row across a sliding
+  // contact's slip a damper mu F_n / |v_t| (the disk linearised) and the
+  // step solved again onto the disk where a solve leaves it
+  // (docs/integration.md). Default.
   kBandedImplicit,
   // Every row inside ODE's dense dWorldStep (the first implementation;
   // kept as a reference). Contact friction is ODE's friction pyramid.
@@ -134,12 +139,18 @@ struct StepStatistics {
   double max_angular_velocity_mismatch = 0.0;
   // kBandedImplicit: the largest |F_t| / (mu F_n) of a contact's friction
   // rows over the steps (F_n the elastic force at the step's start, which
-  // bounds them), and the steps where it exceeded 1 + 1e-9: the bounds' box
-  // has its corner outside the Coulomb disk where the last step's force was
-  // inside it (docs/integration.md, Known limits). 0 without contact
+  // bounds them), and the steps where it exceeded 1 + 1e-9 (the box's
+  // corner outside the disk, docs/integration.md, Known limits; with
+  // SetContactFrictionDisk an invariant: 0 unless a contact that became
+  // active in the correction's own solve left the disk). 0 without contact
   // friction.
   double max_contact_friction_ratio = 0.0;
   long contact_friction_above_disk_steps = 0;
+  // kBandedImplicit: steps solved again because a contact's friction left
+  // the disk |F_t| <= mu F_n, with that contact's box corner on the disk
+  // along the force asked for (docs/integration.md: the box's corner lies
+  // on the disk only along the last step's force).
+  long contact_friction_disk_resolves = 0;
 };
 
 class MultibodyWorld {
@@ -255,6 +266,22 @@ class MultibodyWorld {
   // other paths (docs/benchmarks.md, "Session 21").
   void SetFoldContactFriction(bool on);
   bool fold_contact_friction() const;
+  // kBandedImplicit: the contact friction kept within the Coulomb disk
+  // |F_t| <= mu F_n in every step (docs/integration.md, "Disk
+  // correction"): a step whose solve leaves the disk at a contact is solved
+  // again with that contact's box corner on the disk along the force asked
+  // for, and the row across a sliding contact's slip is the disk's sliding
+  // force linearised, a damper mu F_n / |v_t|. Default false: without it a
+  // step can carry up to sqrt(2) mu F_n where the last step's force was
+  // inside the disk; with it a model's curves are sensitive to its inputs'
+  // detail where contacts sit on the disk (a truth's analytic sine against
+  // its own 100 Hz recording: 1.5 um apart where they are 8 nm apart
+  // without it; docs/benchmarks.md, "Session 34"), so the shipped results
+  // keep the box. No tangents with it (throws where they are enabled; the
+  // corrected bounds follow the first solve's force, whose derivative the
+  // tangent step does not carry).
+  void SetContactFrictionDisk(bool on);
+  bool contact_friction_disk() const;
   const StepStatistics& statistics() const;
 
   // Forward sensitivities ("tangents", docs/integration.md): from now on

@@ -105,12 +105,13 @@ void MultibodyWorld::Impl::AddContactCouplings() {
 
 void MultibodyWorld::Impl::AddContactFrictionRows() {
   // Per active contact with friction, two rows J v_t = -lambda / c (the
-  // viscous regularisation of stiction, c = mu_s F_n / v_s, as ODE's slip)
+  // viscous regularisation of stiction, c = mu_s F_n / v_s, as ODE's slip;
+  // across a sliding contact's slip c = mu F_n / |v_t|, ContactPlan)
   // bounded as the bounded LCP ODE solves for its friction pyramid, here
   // with F_n the contact's elastic force at the start of the step, the first
-  // axis along the slip there and the box of bounds inscribed in the disk
-  // |F_t| <= mu F_n at the last step's friction force: a sliding contact is
-  // bounded by mu F_n along its slip (not sqrt(2) mu F_n as a pyramid).
+  // axis along the slip there and the box of ContactPlan's bounds: a sliding
+  // contact is bounded by mu F_n along its slip (not sqrt(2) mu F_n as a
+  // pyramid).
   hard_rows.resize(first_contact_row);
   for (size_t k = 0; k < pending_contacts.size(); ++k) {
     const ContactIncident& ci = pending_contacts[k];
@@ -132,7 +133,7 @@ void MultibodyWorld::Impl::AddContactFrictionRows() {
       row.body_b = ci.body_b;
       row.J_a = (t.transpose() * Ja).transpose();
       row.J_b = (t.transpose() * Jb).transpose();
-      row.cfm = 1.0 / plan.viscous;
+      row.cfm = 1.0 / (axis == 0 ? plan.viscous : plan.viscous_across);
       row.lo = -bound;
       row.hi = bound;
       row.fold = fold_contact_friction;
@@ -237,6 +238,23 @@ bool MultibodyWorld::Impl::UpdateContactStates(const ImplicitStepSolution& sol) 
   return changed;
 }
 
+bool MultibodyWorld::Impl::CornerFrictionBoxesOnTheDisk(const ImplicitStepSolution& sol) {
+  bool changed = false;
+  for (size_t k = 0; k < pending_contacts.size(); ++k) {
+    ContactPlan& plan = contact_plans[k];
+    if (plan.coupling < 0 || plan.friction_row < 0) continue;
+    const double f1 = sol.lambda_hard[plan.friction_row];
+    const double f2 = sol.lambda_hard[plan.friction_row + 1];
+    const double bound = plan.mu * plan.f_el;
+    const double f = std::hypot(f1, f2);
+    if (!(f > bound * (1.0 + kFrictionDiskTolerance))) continue;
+    plan.bound1 = bound * std::abs(f1) / f;
+    plan.bound2 = bound * std::abs(f2) / f;
+    changed = true;
+  }
+  return changed;
+}
+
 StepStatus MultibodyWorld::Impl::StepBanded(double h) {
   StepStatus status;
   PrepareJointsAndContacts(h);
@@ -252,6 +270,15 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
     Eigen::Vector3d f_prev = Eigen::Vector3d::Zero();
     for (const PreviousFriction& pf : previous_friction)
       if (pf.body_a == c.body_a && pf.body_b == c.body_b && pf.tag == c.tag) f_prev = pf.f_t_W;
+    // Across the slip: the viscous c of the regularisation while sticking;
+    // with the disk (SetContactFrictionDisk) sliding (past v_s), the disk's sliding force -B v / |v| linearised
+    // about the start's slip, a damper B / |v_t| (c at |v_t| = v_s with
+    // mu = mu_s). With c there, a box on the last force held that force's
+    // direction whenever both rows reached their bounds, however the slip
+    // turned.
+    const double slip = v_t.norm();
+    plan.viscous_across =
+        contact_friction_disk && slip > law.stiction_velocity && bound > 0.0 ? bound / slip : plan.viscous;
     const double u1 = bound > 0.0 ? std::min(1.0, std::abs(f_prev.dot(plan.t1_W)) / bound) : 0.0;
     const double u2 = bound > 0.0 ? std::min(1.0, std::abs(f_prev.dot(plan.t2_W)) / bound) : 0.0;
     plan.bound1 = bound * std::sqrt(std::max(0.0, 1.0 - u2 * u2));
@@ -294,21 +321,38 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
   first_contact_row = static_cast<int>(hard_rows.size());
   ImplicitStepSolution sol;
   bool converged = false;
-  for (int iteration = 0; iteration < kMaxActiveSetSolves; ++iteration) {
-    couplings.resize(n_elements);
-    AddContactCouplings();
-    AddContactFrictionRows();
-    sol = solver.Solve(h, solver_bodies, couplings, hard_rows);
-    ++statistics.solves;
-    if (!sol.ok) {
-      status.ok = false;
-      status.message = "banded implicit step: " + sol.message;
-      return status;
+  // The box's corner lies on the disk only along the last step's force
+  // (StepBanded's bounds above). Where the solution's friction leaves the
+  // disk (|F_t| > mu F_n: the last force was inside it, or the contact is
+  // new), the step is solved again with that contact's box corner on the
+  // disk along the force the first solution asked for: bounds mu F_n
+  // |F_t1| / |F_t| and mu F_n |F_t2| / |F_t|, a box inside the disk, so
+  // any later answer is within the disk at that contact; a further pass
+  // corrects only a contact the re-solve's active set made new, so the
+  // passes end (kMaxFrictionDiskPasses bounds them). Only with
+  // SetContactFrictionDisk (off by default: docs/integration.md).
+  for (int disk_pass = 0; disk_pass < kMaxFrictionDiskPasses; ++disk_pass) {
+    converged = false;
+    for (int iteration = 0; iteration < kMaxActiveSetSolves; ++iteration) {
+      couplings.resize(n_elements);
+      AddContactCouplings();
+      AddContactFrictionRows();
+      sol = solver.Solve(h, solver_bodies, couplings, hard_rows);
+      ++statistics.solves;
+      if (!sol.ok) {
+        status.ok = false;
+        status.message = "banded implicit step: " + sol.message;
+        return status;
+      }
+      if (!UpdateContactStates(sol)) {
+        converged = true;
+        break;
+      }
     }
-    if (!UpdateContactStates(sol)) {
-      converged = true;
+    if (disk_pass + 1 == kMaxFrictionDiskPasses || !contact_friction_disk ||
+        !CornerFrictionBoxesOnTheDisk(sol))
       break;
-    }
+    if (disk_pass == 0) ++statistics.contact_friction_disk_resolves;  // steps, not passes
   }
   // Contact forces of the last solution: UpdateContactStates switches only
   // `active`, so each plan's coupling and friction rows are still the ones
@@ -330,7 +374,7 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
     if (bound > 0.0) {
       const double ratio = f_t.norm() / bound;
       statistics.max_contact_friction_ratio = std::max(statistics.max_contact_friction_ratio, ratio);
-      above_disk = above_disk || ratio > 1.0 + 1e-9;
+      above_disk = above_disk || ratio > 1.0 + kFrictionDiskTolerance;
     }
   }
   if (above_disk) ++statistics.contact_friction_above_disk_steps;

@@ -40,6 +40,12 @@ inline constexpr int kMaxFrictionSolves = 6;
 // the last solve contradicted them (a pulling normal force, or a released
 // contact the step would press again), before the step keeps the last one.
 inline constexpr int kMaxActiveSetSolves = 10;
+// A contact's friction |F_t| counts as above its Coulomb disk mu F_n past
+// this relative margin (round-off of the box program's bounds).
+inline constexpr double kFrictionDiskTolerance = 1e-9;
+// Solves of a step's disk correction (SetContactFrictionDisk): the first
+// and its corrections, each for contacts its own active set made new.
+inline constexpr int kMaxFrictionDiskPasses = 4;
 
 inline Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;
@@ -118,6 +124,9 @@ struct ContactPlan {
   double f_el = 0.0, impedance = 0.0;
   double mu = 0.0;       // friction coefficient at the slip speed now
   double viscous = 0.0;  // c = mu_s F_n / v_s (N per m/s)
+  // The banded step's t2 row: c while sticking, mu F_n / |v_t| sliding
+  // (with SetContactFrictionDisk; c always without).
+  double viscous_across = 0.0;
   Eigen::Vector3d v_t_W = Eigen::Vector3d::Zero();  // slip velocity now (m/s)
   // Banded step: the normal row (soft, in the banded matrix) on or off; the
   // friction as two bounded rows along t1 (the slip direction at the start
@@ -129,7 +138,10 @@ struct ContactPlan {
   // F_n, u the last step's friction force over B along t1, t2: a corner on
   // the disk |F_t| <= B when that force was on it (a sliding contact keeps
   // mu F_n along its slip and none across it), outside it, by up to
-  // sqrt(2), when that force was inside (docs/integration.md, Known limits).
+  // sqrt(2), when that force was inside; with SetContactFrictionDisk a
+  // solve that leaves the disk is repeated with B |F_t1| / |F_t| and
+  // B |F_t2| / |F_t|, the corner on the disk along its force
+  // (CornerFrictionBoxesOnTheDisk, docs/integration.md).
   double bound1 = 0.0, bound2 = 0.0;
   int coupling = -1;  // index into the soft couplings, -1 when inactive
 };
@@ -180,6 +192,7 @@ struct MultibodyWorld::Impl {
   // of these joints; from first_contact_row on, contact friction.
   int first_friction_row = 0, first_contact_row = 0;
   bool fold_contact_friction = false;  // SetFoldContactFriction
+  bool contact_friction_disk = false;  // SetContactFrictionDisk
   std::vector<int> friction_joint;
   std::vector<Eigen::Vector3d> contact_force_on_a;
   // Last step's friction force on a per contact (matched by bodies and tag).
@@ -221,6 +234,9 @@ struct MultibodyWorld::Impl {
   void AddContactFrictionRows();
   void CollectHardRows(double h);
   bool UpdateContactStates(const ImplicitStepSolution& sol);
+  // Contacts whose friction in `sol` lies outside the disk |F_t| <= mu F_n
+  // get the box whose corner is on the disk along that force; true if any.
+  bool CornerFrictionBoxesOnTheDisk(const ImplicitStepSolution& sol);
   // Tangents: storage for every body; one step's propagation with the
   // step's final solution (before dWorldStep moves the bodies).
   void ResizeTangents();

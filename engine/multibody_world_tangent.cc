@@ -263,6 +263,10 @@ void MultibodyWorld::EnableTangents(int columns) {
     throw std::invalid_argument("MultibodyWorld::EnableTangents: Maxwell branches have no tangents");
   if (columns > 0 && impl_->HasGrips())
     throw std::invalid_argument("MultibodyWorld::EnableTangents: grips have no tangents");
+  // The disk correction's bounds follow its first solve's force, whose
+  // derivative the tangent step does not carry.
+  if (columns > 0 && impl_->contact_friction_disk)
+    throw std::invalid_argument("MultibodyWorld::EnableTangents: the contact friction disk has no tangents");
   Impl& m = *impl_;
   m.tangent_columns = columns;
   m.pose_tangent.clear();

@@ -133,11 +133,13 @@ std::vector<std::string> WriteTrialExport(const std::string& dir, const TrialExp
   j.Set("steps", sum.steps);
   j.Set("time_step_s", sum.time_step);
   j.Set("fold_contact_friction", sum.fold_contact_friction);
+  j.Set("contact_friction_disk", sum.contact_friction_disk);
   j.Set("rest_s", sum.rest_duration);
   j.Set("wall_time_s", sum.wall_time);
   j.Set("max_equilibrium_error", sum.max_equilibrium_error);
   j.Set("max_contact_friction_over_mu_fn", sum.max_contact_friction_ratio);
   j.Set("contact_friction_above_disk_steps", static_cast<double>(sum.contact_friction_above_disk_steps));
+  j.Set("contact_friction_disk_resolves", static_cast<double>(sum.contact_friction_disk_resolves));
   // Horn reactions at the sample of maximum applied force.
   if (!s.force.empty()) {
     const size_t k = static_cast<size_t>(

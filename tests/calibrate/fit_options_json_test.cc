@@ -38,6 +38,7 @@ FitOptions EveryOptionChanged() {
   o.rig.rest_time_step = 0.04;
   o.rig.max_speed = 5;
   o.rig.fold_contact_friction = true;
+  o.rig.contact_friction_disk = true;
   o.rig.effects.grip_slip = GripSlip{15.0, 2e4};
   o.max_iterations = 42;
   o.bounds_line_search_steps = 7;
@@ -117,7 +118,7 @@ TEST_F(FitOptionsJsonTest, EveryLeafOfTheTestSetDiffersFromTheDefaults) {
   // The premise of the round trip below: each key's value changed.
   const auto defaults = Leaves(FitOptionsToJson(FitOptions{}).Dump());
   const auto changed = Leaves(FitOptionsToJson(EveryOptionChanged()).Dump());
-  EXPECT_EQ(defaults.size(), 53u);  // 55 options less the two lists (frozen, effects)
+  EXPECT_EQ(defaults.size(), 54u);  // 56 options less the two lists (frozen, effects)
   for (const auto& [key, value] : defaults) {
     ASSERT_TRUE(changed.count(key)) << key;
     EXPECT_NE(changed.at(key), value) << key;

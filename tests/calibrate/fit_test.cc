@@ -1115,6 +1115,13 @@ TEST(FitOptionsTest, RejectsBadOptions) {
   o.jacobian = "finite_differences";  // the effect has no tangents, differences do
   EXPECT_TRUE(o.IsValid(&error));
   o = FitOptions();
+  o.jacobian = "tangent";
+  o.rig.contact_friction_disk = true;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("contact_friction_disk"), std::string::npos);
+  o.jacobian = "secant";
+  EXPECT_TRUE(o.IsValid(&error));
+  o = FitOptions();
   o.line_search_gradient = "exact";
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("line_search_gradient"), std::string::npos);

@@ -378,6 +378,37 @@ TEST(CliTest, FoldFrictionIsRecordedAndOnlyOnOrOff) {
   }
 }
 
+TEST(CliTest, FrictionDiskIsRecordedAndOnlyOnOrOff) {
+  // --friction-disk: off by default, on where asked, written into the
+  // trial's JSON with the resolves it made (none off); any other value is
+  // bad input for all four commands.
+  const std::string good = TempYaml("good.yaml", kGood);
+  for (const std::string& flag : {std::string(), std::string(" --friction-disk on")}) {
+    const auto out = ScratchFolder() / ("disk" + std::to_string(flag.size()));
+    std::filesystem::remove_all(out);
+    const CliRun r = Tessera("simulate " + good + " --params initial --out " + out.string() + flag);
+    ASSERT_EQ(r.status, 0) << r.output;
+    const std::string text = ReadText(out / "cli-ramp.json");
+    const std::string expected =
+        std::string("\"contact_friction_disk\": ") + (flag.empty() ? "false" : "true");
+    EXPECT_NE(text.find(expected), std::string::npos) << text;
+    if (flag.empty()) {
+      EXPECT_NE(text.find("\"contact_friction_disk_resolves\": 0"), std::string::npos) << text;
+    } else {
+      EXPECT_NE(text.find("\"contact_friction_above_disk_steps\": 0"), std::string::npos) << text;
+    }
+  }
+  for (const std::string& bad :
+       {"simulate " + good + " --out " + NoOut() + " --friction-disk yes",
+        "calibrate " + good + " --out " + NoOut() + " --friction-disk 1",
+        "doe " + good + " --out " + NoOut() + " --friction-disk",
+        "diagnose " + good + " --out " + NoOut() + " --friction-disk true"}) {
+    const CliRun b = Tessera(bad);
+    EXPECT_EQ(b.status, 2) << bad << ": " << b.output;
+    EXPECT_NE(b.output.find("friction-disk"), std::string::npos) << bad << ": " << b.output;
+  }
+}
+
 TEST(CliTest, FreezeBoundsIsOnlyOnOrOff) {
   // --freeze-bounds (calibrate): on or off; anything else is bad input,
   // named in the message, before any fit runs.

@@ -533,8 +533,9 @@ struct PlaneSlide {
   MultibodyWorld world;
   int body = -1;
   PlaneSlide(StepMethod method, const Eigen::Vector3d& f_tangential, double f_normal, int n,
-             double h) {
+             double h, bool disk = false) {
     world.SetStepMethod(method);
+    world.SetContactFrictionDisk(disk);
     world.SetContactLaw(PenaltyContactLaw{});
     const double d0 = std::pow(f_normal / PenaltyContactLaw{}.stiffness, 1.0 / 2.25);
     body = world.AddBody(SmallBody(Eigen::Vector3d(0, 0, -d0)));
@@ -572,7 +573,8 @@ TEST(MultibodyWorldFrictionTest, StickingIsTheViscousRegularisation) {
   EXPECT_NEAR((v - v.dot(dir) * dir).norm(), 0.0, kSpeedTolerance);
 }
 
-// The known limit of the bounds' box (docs/integration.md): from rest
+// The known limit of the bounds' box (docs/integration.md), without the disk
+// correction (the default): from rest
 // (no last force: a square of half-side B = mu_s F_n, its corner at
 // sqrt(2) B) a push of 2 mu_s F_n along (1, 2, 0) / sqrt(5) asks the rows
 // for 0.894 B along x and 1.789 B along y; y is held at B, x at its 0.894 B
@@ -593,32 +595,95 @@ TEST(MultibodyWorldFrictionTest, TheStatisticsReportFrictionAboveTheDisk) {
   EXPECT_EQ(stick.world.statistics().contact_friction_above_disk_steps, 0);
 }
 
-TEST(MultibodyWorldFrictionTest, SlidingFrictionIsTheCoulombDiskNotAPyramid) {
-  // A push of 2 mu_s F_n at an angle to any fixed tangent axes: the body
-  // slides and speeds up past v_d, where mu = mu_d. The friction force is
-  // then mu_d F_n, opposite to the slip: a disk. (A friction pyramid on
-  // fixed axes bounds each by mu F_n and gives up to sqrt(2) mu_d F_n.)
+// With the disk correction (SetContactFrictionDisk, docs/integration.md)
+// the same push: from rest (no last force: a square of
+// half-side B = mu_s F_n, its corner at sqrt(2) B) a push P = 2 B along
+// (1, 2, 0) / sqrt(5) asks the rows for P_x = 2/sqrt(5) B = 0.894 B along x
+// and 4/sqrt(5) B along y. The square holds y at B; x sticks, the viscous
+// row lambda = c v with m v / h = P_x - lambda, so lambda_x = P_x c / (c +
+// m/h) (c = mu_s F_n / v_s = 600 N*s/m, m/h = 1e-2 N*s/m), and |F*| =
+// sqrt(lambda_x^2 + B^2) = 1.342 B, outside the disk. The step is solved
+// again with the corner on the disk along F*: bounds B lambda_x / |F*|
+// (2/3 B) along x and B B / |F*| (sqrt(5)/3 B) along y, both below what the
+// push asks, so F_t = -B F* / |F*| and |F_t| = B.
+TEST(MultibodyWorldFrictionTest, TheFrictionIsSolvedAgainOntoTheDisk) {
+  const PenaltyContactLaw law;
+  const double f_n = 0.2;  // N
+  const double h = 1e-3;   // s
+  const double bound = law.mu_static * f_n;
+  const Eigen::Vector3d dir = Eigen::Vector3d(1, 2, 0).normalized();
+  const PlaneSlide one(StepMethod::kBandedImplicit, 2.0 * bound * dir, f_n, 1, h, /*disk=*/true);
+  const StepStatistics& s = one.world.statistics();
+  // The elastic F_n at the step's start is f_n to rounding (the body starts
+  // at the Eq. 4 depth of f_n, at rest), so B is mu_s f_n to rounding.
+  constexpr double kRatioTolerance = 1e-9;
+  EXPECT_NEAR(s.max_contact_friction_ratio, 1.0, kRatioTolerance);
+  EXPECT_EQ(s.contact_friction_above_disk_steps, 0);
+  EXPECT_EQ(s.contact_friction_disk_resolves, 1);
+  ASSERT_EQ(one.world.contact_results().size(), 1u);
+  const double c = law.mu_static * f_n / law.stiction_velocity;
+  const double m_over_h = kSegmentMass / h;
+  const double lambda_x = 2.0 * bound * dir.x() * c / (c + m_over_h);
+  const double f_star = std::hypot(lambda_x, bound);
+  const Eigen::Vector3d f = one.world.contact_results()[0].f_on_a_W;
+  constexpr double kForceTolerance = 1e-9 * 0.06;  // N: kRatioTolerance of B = 0.06 N
+  EXPECT_NEAR(f.x(), -bound * lambda_x / f_star, kForceTolerance);
+  EXPECT_NEAR(f.y(), -bound * bound / f_star, kForceTolerance);
+  // Pushed at half the bound, the contact sticks inside the disk: no
+  // correction.
+  const PlaneSlide stick(StepMethod::kBandedImplicit, 0.5 * bound * dir, f_n, 50, h, /*disk=*/true);
+  EXPECT_LT(stick.world.statistics().max_contact_friction_ratio, 0.5 + 1e-3);
+  EXPECT_EQ(stick.world.statistics().contact_friction_above_disk_steps, 0);
+  EXPECT_EQ(stick.world.statistics().contact_friction_disk_resolves, 0);
+}
+
+// A push of 2 mu_s F_n at an angle to any fixed tangent axes: the body
+// slides and speeds up past v_d, where mu = mu_d. The friction force is
+// then mu_d F_n, opposite to the slip: a disk. (A friction pyramid on
+// fixed axes bounds each by mu F_n and gives up to sqrt(2) mu_d F_n.) The
+// friction rows' axes follow the slip of the step before, so the force
+// lags the slip's turn by a step; past v_d mu = mu_d exactly and the push
+// is constant, so the turn dies out. Checks the force after 100 steps.
+void ExpectSlidingOnTheDisk(bool disk, double relative_tolerance) {
   const PenaltyContactLaw law;
   const double f_n = 0.2;  // N
   const Eigen::Vector3d dir = Eigen::Vector3d(1, 2, 0).normalized();
   const PlaneSlide s(StepMethod::kBandedImplicit, 2.0 * law.mu_static * f_n * dir, f_n, 100,
-                     1e-3);
+                     1e-3, disk);
   ASSERT_EQ(s.world.contact_results().size(), 1u);
   const ContactResult& c = s.world.contact_results()[0];
   const Eigen::Vector3d v = s.world.GetBodyState(s.body).v_WBo_W;
   ASSERT_GT(v.norm(), law.friction_velocity);  // past v_d: mu = mu_d
   const Eigen::Vector3d f_t = c.f_on_a_W - c.normal_force * Eigen::Vector3d::UnitZ();
-  // The friction rows' axes follow the slip of the step before and their
-  // bounds the box inscribed in the disk at the last force: both lag by a
-  // step and settle slowly (measured: 0.33 % short of mu_d F_n after 100
-  // steps, 2.5 % after 20); never above the disk.
-  constexpr double kRelativeTolerance = 1e-2;
   EXPECT_LE(s.world.contact_results()[0].f_on_a_W.head<2>().norm(),
             law.mu_dynamic * s.world.contact_results()[0].normal_force * (1.0 + 1e-9));
   EXPECT_NEAR(f_t.norm(), law.mu_dynamic * c.normal_force,
-              kRelativeTolerance * law.mu_dynamic * c.normal_force);
-  EXPECT_GT(-f_t.normalized().dot(v.normalized()), 1.0 - kRelativeTolerance);
+              relative_tolerance * law.mu_dynamic * c.normal_force);
+  EXPECT_GT(-f_t.normalized().dot(v.normalized()), 1.0 - relative_tolerance);
   EXPECT_NEAR(c.normal_force, f_n, 1e-6 * f_n);
+  if (disk) {  // every step within the disk (the statistics check each)
+    EXPECT_LT(s.world.statistics().max_contact_friction_ratio, 1.0 + 1e-9);
+    EXPECT_EQ(s.world.statistics().contact_friction_above_disk_steps, 0);
+  }
+}
+
+// Default: the rows' box inscribed in the disk at the last force; with the
+// stiction's c across the slip both rows reach their bounds and the box
+// holds the last force's direction as the slip turns, so the force settles
+// slowly (measured: 0.33 % short of mu_d F_n after 100 steps, 2.5 % after
+// 20).
+TEST(MultibodyWorldFrictionTest, SlidingFrictionIsTheCoulombDiskNotAPyramid) {
+  constexpr double kRelativeTolerance = 1e-2;
+  ExpectSlidingOnTheDisk(/*disk=*/false, kRelativeTolerance);
+}
+
+// With the disk correction the row across a sliding contact's slip is a
+// damper mu F_n / |v_t| (the disk's sliding force linearised): the force
+// turns with the slip and is mu_d F_n against it to rounding after 100
+// steps.
+TEST(MultibodyWorldFrictionTest, SlidingFrictionOnTheDiskCorrectionFollowsTheSlip) {
+  constexpr double kRelativeTolerance = 1e-6;
+  ExpectSlidingOnTheDisk(/*disk=*/true, kRelativeTolerance);
 }
 
 // A chain of 6 segments along x, its end segments on rigid ball joints,
