@@ -1,6 +1,7 @@
 // The tessera program's exit status and messages: 0 success, 2 bad input
 // (with file, line and key), 1 a failed run.
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -354,59 +355,44 @@ TEST(CliTest, EffectsSwitchedOnInTheModelAreRecordedAndBadOnesAreBadInput) {
 
 namespace {
 
-TEST(CliTest, FoldFrictionIsRecordedAndOnlyOnOrOff) {
-  // --fold-friction: off by default, on where asked, written into the
-  // trial's JSON; any other value is bad input for all three commands.
+// An on|off rig flag of simulate, calibrate, doe and diagnose: off by
+// default, on where asked, written into the trial's JSON as `key`; any
+// other value is bad input, the flag named, for every command. Returns the
+// trial JSON of each run (off, on).
+std::array<std::string, 2> ExpectOnOffFlagRecorded(const std::string& flag, const std::string& key) {
   const std::string good = TempYaml("good.yaml", kGood);
-  for (const std::string& flag : {std::string(), std::string(" --fold-friction on")}) {
-    const auto out = ScratchFolder() / ("fold" + std::to_string(flag.size()));
+  std::array<std::string, 2> texts;
+  for (int on = 0; on < 2; ++on) {
+    const auto out = ScratchFolder() / (key + std::to_string(on));
     std::filesystem::remove_all(out);
-    const CliRun r = Tessera("simulate " + good + " --params initial --out " + out.string() + flag);
-    ASSERT_EQ(r.status, 0) << r.output;
-    const std::string text = ReadText(out / "cli-ramp.json");
-    const std::string expected =
-        std::string("\"fold_contact_friction\": ") + (flag.empty() ? "false" : "true");
-    EXPECT_NE(text.find(expected), std::string::npos) << text;
+    const std::string arg = on ? " --" + flag + " on" : std::string();
+    const CliRun r = Tessera("simulate " + good + " --params initial --out " + out.string() + arg);
+    EXPECT_EQ(r.status, 0) << r.output;
+    texts[on] = ReadText(out / "cli-ramp.json");
+    const std::string expected = "\"" + key + "\": " + (on ? "true" : "false");
+    EXPECT_NE(texts[on].find(expected), std::string::npos) << texts[on];
   }
   for (const std::string& bad :
-       {"simulate " + good + " --out " + NoOut() + " --fold-friction yes",
-        "calibrate " + good + " --out " + NoOut() + " --fold-friction 1",
-        "doe " + good + " --out " + NoOut() + " --fold-friction"}) {
+       {"simulate " + good + " --out " + NoOut() + " --" + flag + " yes",
+        "calibrate " + good + " --out " + NoOut() + " --" + flag + " 1",
+        "doe " + good + " --out " + NoOut() + " --" + flag,
+        "diagnose " + good + " --out " + NoOut() + " --" + flag + " true"}) {
     const CliRun b = Tessera(bad);
     EXPECT_EQ(b.status, 2) << bad << ": " << b.output;
-    EXPECT_NE(b.output.find("fold-friction"), std::string::npos) << bad << ": " << b.output;
+    EXPECT_NE(b.output.find(flag), std::string::npos) << bad << ": " << b.output;
   }
+  return texts;
+}
+
+TEST(CliTest, FoldFrictionIsRecordedAndOnlyOnOrOff) {
+  ExpectOnOffFlagRecorded("fold-friction", "fold_contact_friction");
 }
 
 TEST(CliTest, FrictionDiskIsRecordedAndOnlyOnOrOff) {
-  // --friction-disk: off by default, on where asked, written into the
-  // trial's JSON with the resolves it made (none off); any other value is
-  // bad input for all four commands.
-  const std::string good = TempYaml("good.yaml", kGood);
-  for (const std::string& flag : {std::string(), std::string(" --friction-disk on")}) {
-    const auto out = ScratchFolder() / ("disk" + std::to_string(flag.size()));
-    std::filesystem::remove_all(out);
-    const CliRun r = Tessera("simulate " + good + " --params initial --out " + out.string() + flag);
-    ASSERT_EQ(r.status, 0) << r.output;
-    const std::string text = ReadText(out / "cli-ramp.json");
-    const std::string expected =
-        std::string("\"contact_friction_disk\": ") + (flag.empty() ? "false" : "true");
-    EXPECT_NE(text.find(expected), std::string::npos) << text;
-    if (flag.empty()) {
-      EXPECT_NE(text.find("\"contact_friction_disk_resolves\": 0"), std::string::npos) << text;
-    } else {
-      EXPECT_NE(text.find("\"contact_friction_above_disk_steps\": 0"), std::string::npos) << text;
-    }
-  }
-  for (const std::string& bad :
-       {"simulate " + good + " --out " + NoOut() + " --friction-disk yes",
-        "calibrate " + good + " --out " + NoOut() + " --friction-disk 1",
-        "doe " + good + " --out " + NoOut() + " --friction-disk",
-        "diagnose " + good + " --out " + NoOut() + " --friction-disk true"}) {
-    const CliRun b = Tessera(bad);
-    EXPECT_EQ(b.status, 2) << bad << ": " << b.output;
-    EXPECT_NE(b.output.find("friction-disk"), std::string::npos) << bad << ": " << b.output;
-  }
+  // Off: no step solved again; on: none above the disk.
+  const std::array<std::string, 2> t = ExpectOnOffFlagRecorded("friction-disk", "contact_friction_disk");
+  EXPECT_NE(t[0].find("\"contact_friction_disk_resolves\": 0"), std::string::npos) << t[0];
+  EXPECT_NE(t[1].find("\"contact_friction_above_disk_steps\": 0"), std::string::npos) << t[1];
 }
 
 TEST(CliTest, FreezeBoundsIsOnlyOnOrOff) {
