@@ -141,9 +141,8 @@ struct StepStatistics {
   // rows over the steps (F_n the elastic force at the step's start, which
   // bounds them), and the steps where it exceeded 1 + 1e-9 (the box's
   // corner outside the disk, docs/integration.md, Known limits; with
-  // SetContactFrictionDisk an invariant: 0 unless a contact that became
-  // active in the correction's own solve left the disk). 0 without contact
-  // friction.
+  // SetContactFrictionDisk an invariant: 0 unless a step's correction
+  // passes ran out, kMaxFrictionDiskPasses). 0 without contact friction.
   double max_contact_friction_ratio = 0.0;
   long contact_friction_above_disk_steps = 0;
   // kBandedImplicit: steps solved again because a contact's friction left

@@ -271,11 +271,11 @@ StepStatus MultibodyWorld::Impl::StepBanded(double h) {
     for (const PreviousFriction& pf : previous_friction)
       if (pf.body_a == c.body_a && pf.body_b == c.body_b && pf.tag == c.tag) f_prev = pf.f_t_W;
     // Across the slip: the viscous c of the regularisation while sticking;
-    // with the disk (SetContactFrictionDisk) sliding (past v_s), the disk's sliding force -B v / |v| linearised
-    // about the start's slip, a damper B / |v_t| (c at |v_t| = v_s with
-    // mu = mu_s). With c there, a box on the last force held that force's
-    // direction whenever both rows reached their bounds, however the slip
-    // turned.
+    // with the disk (SetContactFrictionDisk) and sliding (past v_s), the
+    // disk's sliding force -B v / |v| linearised about the start's slip, a
+    // damper B / |v_t| (c at |v_t| = v_s with mu = mu_s). With c there, a
+    // box on the last force held that force's direction whenever both rows
+    // reached their bounds, however the slip turned.
     const double slip = v_t.norm();
     plan.viscous_across =
         contact_friction_disk && slip > law.stiction_velocity && bound > 0.0 ? bound / slip : plan.viscous;
