@@ -19,6 +19,8 @@
 
 #include "engine/units.h"
 #include "io/atomic_file.h"
+#include "io/trial_csv.h"
+#include "io/trial_data.h"
 #include "io/yaml_file.h"
 #include "io/yaml_map_reader.h"
 
@@ -371,11 +373,10 @@ TrialDataDescription ReadTrialData(const Context& c, const MapReader& trial) {
   }
   if (r.Has("drive")) {
     d.drive = static_cast<TrialDataDescription::Drive>(
-        r.Enum("drive", {"measured_load", "command", "recorded_command"}));
+        r.Enum("drive", DriveNames()));
     // The recorded command drives a force-controlled model: a force column.
     if (d.drive == TrialDataDescription::Drive::kRecordedCommand &&
-        (d.command_column.empty() ||
-         !(d.command_unit == "N" || d.command_unit == "kN" || d.command_unit == "lbf")))
+        (d.command_column.empty() || !IsForceUnit(d.command_unit)))
       r.OutOfRange("drive", "recorded_command needs the data's command column in a force unit "
                             "(columns.command and columns.command_unit: N, kN or lbf)");
   }

@@ -20,6 +20,7 @@
 #include "io/specimen_yaml.h"
 #include "io/yaml_file.h"
 #include "io/trial_csv.h"
+#include "io/trial_data.h"
 
 namespace tessera {
 namespace fs = std::filesystem;
@@ -120,10 +121,11 @@ TruthDescription LoadTruthYaml(const std::string& path) {
   }
   if (root["drive"]) {
     const std::string v = r.String(root, "drive", "");
-    if (v == "measured_load") t.drive = TrialDataDescription::Drive::kMeasuredLoad;
-    else if (v == "command") t.drive = TrialDataDescription::Drive::kCommand;
-    else if (v == "recorded_command") t.drive = TrialDataDescription::Drive::kRecordedCommand;
-    else r.Fail(root["drive"], "drive", "out of range: '" + v + "' (measured_load, command or recorded_command)");
+    const std::vector<std::string>& names = DriveNames();
+    const auto it = std::find(names.begin(), names.end(), v);
+    if (it == names.end())
+      r.Fail(root["drive"], "drive", "out of range: '" + v + "' (measured_load, command or recorded_command)");
+    t.drive = static_cast<TrialDataDescription::Drive>(it - names.begin());
   }
   if (const YAML::Node n = root["trials"]) {
     if (!n.IsSequence()) r.Fail(n, "trials", "wrong type: expected a list of trial names");
@@ -449,8 +451,7 @@ SynthesisSummary Synthesize(const TruthDescription& truth, const std::string& ou
       data["preprocessing"]["skip_after_trigger_s"] = truth.skip_after_trigger;
       if (truth.ramp_stop_fraction && t.load.shape == LoadShape::kRamp)
         data["preprocessing"]["ramp_stop_fraction"] = *truth.ramp_stop_fraction;
-      if (truth.drive == TrialDataDescription::Drive::kCommand) data["drive"] = "command";
-      if (truth.drive == TrialDataDescription::Drive::kRecordedCommand) data["drive"] = "recorded_command";
+      if (truth.drive != TrialDataDescription::Drive::kMeasuredLoad) data["drive"] = DriveName(truth.drive);
       entry["data"] = data;
       kept.push_back(entry);
     }

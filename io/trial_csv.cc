@@ -165,6 +165,11 @@ struct Selected {
 
 }  // namespace
 
+bool IsForceUnit(const std::string& unit) {
+  double f = 0.0;
+  return LoadFactor(unit, &f);
+}
+
 TrialFileError::TrialFileError(std::string file, std::size_t row, std::size_t line,
                                std::string column, const std::string& problem)
     : std::runtime_error(Message(file, row, line, column, problem)),

@@ -96,6 +96,10 @@ TrialCsv ParseTrialCsv(std::istream& in, const std::string& name,
 // "command"); throws std::invalid_argument for an unknown unit.
 double TrialUnitToSi(const std::string& quantity, const std::string& unit);
 
+// True for a load unit above ("N", "kN", "lbf"): a command column in one of
+// these is a force set-point.
+bool IsForceUnit(const std::string& unit);
+
 // Writes trial to `path` atomically: everything goes to path + ".tmp", which
 // is then renamed over `path` (so readers never see a half-written file).
 // Layout: each comment line as "# <line>", then the header with the names in

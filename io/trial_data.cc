@@ -48,7 +48,7 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
   for (double& x : csv.trial.displacement_m) x *= d.displacement_sign;
   for (double& f : csv.trial.load_N) f *= d.load_sign;
   // A force command is the load's set-point: signed as the load is.
-  if (d.command_unit == "N" || d.command_unit == "kN" || d.command_unit == "lbf")
+  if (IsForceUnit(d.command_unit))
     for (double& f : csv.trial.command) f *= d.load_sign;
   PreprocessingOptions o;
   o.filter_enabled = d.filter;
@@ -117,6 +117,15 @@ MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& d) {
     }
   }
   return m;
+}
+
+const std::vector<std::string>& DriveNames() {
+  static const std::vector<std::string> names{"measured_load", "command", "recorded_command"};
+  return names;
+}
+
+const std::string& DriveName(TrialDataDescription::Drive drive) {
+  return DriveNames().at(static_cast<size_t>(drive));
 }
 
 namespace {
@@ -237,9 +246,7 @@ JsonValue PreprocessingToJson(const PreprocessingSummary& s, const TrialDataDesc
   j.Set("ramp_stop", s.ramp_stop_applied);
   if (d.ramp_stop_fraction) j.Set("ramp_stop_fraction", *d.ramp_stop_fraction);
   j.Set("skip_after_trigger_s", d.skip_after_trigger);
-  j.Set("drive", d.drive == TrialDataDescription::Drive::kMeasuredLoad ? "measured_load"
-                 : d.drive == TrialDataDescription::Drive::kCommand ? "command"
-                                                                    : "recorded_command");
+  j.Set("drive", DriveName(d.drive));
   return j;
 }
 

@@ -24,6 +24,11 @@ struct MeasuredTrial {
 // returned as a status in trial.summary.
 MeasuredTrial LoadMeasuredTrial(const TrialDataDescription& data);
 
+// The YAML names of TrialDataDescription::Drive (a trial data's `drive:`),
+// in the enum's order, and one of them.
+const std::vector<std::string>& DriveNames();
+const std::string& DriveName(TrialDataDescription::Drive drive);
+
 // The preprocessed measured load as a recorded load profile (t from 0).
 LoadProfile MeasuredLoadProfile(const MeasuredTrial& measured);
 

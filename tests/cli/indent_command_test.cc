@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -40,6 +41,23 @@ class IndentCommandTest : public ::testing::Test {
   void TearDown() override { fs::remove_all(root_); }
   static std::string Site(const std::string& name) {
     return std::string(TESSERA_SOURCE_DIR) + "/specimens/cartilage/" + name + ".yaml";
+  }
+  // root_/<name>.yaml: a lateral site (a 2.34 mm layer of 0.5 mm pieces
+  // over a patch of radius patch_radius_mm, a 1 mm sphere) with one
+  // uncapped 0.472 N/s ramp, "ramp", of duration_s; trial_extra is appended
+  // to the trial's lines.
+  fs::path RampSite(const std::string& name, double patch_radius_mm, double duration_s,
+                    const std::string& trial_extra = "") const {
+    const fs::path site = root_ / (name + ".yaml");
+    std::ostringstream yaml;
+    yaml << "schema_version: 1\nsite: " << name << "\nside: lateral\n"
+         << "layer: {thickness_mm: 2.34, piece_size_mm: 0.5, patch_radius_mm: " << patch_radius_mm << "}\n"
+         << "indenter: {radius_mm: 1}\n"
+         << "trials:\n  - name: ramp\n    load: {shape: ramp, preload_N: 0, rate_N_per_s: 0.472, "
+         << "force_max_N: 0, duration_s: " << duration_s << "}\n"
+         << trial_extra;
+    std::ofstream(site) << yaml.str();
+    return site;
   }
   fs::path root_;
 };
@@ -108,12 +126,7 @@ TEST_F(IndentCommandTest, AProfileEndingOffTheGridEndsItsCurveAndFitThere) {
   // the end). The 0.01 s grid stops at 5.000 s; the CSV's last row is the
   // profile's end, 5.009 s, and the fit puts that row at the thesis's
   // 0.129 mm (to the fit's 1e-6), with the moduli at its load.
-  const fs::path site = root_ / "long.yaml";
-  std::ofstream(site) << "schema_version: 1\nsite: long\nside: lateral\n"
-                         "layer: {thickness_mm: 2.34, piece_size_mm: 0.5, patch_radius_mm: 2.5}\n"
-                         "indenter: {radius_mm: 1}\n"
-                         "trials:\n  - name: ramp\n    load: {shape: ramp, preload_N: 0, rate_N_per_s: 0.472, "
-                         "force_max_N: 0, duration_s: 5.009}\n    thesis_depth_mm: 0.129\n";
+  const fs::path site = RampSite("long", 2.5, 5.009, "    thesis_depth_mm: 0.129\n");
   const fs::path out = root_ / "out";
   const CliRun r = Tessera("indent " + site.string() + " --fit-stiffness --out " + out.string());
   ASSERT_EQ(r.status, 0) << r.output;
@@ -137,12 +150,7 @@ TEST_F(IndentCommandTest, AProfileEndingOffTheGridEndsItsCurveAndFitThere) {
 // 0.01004 s ramp at 1e-5 s steps: the grid's 0.0100 s row, then the end's
 // 0.01004 s) is printed to more digits, so the time column increases.
 TEST_F(IndentCommandTest, AnEndStateJustAfterTheGridKeepsTheTimesIncreasing) {
-  const fs::path site = root_ / "short.yaml";
-  std::ofstream(site) << "schema_version: 1\nsite: short\nside: lateral\n"
-                         "layer: {thickness_mm: 2.34, piece_size_mm: 0.5, patch_radius_mm: 1.5}\n"
-                         "indenter: {radius_mm: 1}\n"
-                         "trials:\n  - name: ramp\n    load: {shape: ramp, preload_N: 0, rate_N_per_s: 0.472, "
-                         "force_max_N: 0, duration_s: 0.01004}\n";
+  const fs::path site = RampSite("short", 1.5, 0.01004);
   const fs::path out = root_ / "out";
   const CliRun r = Tessera("indent " + site.string() + " --time-step 1e-5 --out " + out.string());
   ASSERT_EQ(r.status, 0) << r.output;

@@ -30,16 +30,24 @@ class TrialDataFile : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  // 2 s at 100 Hz: displacement 1 + t mm, load 10 + 5 t N (times `sign`).
-  TrialDataDescription Ramp(double sign) {
-    const std::string path = (dir_ / "ramp.csv").string();
+  // 2 s at 100 Hz: displacement 1 + t mm, load 10 + 5 t N (times `sign`);
+  // with_command: a command column command_N of 10 + 5 t N and the load 1 N
+  // behind it, 9 + 5 t N (times `sign`), in cmd.csv.
+  TrialDataDescription Ramp(double sign, bool with_command = false) {
+    const std::string path = (dir_ / (with_command ? "cmd.csv" : "ramp.csv")).string();
     std::ofstream out(path);
-    out << "time_s,displacement_mm,load_N\n";
-    char line[96];
+    out << "time_s,displacement_mm,load_N" << (with_command ? ",command_N" : "") << "\n";
+    char line[128];
     for (int i = 0; i <= 200; ++i) {
       const double t = 0.01 * i;
-      std::snprintf(line, sizeof(line), "%.2f,%.6f,%.6f\n", t, sign * (1.0 + t), sign * (10.0 + 5.0 * t));
+      const double load = with_command ? 9.0 + 5.0 * t : 10.0 + 5.0 * t;
+      std::snprintf(line, sizeof(line), "%.2f,%.6f,%.6f", t, sign * (1.0 + t), sign * load);
       out << line;
+      if (with_command) {
+        std::snprintf(line, sizeof(line), ",%.6f", sign * (10.0 + 5.0 * t));
+        out << line;
+      }
+      out << "\n";
     }
     TrialDataDescription d;
     d.file = path;
@@ -76,21 +84,7 @@ TEST_F(TrialDataFile, SignsTurnAnExportSignedTheOtherWayIntoTheModelsConvention)
 // load_sign too (an export with tension negative signs both). The file's
 // command is -(10 + 5 t) N: at t = 2 s, 20 N once signed.
 TEST_F(TrialDataFile, ARecordedCommandDrivesTheModelSignedAsTheLoad) {
-  const std::string path = (dir_ / "cmd.csv").string();
-  {
-    std::ofstream out(path);
-    out << "time_s,displacement_mm,load_N,command_N\n";
-    char line[128];
-    for (int i = 0; i <= 200; ++i) {
-      const double t = 0.01 * i;
-      std::snprintf(line, sizeof(line), "%.2f,%.6f,%.6f,%.6f\n", t, -(1.0 + t), -(9.0 + 5.0 * t), -(10.0 + 5.0 * t));
-      out << line;
-    }
-  }
-  TrialDataDescription d;
-  d.file = path;
-  d.filter = false;
-  d.trim = false;
+  TrialDataDescription d = Ramp(-1.0, /*with_command=*/true);
   d.command_column = "command_N";
   d.command_unit = "N";
   d.drive = TrialDataDescription::Drive::kRecordedCommand;
