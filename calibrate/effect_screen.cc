@@ -498,7 +498,19 @@ EffectScreenSummary ScreenEffects(const PreparedSpecimen& specimen, const Parame
       Eigen::MatrixXd A(m, n + 1);
       A << J, d;
       double rss_free = 0.0, rss_one = 0.0;
-      res.amplitude = LeastSquaresStep(A, b, o.rank_threshold, &rss_free)(n);
+      const Eigen::VectorXd x = LeastSquaresStep(A, b, o.rank_threshold, &rss_free);
+      res.amplitude = x(n);
+      // Its standard error: a = -p^T b with p the pseudo-inverse's last row,
+      // |p| = 1 / |d_perp| (d_perp: the part of d that J's columns cannot
+      // make), so sd(a) = sqrt(rho s^2) / |d_perp|, s^2 the free fit's
+      // residual variance (m - n - 1 degrees of freedom) and rho their
+      // autocorrelation factor (the preprocessing filter correlates them).
+      double rss_perp = 0.0;
+      LeastSquaresStep(J, d, o.rank_threshold, &rss_perp);
+      const Eigen::VectorXd free_residuals = b + A * x;
+      if (m > n + 1 && rss_perp > 0.0)
+        res.amplitude_standard_error =
+            std::sqrt(model.AutocorrelationFactor(free_residuals.data()) * rss_free / (m - n - 1) / rss_perp);
       res.predicted_free_rmse = units::MmToM(std::sqrt(rss_free / m));
       LeastSquaresStep(J, b + d, o.rank_threshold, &rss_one);
       res.predicted_rmse = units::MmToM(std::sqrt(rss_one / m));
@@ -618,6 +630,7 @@ JsonValue EffectScreenToJson(const EffectScreenSummary& s) {
     if (!c.message.empty()) e.Set("message", c.message);
     e.Set("change_rms_mm", units::MToMm(c.change_rms));
     e.Set("amplitude", c.amplitude);
+    e.Set("amplitude_standard_error", c.amplitude_standard_error);
     e.Set("predicted_free_scored_rmse_mm", units::MToMm(c.predicted_free_rmse));
     e.Set("predicted_scored_rmse_mm", units::MToMm(c.predicted_rmse));
     e.Set("refit", RefitToJson(c.refit));
@@ -646,7 +659,7 @@ std::string EffectScreenToMarkdown(const EffectScreenSummary& s) {
   if (!s.ok) return t + "Failed: " + s.message + "\n";
   t += "Scored trials: " + s.score_trials + ", their noise floor " + mm(s.noise_floor) + " mm; " + std::to_string(s.simulations) +
        " simulations. Score: the linearized fit with the candidate in the model (amplitude: how much of " +
-       "its change the data want, 1 as given); refit: a short fit with it, validated on the trials it did " +
+       "its change the data want, 1 as given, +- its standard error from the noise); refit: a short fit with it, validated on the trials it did " +
        "not see (calibrate/effect_screen.h).\n\n";
   t += "| rank | model | verdict | score: RMSE (mm) | amplitude | refit: fit RMSE (mm) | validation RMSE (mm) | fit shrink | validation shrink |\n";
   t += "|---|---|---|---|---|---|---|---|---|\n";
@@ -658,7 +671,8 @@ std::string EffectScreenToMarkdown(const EffectScreenSummary& s) {
   int rank = 0;
   for (const EffectCandidateResult& c : s.candidates) {
     t += "| " + std::to_string(++rank) + " | " + CandidateLabel(c.candidate) + " | " + c.verdict + " | " +
-         mm(c.predicted_rmse) + " | " + num(c.amplitude, "%.3g") + " | " +
+         mm(c.predicted_rmse) + " | " + num(c.amplitude, "%.3g") +
+         (std::isfinite(c.amplitude_standard_error) ? " +- " + num(c.amplitude_standard_error, "%.2g") : "") + " | " +
          (c.refit.done ? mm(c.refit.end.fit_rmse) : "-") + " | " +
          (c.refit.done ? mm(c.refit.end.validation_rmse) : "-") + " | " + num(c.fit_shrink, "%.3f") +
          " | " + num(c.validation_shrink, "%.3f") + " |\n";

@@ -17,7 +17,11 @@
 //    (least squares on unit-norm columns, minimum norm in flat directions:
 //    Eigen's CompleteOrthogonalDecomposition with rank_threshold). Its RMSE
 //    is the candidate's free-amplitude prediction, and a says how much of
-//    the change the data want (1: the magnitude as given; about 0: none).
+//    the change the data want (1: the magnitude as given; about 0: none),
+//    to within its standard error from the noise, sqrt(rho s^2) / |d_perp|
+//    (s^2 that fit's residual variance, rho their autocorrelation factor,
+//    d_perp the part of d that J's columns cannot make: a large error says
+//    the tissue and iDisps can mimic the candidate).
 //    With a = 1 fixed, the same least squares gives the candidate's score:
 //    the predicted fit RMSE of the model with the effect as given, the
 //    tissue and iDisps re-linearized. The score is a Gauss-Newton step: it
@@ -61,8 +65,8 @@
 //                above the load). A tester's control error does change a
 //                trial driven by its measured load (it lags that load once
 //                more), a change that stands for no tester's lag there:
-//                its amplitude can come out either way (+7.44 on the grip
-//                twin, whose data carry no lag); it is a candidate for
+//                its amplitude can come out either way (53.5 +- 16 on the
+//                grip twin, whose data carry no lag); it is a candidate for
 //                command-driven trials (drive: recorded_command);
 //   "no control" refitted, but the control's refit failed: no shrink;
 //   "failed"     a simulation or the refit with the candidate failed (the
@@ -163,6 +167,10 @@ struct EffectCandidateResult {
   // The linearized fit with a free: its a and predicted RMSE over the
   // scored trials (m); the score, with a = 1: the predicted RMSE (m).
   double amplitude = NAN;
+  // a's standard error from the residuals' noise (their variance in the
+  // free fit, times their autocorrelation factor): |a| within a few of it
+  // is the noise's share, a data set that wants none of the effect.
+  double amplitude_standard_error = NAN;
   double predicted_free_rmse = NAN;
   double predicted_rmse = NAN;
   ScreenRefit refit;

@@ -35,24 +35,10 @@ double HalfSumOfSquares(const std::vector<double>& r) {
   return 0.5 * s;
 }
 
-// 1 + 2 sum_{k=1..K} (1 - k/(K+1)) rho_k of the residuals, each trial's
-// series on its own, rho pooled; at least 1.
-constexpr int kMaxLag = 20;
+// The residuals' autocorrelation factor (calibrate/noise_floor.h), each
+// trial's series on its own.
 double ResidualVarianceInflation(const std::vector<double>& r, const SpecimenObjective& fit) {
-  std::vector<double> num(kMaxLag + 1, 0.0);
-  for (const ObjectiveTrial& t : fit.trials()) {
-    const double* x = r.data() + t.residual_offset;
-    const int len = t.residual_count;
-    double mean = 0.0;
-    for (int i = 0; i < len; ++i) mean += x[i];
-    mean /= std::max(1, len);
-    for (int k = 0; k <= kMaxLag && k < len; ++k)
-      for (int i = 0; i + k < len; ++i) num[k] += (x[i] - mean) * (x[i + k] - mean);
-  }
-  if (!(num[0] > 0.0)) return 1.0;
-  double f = 1.0;
-  for (int k = 1; k <= kMaxLag; ++k) f += 2.0 * (1.0 - k / (kMaxLag + 1.0)) * num[k] / num[0];
-  return std::max(1.0, f);
+  return fit.AutocorrelationFactor(r.data());
 }
 
 // The specimen's residuals as one Ceres cost function of the free unknowns.

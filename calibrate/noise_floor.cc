@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace tessera {
 namespace {
@@ -68,6 +69,27 @@ double EstimateNoiseFloor(const double* simulated, const double* measured, int n
   if (!filter.b.empty()) r = FiltFilt(filter, r);
   for (int i = 0; i < n; ++i) r[i] -= measured[i];
   return EstimateNoiseFloor(r.data(), n, filter);
+}
+
+double ResidualAutocorrelationFactor(const double* r, const std::vector<int>& offsets,
+                                     const std::vector<int>& counts) {
+  if (offsets.size() != counts.size())
+    throw std::invalid_argument("ResidualAutocorrelationFactor: offsets and counts differ in size");
+  constexpr int K = kAutocorrelationMaxLag;
+  std::vector<double> num(K + 1, 0.0);
+  for (size_t t = 0; t < offsets.size(); ++t) {
+    const double* x = r + offsets[t];
+    const int len = counts[t];
+    double mean = 0.0;
+    for (int i = 0; i < len; ++i) mean += x[i];
+    mean /= std::max(1, len);
+    for (int k = 0; k <= K && k < len; ++k)
+      for (int i = 0; i + k < len; ++i) num[k] += (x[i] - mean) * (x[i + k] - mean);
+  }
+  if (!(num[0] > 0.0)) return 1.0;
+  double f = 1.0;
+  for (int k = 1; k <= K; ++k) f += 2.0 * (1.0 - k / (K + 1.0)) * num[k] / num[0];
+  return std::max(1.0, f);
 }
 
 }  // namespace tessera

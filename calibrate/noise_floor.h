@@ -64,4 +64,16 @@ double EstimateNoiseFloor(const double* simulated, const double* measured, int n
 // none is. samples and floors are parallel (the same size).
 double PoolNoiseFloors(const std::vector<int>& samples, const std::vector<double>& floors);
 
+// The residuals' autocorrelation factor: 1 + 2 sum_{k=1..K} (1 - k/(K+1))
+// rho_k, K = kAutocorrelationMaxLag (a Bartlett window), rho_k the lag-k
+// autocorrelation of the series r[offsets[i] .. offsets[i] + counts[i]),
+// each demeaned on its own, their autocovariances pooled; at least 1. The
+// factor by which a least-squares estimate's variance from autocorrelated
+// residuals exceeds the one computed as if they were independent (the fit's
+// covariance scale, the effect screen's amplitude error). offsets and
+// counts are parallel.
+constexpr int kAutocorrelationMaxLag = 20;
+double ResidualAutocorrelationFactor(const double* r, const std::vector<int>& offsets,
+                                     const std::vector<int>& counts);
+
 }  // namespace tessera

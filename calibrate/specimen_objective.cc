@@ -3,6 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "calibrate/noise_floor.h"
 #include "engine/units.h"
 
 namespace tessera {
@@ -129,6 +130,15 @@ bool SpecimenObjective::EvaluateTrial(int i, const FieldElementParameters& tissu
     }
   }
   return ev.ok;
+}
+
+double SpecimenObjective::AutocorrelationFactor(const double* r) const {
+  std::vector<int> offsets, counts;
+  for (const ObjectiveTrial& t : trials_) {
+    offsets.push_back(t.residual_offset);
+    counts.push_back(t.residual_count);
+  }
+  return ResidualAutocorrelationFactor(r, offsets, counts);
 }
 
 }  // namespace tessera

@@ -46,6 +46,10 @@ class SpecimenObjective {
   int num_trials() const { return static_cast<int>(trials_.size()); }
   const std::vector<ObjectiveTrial>& trials() const { return trials_; }
   int num_residuals() const { return num_residuals_; }
+  // The autocorrelation factor of residuals r (num_residuals() of them),
+  // each trial's series on its own (ResidualAutocorrelationFactor,
+  // calibrate/noise_floor.h).
+  double AutocorrelationFactor(const double* r) const;
   const AlignmentSummary& alignment() const { return *alignment_; }
   const PreparedSpecimen& specimen() const { return specimen_; }
 

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -31,7 +32,8 @@ struct Screened {
   double noise = 0.0;  // m, the surviving noise
 };
 
-Screened ScreenTwin(const std::string& effect, const std::vector<EffectEntry>& candidates) {
+Screened ScreenTwin(const std::string& effect, const std::vector<EffectEntry>& candidates,
+                    const std::string& score_trials = "fit") {
   const fs::path root =
       fs::temp_directory_path() / ("tessera_effect_screen." + std::to_string(::getpid()));
   fs::remove_all(root);
@@ -51,6 +53,7 @@ Screened ScreenTwin(const std::string& effect, const std::vector<EffectEntry>& c
   set.set = SelectParameterSet(prepared.description, "optimized");
   EffectScreenOptions options;
   options.candidates = candidates;
+  options.score_trials = score_trials;
   Screened out;
   out.summary = ScreenEffects(prepared, set, options);
   out.noise = synthesized.surviving_displacement_noise;
@@ -73,10 +76,26 @@ std::vector<EffectEntry> ThreeCandidates() {
 // effect is exact: it predicts the refit's RMSE to within the refit's own
 // scatter about the noise (measured 0.00170 against 0.00179 and 0.00178 mm),
 // hence 20 %. Its amplitude is the fraction of the effect's change the data
-// carry: 1 here, to the noise's share of it (measured 0.999 and 0.980).
+// carry: 1 here, to the noise's share of it, within 0.1 where the effect
+// stands far above the noise (grip slip: measured 0.999) and within
+// kAmplitudeSigmas of its standard error otherwise. That error is the
+// noise's share computed from the residuals (EffectCandidateResult::
+// amplitude_standard_error); on noise-only twins of seeds 1-5 and 7 (session
+// 35) the tester's lag came out at -1.5 to 2.8 of its error (0.18-0.31),
+// the Maxwell branch at -2.5 to 2.5 (0.11-0.17): the error is about 1.5 x
+// too small (the autocorrelation factor's window, the finite-difference
+// Jacobian's own error), hence 4.
 constexpr double kNoiseRatio = 1.5;
 constexpr double kPredictionTolerance = 0.2;
 constexpr double kAmplitudeTolerance = 0.1;
+constexpr double kAmplitudeSigmas = 4.0;
+
+// Where an amplitude a must lie about `expected`: kAmplitudeTolerance or
+// kAmplitudeSigmas standard errors, whichever is wider.
+double AmplitudeBand(const EffectCandidateResult& c) {
+  EXPECT_TRUE(std::isfinite(c.amplitude_standard_error)) << c.candidate.name;
+  return std::max(kAmplitudeTolerance, kAmplitudeSigmas * c.amplitude_standard_error);
+}
 
 // The screen's top candidate is `effect`, explains the data and, refitted,
 // reaches the noise on the sine and on the held-out ramp, as the score
@@ -91,8 +110,17 @@ void ExpectTheEffectFoundAndExplained(const Screened& s, const std::string& effe
   ASSERT_TRUE(top.refit.done && top.refit.end.ok) << top.refit.message;
   EXPECT_LT(top.refit.end.fit_rmse, kNoiseRatio * s.noise);
   EXPECT_LT(top.refit.end.validation_rmse, kNoiseRatio * s.noise);
-  EXPECT_NEAR(top.amplitude, 1.0, kAmplitudeTolerance);
-  EXPECT_NEAR(top.predicted_rmse, top.refit.end.fit_rmse, kPredictionTolerance * top.refit.end.fit_rmse);
+  EXPECT_NEAR(top.amplitude, 1.0, AmplitudeBand(top));
+  if (sum.score_trials == "fit") {
+    EXPECT_NEAR(top.predicted_rmse, top.refit.end.fit_rmse, kPredictionTolerance * top.refit.end.fit_rmse);
+  } else {
+    // Scored on every trial, refitted on the fit trials: the prediction
+    // pools both, so it lies between the refit's fit and validation RMSE.
+    const double lo = std::min(top.refit.end.fit_rmse, top.refit.end.validation_rmse);
+    const double hi = std::max(top.refit.end.fit_rmse, top.refit.end.validation_rmse);
+    EXPECT_GT(top.predicted_rmse, (1.0 - kPredictionTolerance) * lo);
+    EXPECT_LT(top.predicted_rmse, (1.0 + kPredictionTolerance) * hi);
+  }
   for (size_t i = 1; i < sum.candidates.size(); ++i)
     EXPECT_NE(sum.candidates[i].verdict, "explains") << sum.candidates[i].candidate.name;
 }
@@ -117,17 +145,24 @@ TEST(EffectScreenTest, GripSlipInTheDataIsFoundExplainedAndConfirmedOnTheRamp) {
   const std::string json = EffectScreenToJson(sum).Dump();
   EXPECT_NE(json.find("\"verdict\": \"explains\""), std::string::npos);
   EXPECT_NE(json.find("\"slip_force_N\": 6"), std::string::npos);
+  EXPECT_NE(json.find("\"amplitude_standard_error\": "), std::string::npos);
   EXPECT_NE(EffectScreenToMarkdown(sum).find("| 1 | grip_slip:slip_force_N=6 | explains |"), std::string::npos);
 }
 
 // A Maxwell branch (k = 0.3 K_theta, tau = 2 s) stiffens the response; at
-// the truth the base model misses by 0.0076 mm (about 4 x the noise). The
+// the truth the base model misses by 0.0073 mm (about 4 x the noise). On
+// the sine alone one linearized step of the tissue takes the base to
+// 0.00186 mm, the branch's score to 0.00173 (seed 7; seeds 1 and 2: 0.00225
+// / 0.00207, 0.00215 / 0.00203): the tissue mimics the branch on a sine to
+// within the noise, so scored on the fit trials nothing gains min_shrink
+// (session 35, the twin without its chatter; before, 0.0028 / 0.0017). The
+// ramp tells them apart: scored on every trial (score_trials "all") the
 // screen ranks the branch first and its refit reaches the noise on both
-// trials, where the control stays above it on the ramp (measured 0.0031 /
-// 0.0061 mm against 0.0018 / 0.0022).
+// trials (seeds 7 and 1: validation shrink 0.71 and 0.75 against the
+// control).
 TEST(EffectScreenTest, ViscoelasticRelaxationInTheDataIsFoundAndExplained) {
-  const Screened s =
-      ScreenTwin("viscoelastic_relaxation: {stiffness_ratio: 0.3, relaxation_time_s: 2}", ThreeCandidates());
+  const Screened s = ScreenTwin("viscoelastic_relaxation: {stiffness_ratio: 0.3, relaxation_time_s: 2}",
+                                ThreeCandidates(), "all");
   ExpectTheEffectFoundAndExplained(s, "viscoelastic_relaxation");
   ASSERT_FALSE(s.summary.candidates.empty());
   EXPECT_GT(s.summary.candidates.front().validation_shrink, 0.3);
@@ -153,7 +188,8 @@ TEST(EffectScreenTest, OnNoiseOnlyDataNothingExplainsAndFarGripsChangeNothing) {
     } else {
       EXPECT_EQ(c.verdict, "no gain") << c.candidate.name;
       // The data want none of it: |a| at the noise's share.
-      EXPECT_LT(std::abs(c.amplitude), kAmplitudeTolerance) << c.candidate.name;
+      EXPECT_LT(std::abs(c.amplitude), kAmplitudeSigmas * c.amplitude_standard_error) << c.candidate.name;
+      EXPECT_GT(c.amplitude_standard_error, 0.0) << c.candidate.name;
     }
   }
   // J + 1 base simulation of the sine, 1 of the ramp, and one sine per
