@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <random>
+#include <stdexcept>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -166,6 +167,45 @@ TEST(PoolNoiseFloorsTest, WeighsEachTrialsVarianceByItsSamples) {
   EXPECT_DOUBLE_EQ(PoolNoiseFloors({100, 300, 50}, {2.0, 4.0, NAN}), std::sqrt(13.0));
   EXPECT_TRUE(std::isnan(PoolNoiseFloors({100}, {NAN})));
   EXPECT_TRUE(std::isnan(PoolNoiseFloors({}, {})));
+}
+
+}  // namespace
+}  // namespace tessera
+
+namespace tessera {
+namespace {
+
+// The autocorrelation factor 1 + 2 sum_{k=1..20} (1 - k/21) rho_k of a
+// moving average x_i = e_i + e_(i-1) of white e: rho_1 = 1/2 and rho_k = 0
+// beyond, so 1 + 2 (20/21) / 2 = 41/21; of white noise, 1 (never below).
+// The estimates' error: each rho_k has a standard error of about
+// sqrt((1 + 2 rho_1^2) / n) = 0.0027 at n = 2e5, and the factor sums
+// 2 w_k rho_k with sum (2 w_k)^2 = 26, so about 5.1 x 0.0027 = 0.014; the
+// tolerance is 4 of it. Two series with opposite offsets (+-5 on unit
+// noise) are demeaned each on its own: white within each, so 1 again;
+// pooled without demeaning the offsets would make every rho_k about
+// 25/26 and the factor 1 + 2 (25/26) sum w_k = 20.2 (sum w_k = 10).
+TEST(ResidualAutocorrelationFactorTest, MatchesClosedFormsAndDemeansEachSeries) {
+  constexpr int n = 200000;
+  constexpr double kEstimateTolerance = 0.056;
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<double> e(n + 1), ma(n), white(n);
+  for (double& v : e) v = g(rng);
+  for (int i = 0; i < n; ++i) {
+    ma[i] = e[i + 1] + e[i];
+    white[i] = g(rng);
+  }
+  EXPECT_NEAR(ResidualAutocorrelationFactor(ma.data(), {0}, {n}), 41.0 / 21.0, kEstimateTolerance);
+  const double f_white = ResidualAutocorrelationFactor(white.data(), {0}, {n});
+  EXPECT_GE(f_white, 1.0);
+  EXPECT_LT(f_white, 1.0 + kEstimateTolerance);
+  std::vector<double> offset = white;
+  for (int i = 0; i < n; ++i) offset[i] += i < n / 2 ? 5.0 : -5.0;
+  const double f_two = ResidualAutocorrelationFactor(offset.data(), {0, n / 2}, {n / 2, n / 2});
+  EXPECT_LT(f_two, 1.0 + kEstimateTolerance);
+  EXPECT_NEAR(ResidualAutocorrelationFactor(offset.data(), {0}, {n}), 1.0 + 2.0 * (25.0 / 26.0) * 10.0, 0.5);
+  EXPECT_THROW(ResidualAutocorrelationFactor(white.data(), {0, 10}, {10}), std::invalid_argument);
 }
 
 }  // namespace
