@@ -8,6 +8,17 @@
 namespace tessera {
 namespace {
 
+// Passes allowed to the hard rows' box program. Murty's single pivots
+// (SolveBoxQp, after 10 block passes) terminate for a positive definite S,
+// but their number grows with the rows and S's conditioning: on the 14L
+// twin's refits (session 35) up to 1894 passes for 49 rows at a condition
+// number of 7e10, where a fixed 50 failed the step ("did not settle") and
+// with it the simulation. 50 per row (at least 50) covers that; a pass
+// costs one factorisation of the free rows (49 rows: about 40 000 flops).
+constexpr int kMinBoxPasses = 50;
+constexpr int kBoxPassesPerRow = 50;
+int MaxBoxPasses(int rows) { return std::max(kMinBoxPasses, kBoxPassesPerRow * rows); }
+
 using Matrix6 = Eigen::Matrix<double, 6, 6>;
 
 Matrix6 MassMatrix(const SolverBody& b) {
@@ -672,8 +683,8 @@ bool ImplicitForceSolver::SolveHardRows(double h, const std::vector<SolverBody>&
     const bool warm = SameRowBodies(hard_rows, active, &warm_bodies_) &&
                       static_cast<int>(warm_state_.size()) == nh;
     int iterations = 0;
-    const bool settled =
-        SolveBoxQp(S, rhs, lo, hi, &lambda, &iterations, 50, &active_set_, warm ? &warm_state_ : nullptr);
+    const bool settled = SolveBoxQp(S, rhs, lo, hi, &lambda, &iterations, MaxBoxPasses(nh), &active_set_,
+                                    warm ? &warm_state_ : nullptr);
     sol->box_iterations += iterations;
     if (!settled) {
       warm_state_.clear();
