@@ -124,7 +124,10 @@ class ImplicitForceSolver {
  public:
   explicit ImplicitForceSolver(ImplicitForceSolverOptions options = {});
 
-  // One step of length h (s). Throws std::invalid_argument on malformed
+  // One step of length h (s). The hard bounded rows' box program (SolveBoxQp)
+  // gets 50 passes per row, at least 50; a program that does not settle
+  // within them fails the step ("the bounded hard rows did not settle").
+  // Throws std::invalid_argument on malformed
   // input (h <= 0, index out of range, wrong row sizes, non-positive mass, a
   // hard row with cfm < 0 or bounds not lo <= 0 <= hi, a folded row without
   // cfm > 0); a matrix that is not positive definite is a status, not an

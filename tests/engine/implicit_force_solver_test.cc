@@ -397,6 +397,56 @@ TEST(SolveBoxQp, SatisfiesTheKktConditionsOfTheBoxedQuadraticProgram) {
   EXPECT_GT(at_bounds, 20);  // the bounds were active, the test is not vacuous
 }
 
+// An ill-conditioned program of the hard rows' size (40 rows, eigenvalues
+// 1e-5 to 1e6 as a step's friction and vise rows reach, every row boxed):
+// the block passes cycle and Murty's single pivots take hundreds of passes
+// (818 here; 323-818 over seeds 1-10 of this construction), so a fixed 50
+// fails it while 50 per row (the solver's MaxBoxPasses) settles it, and the
+// answer meets the KKT conditions (the test above). The step matrix on the
+// 14L twin's refits needed up to 1894 passes for 49 rows (session 35).
+TEST(SolveBoxQp, AnIllConditionedProgramNeedsHundredsOfPassesAndSettles) {
+  constexpr int n = 40;
+  constexpr int kPassesPerRow = 50;
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Eigen::MatrixXd A(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) A(i, j) = u(rng);
+  const Eigen::MatrixXd Q = Eigen::HouseholderQR<Eigen::MatrixXd>(A).householderQ();
+  Eigen::VectorXd d(n);
+  for (int i = 0; i < n; ++i) d(i) = std::pow(10.0, -5.0 + 11.0 * i / (n - 1));
+  Eigen::MatrixXd S = Q * d.asDiagonal() * Q.transpose();
+  S = (0.5 * (S + S.transpose())).eval();
+  Eigen::VectorXd r(n), lo(n), hi(n);
+  for (int i = 0; i < n; ++i) {
+    r(i) = 1e3 * u(rng);
+    hi(i) = 0.5 + 0.5 * std::abs(u(rng));
+    lo(i) = -hi(i);
+  }
+  Eigen::VectorXd x;
+  int iterations = 0;
+  EXPECT_FALSE(SolveBoxQp(S, r, lo, hi, &x, &iterations, 50));
+  ASSERT_TRUE(SolveBoxQp(S, r, lo, hi, &x, &iterations, kPassesPerRow * n));
+  EXPECT_GT(iterations, 50);
+  const Eigen::VectorXd g = S * x - r;
+  const double tol = 1e-10 * r.norm();
+  int at_bounds = 0;
+  for (int i = 0; i < n; ++i) {
+    ASSERT_GE(x(i), lo(i));
+    ASSERT_LE(x(i), hi(i));
+    if (x(i) == lo(i)) {
+      EXPECT_GE(g(i), -tol);
+      ++at_bounds;
+    } else if (x(i) == hi(i)) {
+      EXPECT_LE(g(i), tol);
+      ++at_bounds;
+    } else {
+      EXPECT_NEAR(g(i), 0.0, tol) << "row " << i;
+    }
+  }
+  EXPECT_GT(at_bounds, 0);
+}
+
 TEST(SolveBoxQp, AnInitialStateGuessChangesOnlyThePasses) {
   // The minimiser is unique (S positive definite), so any guess of the
   // rows' states must end at the cold start's solution (to the KKT
