@@ -65,8 +65,8 @@
 //                above the load). A tester's control error does change a
 //                trial driven by its measured load (it lags that load once
 //                more), a change that stands for no tester's lag there:
-//                its amplitude can come out either way (53.5 +- 16 on the
-//                grip twin, whose data carry no lag); it is a candidate for
+//                its amplitude can come out either way (+7.44 on the grip
+//                twin, whose data carry no lag); it is a candidate for
 //                command-driven trials (drive: recorded_command);
 //   "no control" refitted, but the control's refit failed: no shrink;
 //   "failed"     a simulation or the refit with the candidate failed (the

@@ -32,8 +32,7 @@ struct Screened {
   double noise = 0.0;  // m, the surviving noise
 };
 
-Screened ScreenTwin(const std::string& effect, const std::vector<EffectEntry>& candidates,
-                    const std::string& score_trials = "fit") {
+Screened ScreenTwin(const std::string& effect, const std::vector<EffectEntry>& candidates) {
   const fs::path root =
       fs::temp_directory_path() / ("tessera_effect_screen." + std::to_string(::getpid()));
   fs::remove_all(root);
@@ -53,7 +52,6 @@ Screened ScreenTwin(const std::string& effect, const std::vector<EffectEntry>& c
   set.set = SelectParameterSet(prepared.description, "optimized");
   EffectScreenOptions options;
   options.candidates = candidates;
-  options.score_trials = score_trials;
   Screened out;
   out.summary = ScreenEffects(prepared, set, options);
   out.noise = synthesized.surviving_displacement_noise;
@@ -76,22 +74,22 @@ std::vector<EffectEntry> ThreeCandidates() {
 // effect is exact: it predicts the refit's RMSE to within the refit's own
 // scatter about the noise (measured 0.00170 against 0.00179 and 0.00178 mm),
 // hence 20 %. Its amplitude is the fraction of the effect's change the data
-// carry: 1 here, to the noise's share of it, within 0.1 where the effect
-// stands far above the noise (grip slip: measured 0.999) and within
-// kAmplitudeSigmas of its standard error otherwise. That error is the
-// noise's share computed from the residuals (EffectCandidateResult::
-// amplitude_standard_error); on noise-only twins of seeds 1-5 and 7 (session
-// 35) the tester's lag came out at -1.5 to 2.8 of its error (0.18-0.31),
-// the Maxwell branch at -2.5 to 2.5 (0.11-0.17): the error is about 1.5 x
-// too small (the autocorrelation factor's window, the finite-difference
-// Jacobian's own error), hence 4.
+// carry: 1 here, to the noise's share of it (measured 0.999 and 0.980),
+// within 0.1 or kAmplitudeSigmas of its standard error, whichever is wider.
+// That error is the noise's share computed from the residuals
+// (EffectCandidateResult::amplitude_standard_error). On noise-only twins of
+// seeds 1-5 and 7 the tester's lag came out at 0.196, -0.070, -0.038,
+// 0.042, 0.115 and 0.009: a fixed 0.1 held on seed 7 by luck. On a twin
+// whose segments do not chatter (session 35's trial of the nearer-surface
+// contact) the errors were 0.18-0.31 (lag) and 0.11-0.17 (branch) and the
+// amplitudes spread about 1.5 x them, hence 4.
 constexpr double kNoiseRatio = 1.5;
 constexpr double kPredictionTolerance = 0.2;
 constexpr double kAmplitudeTolerance = 0.1;
 constexpr double kAmplitudeSigmas = 4.0;
 
-// Where an amplitude a must lie about `expected`: kAmplitudeTolerance or
-// kAmplitudeSigmas standard errors, whichever is wider.
+// Where an amplitude must lie about its expected value: kAmplitudeTolerance
+// or kAmplitudeSigmas standard errors, whichever is wider.
 double AmplitudeBand(const EffectCandidateResult& c) {
   EXPECT_TRUE(std::isfinite(c.amplitude_standard_error)) << c.candidate.name;
   return std::max(kAmplitudeTolerance, kAmplitudeSigmas * c.amplitude_standard_error);
@@ -111,16 +109,7 @@ void ExpectTheEffectFoundAndExplained(const Screened& s, const std::string& effe
   EXPECT_LT(top.refit.end.fit_rmse, kNoiseRatio * s.noise);
   EXPECT_LT(top.refit.end.validation_rmse, kNoiseRatio * s.noise);
   EXPECT_NEAR(top.amplitude, 1.0, AmplitudeBand(top));
-  if (sum.score_trials == "fit") {
-    EXPECT_NEAR(top.predicted_rmse, top.refit.end.fit_rmse, kPredictionTolerance * top.refit.end.fit_rmse);
-  } else {
-    // Scored on every trial, refitted on the fit trials: the prediction
-    // pools both, so it lies between the refit's fit and validation RMSE.
-    const double lo = std::min(top.refit.end.fit_rmse, top.refit.end.validation_rmse);
-    const double hi = std::max(top.refit.end.fit_rmse, top.refit.end.validation_rmse);
-    EXPECT_GT(top.predicted_rmse, (1.0 - kPredictionTolerance) * lo);
-    EXPECT_LT(top.predicted_rmse, (1.0 + kPredictionTolerance) * hi);
-  }
+  EXPECT_NEAR(top.predicted_rmse, top.refit.end.fit_rmse, kPredictionTolerance * top.refit.end.fit_rmse);
   for (size_t i = 1; i < sum.candidates.size(); ++i)
     EXPECT_NE(sum.candidates[i].verdict, "explains") << sum.candidates[i].candidate.name;
 }
@@ -150,19 +139,13 @@ TEST(EffectScreenTest, GripSlipInTheDataIsFoundExplainedAndConfirmedOnTheRamp) {
 }
 
 // A Maxwell branch (k = 0.3 K_theta, tau = 2 s) stiffens the response; at
-// the truth the base model misses by 0.0073 mm (about 4 x the noise). On
-// the sine alone one linearized step of the tissue takes the base to
-// 0.00186 mm, the branch's score to 0.00173 (seed 7; seeds 1 and 2: 0.00225
-// / 0.00207, 0.00215 / 0.00203): the tissue mimics the branch on a sine to
-// within the noise, so scored on the fit trials nothing gains min_shrink
-// (session 35, the twin without its chatter; before, 0.0028 / 0.0017). The
-// ramp tells them apart: scored on every trial (score_trials "all") the
+// the truth the base model misses by 0.0076 mm (about 4 x the noise). The
 // screen ranks the branch first and its refit reaches the noise on both
-// trials (seeds 7 and 1: validation shrink 0.71 and 0.75 against the
-// control).
+// trials, where the control stays above it on the ramp (measured 0.0031 /
+// 0.0061 mm against 0.0018 / 0.0022).
 TEST(EffectScreenTest, ViscoelasticRelaxationInTheDataIsFoundAndExplained) {
-  const Screened s = ScreenTwin("viscoelastic_relaxation: {stiffness_ratio: 0.3, relaxation_time_s: 2}",
-                                ThreeCandidates(), "all");
+  const Screened s =
+      ScreenTwin("viscoelastic_relaxation: {stiffness_ratio: 0.3, relaxation_time_s: 2}", ThreeCandidates());
   ExpectTheEffectFoundAndExplained(s, "viscoelastic_relaxation");
   ASSERT_FALSE(s.summary.candidates.empty());
   EXPECT_GT(s.summary.candidates.front().validation_shrink, 0.3);

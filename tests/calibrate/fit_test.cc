@@ -696,14 +696,10 @@ TEST_F(FitProjectedFrozenIdispTest, ProjectsOnlyTheFreeIdisps) {
 
 // Directional line-search slopes (the default) against full finite-
 // difference Jacobians at every line-search trial point, one start each from
-// the same initial set: both reach the noise, to near-optimal costs, along
-// the same iterations. A trial point costs the directional fit 2
-// simulations instead of n + 1 = 5, and the point Ceres accepts then n more
-// for its full Jacobian, so directional slopes simulate less only where
-// line searches try more than one point: on the twin with its segments
-// chattering in the V (before session 35) 103 against 115 simulations at
-// h = 20 ms; on the smooth twin every line search takes its first point, and
-// the directional fit simulates more (59 against 45, 8 iterations each).
+// the same initial set: both reach the noise, to near-optimal costs, and the
+// directional fit simulates less (each trial point costs 2 simulations
+// instead of n + 1 = 5; measured at h = 20 ms: 103 against 115
+// simulations; at 10 ms 47 against 70).
 class FitDirectionalTest : public TwinFitTest {
  protected:
   static void SetUpTestSuite() {
@@ -736,12 +732,7 @@ TEST_F(FitDirectionalTest, ReachesTheNoiseWithFewerSimulations) {
   }
   EXPECT_EQ(f.directional_evaluations, 0);
   EXPECT_GT(d.directional_evaluations, 0);
-  // The same path: as many iterations, and the directional fit's extra cost
-  // at most its directional Jacobians (1 simulation each) and one full
-  // Jacobian's worth (the last accepted point's).
-  EXPECT_EQ(d.iterations, f.iterations);
-  const long n = static_cast<long>(full.final_parameters.num_free());
-  EXPECT_LE(d.simulations, f.simulations + d.directional_evaluations + n);
+  EXPECT_LT(d.simulations, f.simulations);
   // Either end point is near-optimal for the other's basin (the twin's
   // starts spread by 3 % in cost: FitTest).
   EXPECT_LT(d.cost, FitOptions{}.near_optimal_factor * f.cost);
@@ -840,21 +831,10 @@ void CheckTheConstrainedMinimum(const FitSummary& frozen, const FitSummary& free
     EXPECT_TRUE(frozen.at_bound[i]);
     EXPECT_NEAR(specs[i].value, 768.0, 768.0 * 1e-6);
   }
-  // The constrained minimum, to the window's tolerance: at the noise a
-  // pass ends once it gains less than kappa rho s^2 over the window
-  // (FitOptions::function_tolerance_variance, rho the residuals'
-  // autocorrelation factor, s^2 = 2 cost / (m - n)), so each fit may stop
-  // anywhere within that of the minimum (on the twin s^2 = 5.2e-6 mm^2,
-  // 1.8e-3 of the cost, and rho 7.8: 4.0e-5 mm^2; measured 6.1e-6 mm^2
-  // apart in session 35, 1.2 s^2), and never above the projected steps' end.
-  const double rho = frozen.covariance_ok ? frozen.variance_inflation : 1.0;
-  const double s2 = 2.0 * reference.final_cost /
-                    (frozen.fit_residuals - static_cast<double>(frozen.final_parameters.num_free()));
-  const double window = FitOptions{}.function_tolerance_variance * rho * s2;
-  std::printf("%sthe window's allowance kappa rho s^2 = %.3g mm^2 (rho %.3g, s^2 %.3g, m %d); "
-              "frozen - held %.3g mm^2\n",
-              label, window, rho, s2, frozen.fit_residuals, f.cost - reference.final_cost);
-  EXPECT_LT(std::abs(f.cost - reference.final_cost), std::max(1e-3 * reference.final_cost, window));
+  // The constrained minimum, to the window's tolerance (1e-4 of the cost
+  // over three steps; 1e-3 leaves room for where on its flat bottom each
+  // fit stopped), and never above the projected steps' end.
+  EXPECT_LT(std::abs(f.cost - reference.final_cost), 1e-3 * reference.final_cost);
   EXPECT_LE(f.cost, p.cost);
 }
 
