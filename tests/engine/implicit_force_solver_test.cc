@@ -363,6 +363,31 @@ BoxQpCase RandomBoxQp(std::mt19937_64& rng, int n, int unbounded_every) {
   return c;
 }
 
+// Checks x against the KKT conditions of min 1/2 x^T S x - r^T x on
+// lo <= x <= hi (S positive definite, so x is the unique minimiser iff they
+// hold), with g = S x - r: g_i = 0 where lo_i < x_i < hi_i, g_i >= 0 where
+// x_i = lo_i, g_i <= 0 where x_i = hi_i, each to tol. Returns the rows at a
+// bound.
+int ExpectKktPoint(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen::VectorXd& lo,
+                   const Eigen::VectorXd& hi, const Eigen::VectorXd& x, double tol) {
+  const Eigen::VectorXd g = S * x - r;
+  int at_bounds = 0;
+  for (int i = 0; i < static_cast<int>(x.size()); ++i) {
+    EXPECT_GE(x(i), lo(i)) << "row " << i;
+    EXPECT_LE(x(i), hi(i)) << "row " << i;
+    if (x(i) == lo(i)) {
+      EXPECT_GE(g(i), -tol) << "row " << i;
+      ++at_bounds;
+    } else if (x(i) == hi(i)) {
+      EXPECT_LE(g(i), tol) << "row " << i;
+      ++at_bounds;
+    } else {
+      EXPECT_NEAR(g(i), 0.0, tol) << "row " << i;
+    }
+  }
+  return at_bounds;
+}
+
 TEST(SolveBoxQp, SatisfiesTheKktConditionsOfTheBoxedQuadraticProgram) {
   // For min 1/2 x^T S x - r^T x on lo <= x <= hi with S positive definite,
   // x is the (unique) minimiser iff, with g = S x - r: g_i = 0 where
@@ -378,21 +403,8 @@ TEST(SolveBoxQp, SatisfiesTheKktConditionsOfTheBoxedQuadraticProgram) {
     Eigen::VectorXd x;
     int iterations = 0;
     ASSERT_TRUE(SolveBoxQp(S, r, lo, hi, &x, &iterations)) << "trial " << trial;
-    const Eigen::VectorXd g = S * x - r;
-    const double tol = kKktTolerance * std::max(1.0, r.norm());
-    for (int i = 0; i < n; ++i) {
-      ASSERT_GE(x(i), lo(i));
-      ASSERT_LE(x(i), hi(i));
-      if (x(i) == lo(i)) {
-        EXPECT_GE(g(i), -tol);
-        ++at_bounds;
-      } else if (x(i) == hi(i)) {
-        EXPECT_LE(g(i), tol);
-        ++at_bounds;
-      } else {
-        EXPECT_NEAR(g(i), 0.0, tol) << "trial " << trial << " row " << i;
-      }
-    }
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    at_bounds += ExpectKktPoint(S, r, lo, hi, x, kKktTolerance * std::max(1.0, r.norm()));
   }
   EXPECT_GT(at_bounds, 20);  // the bounds were active, the test is not vacuous
 }
@@ -428,23 +440,7 @@ TEST(SolveBoxQp, AnIllConditionedProgramNeedsHundredsOfPassesAndSettles) {
   EXPECT_FALSE(SolveBoxQp(S, r, lo, hi, &x, &iterations, 50));
   ASSERT_TRUE(SolveBoxQp(S, r, lo, hi, &x, &iterations, kPassesPerRow * n));
   EXPECT_GT(iterations, 50);
-  const Eigen::VectorXd g = S * x - r;
-  const double tol = 1e-10 * r.norm();
-  int at_bounds = 0;
-  for (int i = 0; i < n; ++i) {
-    ASSERT_GE(x(i), lo(i));
-    ASSERT_LE(x(i), hi(i));
-    if (x(i) == lo(i)) {
-      EXPECT_GE(g(i), -tol);
-      ++at_bounds;
-    } else if (x(i) == hi(i)) {
-      EXPECT_LE(g(i), tol);
-      ++at_bounds;
-    } else {
-      EXPECT_NEAR(g(i), 0.0, tol) << "row " << i;
-    }
-  }
-  EXPECT_GT(at_bounds, 0);
+  EXPECT_GT(ExpectKktPoint(S, r, lo, hi, x, 1e-10 * r.norm()), 0);
 }
 
 TEST(SolveBoxQp, AnInitialStateGuessChangesOnlyThePasses) {
