@@ -96,6 +96,10 @@ int main(int argc, char** argv) {
       double max_diff = NAN, max_rel = NAN;
       if (!save_dir.empty()) {
         std::ofstream out(save_dir + "/" + name);
+        if (!out) {
+          std::fprintf(stderr, "cannot write %s/%s\n", save_dir.c_str(), name.c_str());
+          return 1;
+        }
         out.precision(17);
         for (size_t i = 0; i < r.series.time.size(); ++i)
           out << r.series.time[i] << ' ' << r.series.displacement[i] << '\n';
@@ -115,6 +119,8 @@ int main(int argc, char** argv) {
           max_rel = ref_max > 0 ? (max_now - ref_max) / ref_max : 0.0;
           max_diff = units::MToMm(max_diff);
           if (max_diff > 0.01 || std::abs(max_rel) > 0.01) all_ok = false;
+        } else {
+          all_ok = false;  // a missing reference curve is no match
         }
       }
       std::printf("%-20s %-18s %7d %9.3f %10.3f %10.4f %12.3e %10.2e %s\n",
