@@ -35,12 +35,6 @@ double HalfSumOfSquares(const std::vector<double>& r) {
   return 0.5 * s;
 }
 
-// The residuals' autocorrelation factor (calibrate/noise_floor.h), each
-// trial's series on its own.
-double ResidualVarianceInflation(const std::vector<double>& r, const SpecimenObjective& fit) {
-  return fit.AutocorrelationFactor(r.data());
-}
-
 // The specimen's residuals as one Ceres cost function of the free unknowns.
 // Jacobian by forward differences, every (probe, trial) pair in parallel,
 // a probe of one trial's iDisp simulating that trial only
@@ -105,7 +99,7 @@ class SpecimenCost : public ceres::CostFunction {
     return true;
   }
 
-  // The residuals' autocorrelation factor (ResidualVarianceInflation) at
+  // The residuals' autocorrelation factor (SpecimenObjective::AutocorrelationFactor) at
   // the point of the last evaluation with a Jacobian, if Ceres's `cost`
   // (1/2 sum r^2) is that point's (to 1e-9 relative); else 0: unknown. Ceres
   // evaluates an accepted point's Jacobian before its iteration callback.
@@ -114,7 +108,7 @@ class SpecimenCost : public ceres::CostFunction {
     if (!cached_ || !std::isfinite(cost)) return 0.0;
     const double own = HalfSumOfSquares(cached_r_);
     if (!(std::abs(own - cost) <= 1e-9 * std::max(cost, 1e-300))) return 0.0;
-    return ResidualVarianceInflation(cached_r_, objective_);
+    return objective_.AutocorrelationFactor(cached_r_.data());
   }
 
   // Secant updates on (true) or every Jacobian by finite differences.
@@ -1417,7 +1411,7 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
         // spreads each noise sample over ~5 samples), so m residuals carry
         // fewer independent ones: inflate by 1 + 2 sum_k w_k rho_k (Bartlett
         // weights, lags up to kMaxLag, pooled over the trials).
-        summary.variance_inflation = ResidualVarianceInflation(r, fit);
+        summary.variance_inflation = fit.AutocorrelationFactor(r.data());
         summary.covariance = s2 * summary.variance_inflation * c;
         summary.covariance_ok = true;
         summary.correlation = Eigen::MatrixXd::Zero(n, n);

@@ -123,8 +123,12 @@ TruthDescription LoadTruthYaml(const std::string& path) {
     const std::string v = r.String(root, "drive", "");
     const std::vector<std::string>& names = DriveNames();
     const auto it = std::find(names.begin(), names.end(), v);
-    if (it == names.end())
-      r.Fail(root["drive"], "drive", "out of range: '" + v + "' (measured_load, command or recorded_command)");
+    if (it == names.end()) {
+      std::string choices;
+      for (size_t k = 0; k < names.size(); ++k)
+        choices += (k == 0 ? "" : k + 1 == names.size() ? " or " : ", ") + names[k];
+      r.Fail(root["drive"], "drive", "out of range: '" + v + "' (" + choices + ")");
+    }
     t.drive = static_cast<TrialDataDescription::Drive>(it - names.begin());
   }
   if (const YAML::Node n = root["trials"]) {

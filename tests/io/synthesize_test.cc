@@ -299,6 +299,18 @@ TEST(TruthYamlTest, OutOfRangeValuesAndUnsafeNamesNameTheLineAndKey) {
     EXPECT_EQ(e.line(), 4);
     EXPECT_EQ(e.key(), "rest_s");
   }
+  // An unknown drive names the choices, all of them (from DriveNames()).
+  std::ofstream(dir / "bad.truth.yaml") << "schema_version: 1\ntruth: x\nspecimen: base.yaml\ndrive: load\n";
+  try {
+    LoadTruthYaml((dir / "bad.truth.yaml").string());
+    ADD_FAILURE() << "no exception for drive: load";
+  } catch (const SpecimenYamlError& e) {
+    EXPECT_EQ(e.line(), 4);
+    EXPECT_EQ(e.key(), "drive");
+    EXPECT_NE(std::string(e.what()).find("'load' (measured_load, command or recorded_command)"),
+              std::string::npos)
+        << e.what();
+  }
   std::ofstream(dir / "bad.truth.yaml") << "schema_version: 1\ntruth: ../x\nspecimen: base.yaml\n";
   try {
     LoadTruthYaml((dir / "bad.truth.yaml").string());
