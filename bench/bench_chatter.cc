@@ -8,6 +8,7 @@
 // (default: the four modelled specimens). Machine of record: 2 cores,
 // 24 GiB (docs/benchmarks.md).
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -52,6 +53,12 @@ int main(int argc, char** argv) {
       const TrialResult r =
           RunVBlockTrial(p.rig, aligned, opt.tissue,
                          t.initial_displacement.value_or(opt.initial_displacement), t.load, options);
+      // MeasureSegmentChatter assumes a pose at every step.
+      for (size_t k = 1; k < r.series.pose_time.size(); ++k)
+        if (std::abs(r.series.pose_time[k] - r.series.pose_time[k - 1] - options.time_step) > 1e-9) {
+          std::fprintf(stderr, "%s: poses %zu and %zu are not one step apart\n", t.name.c_str(), k - 1, k);
+          return 1;
+        }
       const SegmentChatter c = MeasureSegmentChatter(r.series.poses, options.time_step);
       std::printf("%-20s %-18s %8d %12.5f %12.5f %10.3f %10.4f %s\n", p.description.name.c_str(),
                   t.name.c_str(), c.segment, c.period2_rms, c.rate_rms, c.reversals,

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <stdexcept>
+#include <string>
 
 #include "engine/units.h"
 #include "io/atomic_file.h"
@@ -165,9 +167,12 @@ std::vector<std::string> WriteTrialExport(const std::string& dir, const TrialExp
   j.Set("warnings", w);
   if (with_poses) {
     JsonValue poses = JsonValue::Array();
+    if (s.pose_time.size() != s.poses.size())
+      throw std::logic_error("WriteTrialExport: " + std::to_string(s.poses.size()) + " poses but " +
+                             std::to_string(s.pose_time.size()) + " pose times");
     for (size_t i = 0; i < s.poses.size(); ++i) {
       JsonValue frame = JsonValue::Object();
-      frame.Set("time_s", static_cast<double>(i) * (s.time.size() > 1 ? s.time[1] : 0.0));
+      frame.Set("time_s", s.pose_time[i]);
       JsonValue segs = JsonValue::Array();
       for (const SegmentPose& p : s.poses[i]) {
         JsonValue seg = JsonValue::Object();

@@ -103,5 +103,26 @@ TEST_F(SimulationExportTest, ATrialThatDidNotCompleteHasNoMaximumOrErrorMeasures
   }
 }
 
+TEST_F(SimulationExportTest, PosesCarryTheirOwnTimes) {
+  // Poses at steps of 0.02 s while the curves are sampled every 0.01 s
+  // (the simulate command's defaults): each frame's time_s is its pose's
+  // time, 0.02 k, not k times the curves' period.
+  TrialExport e = ThreeSampleTrial(TrialTermination::kCompleted);
+  TrialSeries& s = e.result.series;
+  for (int k = 0; k < 2; ++k) {
+    SegmentPose pose;
+    pose.p_WoSo_W = Eigen::Vector3d(1e-3 * k, 0.0, 0.0);
+    s.poses.push_back({pose});
+    s.pose_time.push_back(0.02 * k);
+  }
+  WriteTrialExport(dir_.string(), e, true);
+  const std::string json = ReadFileText((dir_ / "t.poses.json").string());
+  EXPECT_NE(json.find("\"time_s\": 0.02"), std::string::npos) << json;
+  EXPECT_EQ(json.find("\"time_s\": 0.01"), std::string::npos) << json;
+  // Poses without their times are an internal error, not a file.
+  s.pose_time.pop_back();
+  EXPECT_THROW(WriteTrialExport(dir_.string(), e, true), std::logic_error);
+}
+
 }  // namespace
 }  // namespace tessera
