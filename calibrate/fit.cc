@@ -108,7 +108,8 @@ class SpecimenCost : public ceres::CostFunction {
     if (!cached_ || !std::isfinite(cost)) return 0.0;
     const double own = HalfSumOfSquares(cached_r_);
     if (!(std::abs(own - cost) <= 1e-9 * std::max(cost, 1e-300))) return 0.0;
-    return objective_.AutocorrelationFactor(cached_r_.data());
+    const double f = objective_.AutocorrelationFactor(cached_r_.data());
+    return std::isfinite(f) ? f : 0.0;
   }
 
   // Secant updates on (true) or every Jacobian by finite differences.
@@ -1402,16 +1403,18 @@ FitSummary FitSpecimen(const PreparedSpecimen& specimen, const FitOptions& optio
       co.apply_loss_function = false;
       ceres::Covariance covariance(co);
       std::vector<std::pair<const double*, const double*>> blocks = {{u_best.data(), u_best.data()}};
-      if (covariance.Compute(blocks, &problem)) {
+      // The residuals are correlated (the 10 Hz filter of the preprocessing
+      // spreads each noise sample over ~5 samples), so m residuals carry
+      // fewer independent ones: inflate by 1 + 2 sum_k w_k rho_k (Bartlett
+      // weights, lags up to kAutocorrelationMaxLag, pooled over the trials).
+      summary.variance_inflation = fit.AutocorrelationFactor(r.data());
+      if (!std::isfinite(summary.variance_inflation)) {
+        summary.covariance_message = "the residuals at the optimum are not finite";
+      } else if (covariance.Compute(blocks, &problem)) {
         Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(n, n);
         covariance.GetCovarianceBlock(u_best.data(), u_best.data(), c.data());
         const double dof = std::max(1, m - n);
         const double s2 = 2.0 * summary.final_cost / dof;  // residual variance, mm^2
-        // The residuals are correlated (the 10 Hz filter of the preprocessing
-        // spreads each noise sample over ~5 samples), so m residuals carry
-        // fewer independent ones: inflate by 1 + 2 sum_k w_k rho_k (Bartlett
-        // weights, lags up to kMaxLag, pooled over the trials).
-        summary.variance_inflation = fit.AutocorrelationFactor(r.data());
         summary.covariance = s2 * summary.variance_inflation * c;
         summary.covariance_ok = true;
         summary.correlation = Eigen::MatrixXd::Zero(n, n);

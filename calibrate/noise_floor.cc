@@ -75,6 +75,10 @@ double ResidualAutocorrelationFactor(const double* r, const std::vector<int>& of
                                      const std::vector<int>& counts) {
   if (offsets.size() != counts.size())
     throw std::invalid_argument("ResidualAutocorrelationFactor: offsets and counts differ in size");
+  for (size_t t = 0; t < offsets.size(); ++t)
+    if (offsets[t] < 0 || counts[t] < 0)
+      throw std::invalid_argument("ResidualAutocorrelationFactor: series " + std::to_string(t) +
+                                  " has a negative offset or count");
   constexpr int K = kAutocorrelationMaxLag;
   std::vector<double> num(K + 1, 0.0);
   for (size_t t = 0; t < offsets.size(); ++t) {
@@ -86,10 +90,12 @@ double ResidualAutocorrelationFactor(const double* r, const std::vector<int>& of
     for (int k = 0; k <= K && k < len; ++k)
       for (int i = 0; i + k < len; ++i) num[k] += (x[i] - mean) * (x[i + k] - mean);
   }
+  // A residual that is not finite (a failed simulation's) has no factor.
+  if (!std::isfinite(num[0])) return NAN;
   if (!(num[0] > 0.0)) return 1.0;
   double f = 1.0;
   for (int k = 1; k <= K; ++k) f += 2.0 * (1.0 - k / (K + 1.0)) * num[k] / num[0];
-  return std::max(1.0, f);
+  return std::isfinite(f) ? std::max(1.0, f) : NAN;
 }
 
 }  // namespace tessera

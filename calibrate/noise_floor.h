@@ -71,7 +71,10 @@ double PoolNoiseFloors(const std::vector<int>& samples, const std::vector<double
 // factor by which a least-squares estimate's variance from autocorrelated
 // residuals exceeds the one computed as if they were independent (the fit's
 // covariance scale, the effect screen's amplitude error). offsets and
-// counts are parallel.
+// counts are parallel (else, or for a negative one, std::invalid_argument).
+// NaN when a residual is not finite. The window ends at lag K, so the
+// factor is at most 1 + K = 21 and underestimates correlations longer
+// than K samples (an AR(1) series with phi = 0.8: 7.1 against its 9).
 constexpr int kAutocorrelationMaxLag = 20;
 double ResidualAutocorrelationFactor(const double* r, const std::vector<int>& offsets,
                                      const std::vector<int>& counts);

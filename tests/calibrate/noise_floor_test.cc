@@ -206,6 +206,21 @@ TEST(ResidualAutocorrelationFactorTest, MatchesClosedFormsAndDemeansEachSeries) 
   EXPECT_LT(f_two, 1.0 + kEstimateTolerance);
   EXPECT_NEAR(ResidualAutocorrelationFactor(offset.data(), {0}, {n}), 1.0 + 2.0 * (25.0 / 26.0) * 10.0, 0.5);
   EXPECT_THROW(ResidualAutocorrelationFactor(white.data(), {0, 10}, {10}), std::invalid_argument);
+  EXPECT_THROW(ResidualAutocorrelationFactor(white.data(), {-1}, {10}), std::invalid_argument);
+  EXPECT_THROW(ResidualAutocorrelationFactor(white.data(), {0}, {-10}), std::invalid_argument);
+}
+
+TEST(ResidualAutocorrelationFactorTest, ResidualsThatAreNotFiniteHaveNoFactor) {
+  // A NaN or an infinite residual (a failed simulation's) gives NaN, not
+  // a plausible-looking 1 that would scale a covariance.
+  std::vector<double> r(100, 0.0);
+  for (int i = 0; i < 100; ++i) r[i] = std::sin(0.7 * i);
+  for (double bad : {NAN, INFINITY}) {
+    std::vector<double> x = r;
+    x[40] = bad;
+    EXPECT_TRUE(std::isnan(ResidualAutocorrelationFactor(x.data(), {0}, {100}))) << bad;
+  }
+  EXPECT_TRUE(std::isfinite(ResidualAutocorrelationFactor(r.data(), {0}, {100})));
 }
 
 }  // namespace
