@@ -167,9 +167,13 @@ struct EffectCandidateResult {
   // The linearized fit with a free: its a and predicted RMSE over the
   // scored trials (m); the score, with a = 1: the predicted RMSE (m).
   double amplitude = NAN;
-  // a's standard error from the residuals' noise (their variance in the
-  // free fit, times their autocorrelation factor): |a| within a few of it
-  // is the noise's share, a data set that wants none of the effect.
+  // a's standard error from the residuals (their variance in the free
+  // fit, times their autocorrelation factor): |a| within a few of it is
+  // the noise's share, a data set that wants none of the effect. The
+  // residuals hold the misfit besides the noise, so it overstates the
+  // noise's share where the model misses, and the factor's window (lags
+  // up to 20, calibrate/noise_floor.h) understates correlations longer
+  // than that.
   double amplitude_standard_error = NAN;
   double predicted_free_rmse = NAN;
   double predicted_rmse = NAN;

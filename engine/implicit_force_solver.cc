@@ -8,16 +8,16 @@
 namespace tessera {
 namespace {
 
-// Passes allowed to the hard rows' box program. Murty's single pivots
-// (SolveBoxQp, after 10 block passes) terminate for a positive definite S,
-// but their number grows with the rows and S's conditioning: on the 14L
-// twin's refits (session 35) up to 1894 passes for 49 rows at a condition
-// number of 7e10, where a fixed 50 failed the step ("did not settle") and
-// with it the simulation. 50 per row (at least 50) covers that; a pass
+// Passes allowed to the hard rows' box program (MaxBoxPasses in the
+// header): Murty's single pivots (SolveBoxQp, after 10 block passes)
+// terminate for a positive definite S, but their number grows with the
+// rows and S's conditioning: on the 14L twin's refits (session 35) up to
+// 1894 passes for 49 rows at a condition number of 7e10, where a fixed 50
+// failed the step ("did not settle") and with it the simulation. 50 per
+// row (at least 50) covers that (1894 is 77 % of the 2450 allowed); a pass
 // costs one factorisation of the free rows (49 rows: about 40 000 flops).
 constexpr int kMinBoxPasses = 50;
 constexpr int kBoxPassesPerRow = 50;
-int MaxBoxPasses(int rows) { return std::max(kMinBoxPasses, kBoxPassesPerRow * rows); }
 
 using Matrix6 = Eigen::Matrix<double, 6, 6>;
 
@@ -78,6 +78,8 @@ bool SameRowBodies(const std::vector<HardRow>& rows, const std::vector<int>& ind
 }
 
 }  // namespace
+
+int MaxBoxPasses(int rows) { return std::max(kMinBoxPasses, kBoxPassesPerRow * rows); }
 
 bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen::VectorXd& lo,
                 const Eigen::VectorXd& hi, Eigen::VectorXd* x_out, int* iterations,

@@ -120,6 +120,10 @@ bool SolveBoxQp(const Eigen::MatrixXd& S, const Eigen::VectorXd& r, const Eigen:
                 int max_iterations = 50, BoxQpActiveSet* active_set = nullptr,
                 const std::vector<int>* initial_state = nullptr);
 
+// The passes ImplicitForceSolver::Solve allows the box program of `rows`
+// bounded hard rows: 50 per row, at least 50.
+int MaxBoxPasses(int rows);
+
 class ImplicitForceSolver {
  public:
   explicit ImplicitForceSolver(ImplicitForceSolverOptions options = {});

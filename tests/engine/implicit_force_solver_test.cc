@@ -418,7 +418,6 @@ TEST(SolveBoxQp, SatisfiesTheKktConditionsOfTheBoxedQuadraticProgram) {
 // 14L twin's refits needed up to 1894 passes for 49 rows (session 35).
 TEST(SolveBoxQp, AnIllConditionedProgramNeedsHundredsOfPassesAndSettles) {
   constexpr int n = 40;
-  constexpr int kPassesPerRow = 50;
   std::mt19937 rng(9);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   Eigen::MatrixXd A(n, n);
@@ -438,7 +437,10 @@ TEST(SolveBoxQp, AnIllConditionedProgramNeedsHundredsOfPassesAndSettles) {
   Eigen::VectorXd x;
   int iterations = 0;
   EXPECT_FALSE(SolveBoxQp(S, r, lo, hi, &x, &iterations, 50));
-  ASSERT_TRUE(SolveBoxQp(S, r, lo, hi, &x, &iterations, kPassesPerRow * n));
+  // The solver's limit: 50 per row, at least 50.
+  EXPECT_EQ(MaxBoxPasses(0), 50);
+  EXPECT_EQ(MaxBoxPasses(n), 2000);
+  ASSERT_TRUE(SolveBoxQp(S, r, lo, hi, &x, &iterations, MaxBoxPasses(n)));
   EXPECT_GT(iterations, 50);
   EXPECT_GT(ExpectKktPoint(S, r, lo, hi, x, 1e-10 * r.norm()), 0);
 }
