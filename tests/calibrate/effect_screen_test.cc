@@ -142,7 +142,11 @@ TEST(EffectScreenTest, GripSlipInTheDataIsFoundExplainedAndConfirmedOnTheRamp) {
 // the truth the base model misses by 0.0076 mm (about 4 x the noise). The
 // screen ranks the branch first and its refit reaches the noise on both
 // trials, where the control stays above it on the ramp (measured 0.0031 /
-// 0.0061 mm against 0.0018 / 0.0022).
+// 0.0061 mm against 0.0018 / 0.0022; under session 37's one-way law at the
+// lip 0.0032 / 0.0065 against 0.0018 / 0.0021, the amplitude 1.00 +- 0.06).
+// (Under the laws of sessions 35 and 36, whose twin peaked 4 % higher, the
+// tissue mimicked the branch on the sine to within the noise and nothing
+// gained; under the one-way law the twin peaks where the face rule's did.)
 TEST(EffectScreenTest, ViscoelasticRelaxationInTheDataIsFoundAndExplained) {
   const Screened s =
       ScreenTwin("viscoelastic_relaxation: {stiffness_ratio: 0.3, relaxation_time_s: 2}", ThreeCandidates());

@@ -696,10 +696,16 @@ TEST_F(FitProjectedFrozenIdispTest, ProjectsOnlyTheFreeIdisps) {
 
 // Directional line-search slopes (the default) against full finite-
 // difference Jacobians at every line-search trial point, one start each from
-// the same initial set: both reach the noise, to near-optimal costs, and the
-// directional fit simulates less (each trial point costs 2 simulations
-// instead of n + 1 = 5; measured at h = 20 ms: 103 against 115
-// simulations; at 10 ms 47 against 70).
+// the same initial set: both reach the noise, to near-optimal costs, along
+// the same iterations. A trial point costs the directional fit 2
+// simulations instead of n + 1 = 5, and the point Ceres accepts then n more
+// for its full Jacobian, so directional slopes simulate less only where
+// line searches try more than one point: on the twin with its segments
+// chattering in the V (the face rule, before session 36) 103 against 115
+// simulations at h = 20 ms; on the smooth twin every line search takes its
+// first point, and the directional fit simulates more (the one-way law,
+// fixtures/v_block.h: 41 against 35, 7 iterations each; session 36's
+// entry-surface law 59 against 45, 8 each).
 class FitDirectionalTest : public TwinFitTest {
  protected:
   static void SetUpTestSuite() {
@@ -710,7 +716,7 @@ class FitDirectionalTest : public TwinFitTest {
   }
 };
 
-TEST_F(FitDirectionalTest, ReachesTheNoiseWithFewerSimulations) {
+TEST_F(FitDirectionalTest, ReachesTheNoiseAlongTheSameIterations) {
   const FitSummary& full = *summary_;
   FitOptions directional_options = TwinFitOptions();
   directional_options.project_idisps = false;
@@ -732,7 +738,12 @@ TEST_F(FitDirectionalTest, ReachesTheNoiseWithFewerSimulations) {
   }
   EXPECT_EQ(f.directional_evaluations, 0);
   EXPECT_GT(d.directional_evaluations, 0);
-  EXPECT_LT(d.simulations, f.simulations);
+  // The same path: as many iterations, and the directional fit's extra cost
+  // at most its directional Jacobians (1 simulation each) and one full
+  // Jacobian's worth (the last accepted point's).
+  EXPECT_EQ(d.iterations, f.iterations);
+  const long n = static_cast<long>(full.final_parameters.num_free());
+  EXPECT_LE(d.simulations, f.simulations + d.directional_evaluations + n);
   // Either end point is near-optimal for the other's basin (the twin's
   // starts spread by 3 % in cost: FitTest).
   EXPECT_LT(d.cost, FitOptions{}.near_optimal_factor * f.cost);
@@ -833,7 +844,9 @@ void CheckTheConstrainedMinimum(const FitSummary& frozen, const FitSummary& free
   }
   // The constrained minimum, to the window's tolerance (1e-4 of the cost
   // over three steps; 1e-3 leaves room for where on its flat bottom each
-  // fit stopped), and never above the projected steps' end.
+  // fit stopped; measured 7e-10 mm^2 apart under session 37's one-way law
+  // at the lip, 6.1e-6 under the laws of sessions 35 and 36), and never
+  // above the projected steps' end.
   EXPECT_LT(std::abs(f.cost - reference.final_cost), 1e-3 * reference.final_cost);
   EXPECT_LE(f.cost, p.cost);
 }
